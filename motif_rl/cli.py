@@ -1,0 +1,134 @@
+"""The ``motif-rl`` command line. Overrides are dotted ``key=value`` words after the options.
+
+Commands: ``assets``, ``envs check``, and (as their issues land) ``demos``, ``train``,
+``analyze``, ``eval``, ``report``, ``run``, ``sweep``, ``residual``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+import sys
+
+
+def _csv(value: str) -> list[str]:
+    return [v.strip() for v in value.split(",") if v.strip()]
+
+
+def _resolve(names: str, all_names: list[str]) -> list[str]:
+    return list(all_names) if names == "all" else _csv(names)
+
+
+def cmd_assets(args) -> int:
+    from motif_rl.assets import AssetError, asset_data_dir, ensure_robot_assets
+
+    robots = None if args.robots == "all" else _csv(args.robots)
+    try:
+        report = ensure_robot_assets(robots, source=args.source)
+    except (AssetError, KeyError) as err:
+        print(f"error: {err}", file=sys.stderr)
+        return 1
+    for robot, how in report.items():
+        print(f"[assets] {robot:<10} {how}")
+    print(f"[assets] ManiSkill asset dir: {asset_data_dir()}")
+    return 0
+
+
+def cmd_envs_check(args) -> int:
+    from motif_rl.embodiment import get_embodiment, list_embodiments
+    from motif_rl.envs.check import check_pair, format_row
+    from motif_rl.envs.spec import list_tasks
+
+    robots = _resolve(args.robots, list_embodiments())
+    tasks = _resolve(args.tasks, list_tasks())
+    try:
+        for r in robots:
+            get_embodiment(r)
+        for t in tasks:
+            if t not in list_tasks():
+                raise KeyError(f"unknown task {t!r}; available tasks: {', '.join(list_tasks())}")
+    except KeyError as err:
+        print(f"error: {err.args[0]}", file=sys.stderr)
+        return 2
+    failed = 0
+    for r in robots:
+        for t in tasks:
+            row = check_pair(r, t, obs=args.obs, steps=args.steps, seed=args.seed)
+            failed += not row.ok
+            print(format_row(row), flush=True)
+    total = len(robots) * len(tasks)
+    print(f"{total - failed}/{total} pairs OK")
+    return 0 if failed == 0 else 1
+
+
+# Command groups that live next to their code. Each module defines ``register(subparsers)``
+# and imports only argparse at module level (heavy imports go inside the handlers).
+COMMAND_MODULES = {
+    "demos": "motif_rl.demos.cli",
+    "train": "motif_rl.train.cli",
+    "analyze": "motif_rl.train.cli",
+    "eval": "motif_rl.eval.cli",
+    "report": "motif_rl.eval.cli",
+    "run": "motif_rl.recipes.cli",
+    "sweep": "motif_rl.recipes.cli",
+    "residual": "motif_rl.rl.cli",
+}
+
+
+def _not_yet(name: str):
+    def run(args) -> int:
+        print(f"motif-rl {name}: not yet available in this version (see the open issues)", file=sys.stderr)
+        return 2
+
+    return run
+
+
+def _register_command_modules(sub) -> None:
+    registered: set[str] = set()
+    for module_name in dict.fromkeys(COMMAND_MODULES.values()):
+        try:
+            module = importlib.import_module(module_name)
+        except ModuleNotFoundError as err:
+            if err.name is None or not module_name.startswith(err.name):
+                raise  # the module exists but one of its imports is missing: a real error
+            continue
+        module.register(sub)
+        registered.update(c for c, m in COMMAND_MODULES.items() if m == module_name)
+    for name in COMMAND_MODULES:
+        if name not in registered:
+            p = sub.add_parser(name, help="(not yet available)")
+            p.set_defaults(func=_not_yet(name), accepts_any=True)
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(prog="motif-rl", description=__doc__.splitlines()[0])
+    sub = parser.add_subparsers(dest="command", required=True)
+
+    p = sub.add_parser("assets", help="provision robot descriptions into the ManiSkill asset dir")
+    p.add_argument("--robots", default="all", help="comma-separated robot names, or 'all'")
+    p.add_argument("--source", default=None, help="local asset folder (default: $MOTIF_ASSET_SOURCE)")
+    p.set_defaults(func=cmd_assets)
+
+    envs = sub.add_parser("envs", help="environment tools").add_subparsers(dest="envs_command", required=True)
+    p = envs.add_parser("check", help="build, reset and step each (robot, task) pair")
+    p.add_argument("--robots", default="all", help="comma-separated robot names, or 'all'")
+    p.add_argument("--tasks", default="all", help="comma-separated task names, or 'all'")
+    p.add_argument("--obs", default="state", choices=["state", "rgb"])
+    p.add_argument("--steps", type=int, default=50, help="random-action steps per pair")
+    p.add_argument("--seed", type=int, default=0)
+    p.set_defaults(func=cmd_envs_check)
+
+    _register_command_modules(sub)
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = build_parser()
+    args, unknown = parser.parse_known_args(argv)
+    if unknown and not getattr(args, "accepts_any", False):
+        parser.error(f"unrecognized arguments: {' '.join(unknown)}")
+    return args.func(args)
+
+
+if __name__ == "__main__":
+    sys.exit(main())

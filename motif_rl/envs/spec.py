@@ -1,0 +1,201 @@
+"""Declarative environment specs: ``envs/robots/<robot>.yaml`` and ``envs/tasks/<Task>.yaml``.
+
+A *robot env spec* holds what a robot needs in every task (its tabletop layout and
+cameras); a *task spec* holds the task (upstream env id, instruction, episode length,
+the scene actors that form the task state) and per-robot overrides. Merging the two
+gives the :class:`PairSpec` one (robot, task) environment is built from.
+
+Layout: upstream ManiSkill tasks place objects around the world origin, sized for the
+Panda. A layout maps an upstream position (x, y) to ``center + scale * (x, y)`` so a
+smaller robot gets the same task, shrunk into its reach. Cameras follow the same map
+(their z is scaled too) unless a spec gives them explicitly.
+"""
+
+from __future__ import annotations
+
+import copy
+import os
+from dataclasses import dataclass, field
+from functools import cache
+from pathlib import Path
+from typing import Any
+
+import yaml
+
+from motif_rl.embodiment import get_embodiment, list_embodiments
+
+MAX_TASK_ENTITIES = 3  # task_state holds up to this many (pose) entities; unused rows are masked
+
+
+def env_spec_dir() -> Path:
+    """Folder with the YAML specs (``$MOTIF_ENV_SPECS`` or the repo's ``envs/``)."""
+    if os.environ.get("MOTIF_ENV_SPECS"):
+        return Path(os.environ["MOTIF_ENV_SPECS"])
+    return Path(__file__).resolve().parents[2] / "envs"
+
+
+@dataclass(frozen=True)
+class Layout:
+    """Affine map from upstream tabletop positions to this robot's workspace."""
+
+    # World (x, y) that upstream's origin is moved to (metres).
+    center: tuple[float, float] = (0.0, 0.0)
+    # Factor applied to upstream xy offsets from the origin (and to camera heights).
+    scale: float = 1.0
+
+    def __post_init__(self) -> None:
+        if len(self.center) != 2:
+            raise ValueError(f"layout.center must have 2 values, got {self.center}")
+        if not 0 < self.scale <= 2:
+            raise ValueError(f"layout.scale must be in (0, 2], got {self.scale}")
+
+    @property
+    def is_identity(self) -> bool:
+        return self.scale == 1.0 and tuple(self.center) == (0.0, 0.0)
+
+
+@dataclass(frozen=True)
+class CameraSpec:
+    """A camera placed by eye/target (world frame), or mounted on the TCP (``mount: tcp``)."""
+
+    # Camera position (world frame, or TCP frame when mounted).
+    eye: tuple[float, float, float]
+    # Point the camera looks at (same frame as ``eye``).
+    target: tuple[float, float, float]
+    # Image width and height in pixels.
+    width: int = 128
+    height: int = 128
+    # Vertical field of view (radians).
+    fov: float = 1.5708
+    # "world" or "tcp" (moves with the end effector: the wrist camera).
+    mount: str = "world"
+
+    def __post_init__(self) -> None:
+        if self.mount not in ("world", "tcp"):
+            raise ValueError(f"camera mount must be 'world' or 'tcp', got {self.mount!r}")
+        if self.width <= 0 or self.height <= 0:
+            raise ValueError("camera width/height must be positive")
+
+
+@dataclass(frozen=True)
+class PairSpec:
+    """Everything needed to build the environment of one (robot, task) pair."""
+
+    # Registered robot name (see motif_rl.embodiment).
+    robot: str
+    # Task name, e.g. "PushCube".
+    task: str
+    # Upstream ManiSkill env id the variant subclasses, e.g. "PushCube-v1".
+    upstream_env_id: str
+    # Natural-language instruction of the task.
+    instruction: str
+    # Episode length (steps) before truncation.
+    max_episode_steps: int
+    # Attribute names of the scene actors whose poses form the task state (<= MAX_TASK_ENTITIES).
+    entities: tuple[str, ...]
+    # Where this robot's copy of the task is laid out.
+    layout: Layout
+    # Task attributes set before the scene is built (e.g. a smaller goal radius).
+    attrs: dict[str, Any] = field(default_factory=dict)
+    # Explicit cameras by uid ("base_camera", "render_camera", "wrist_camera", ...).
+    cameras: dict[str, CameraSpec] = field(default_factory=dict)
+
+    @property
+    def gym_id(self) -> str:
+        return f"Motif-{self.task}-{self.robot}-v1"
+
+
+def _read_yaml(path: Path) -> dict:
+    try:
+        data = yaml.safe_load(path.read_text())
+    except yaml.YAMLError as err:
+        raise ValueError(f"{path}: invalid YAML ({err})") from None
+    if not isinstance(data, dict):
+        raise ValueError(f"{path}: expected a mapping at the top level")
+    return data
+
+
+def _merge(base: dict, override: dict) -> dict:
+    out = copy.deepcopy(base)
+    for k, v in (override or {}).items():
+        out[k] = _merge(out[k], v) if isinstance(v, dict) and isinstance(out.get(k), dict) else v
+    return out
+
+
+@cache
+def _task_files() -> dict[str, Path]:
+    return {p.stem: p for p in sorted((env_spec_dir() / "tasks").glob("*.yaml"))}
+
+
+def list_tasks() -> list[str]:
+    """Task names with a spec under ``envs/tasks``, in the paper's column order."""
+    order = ["PushCube", "PlaceSphere", "PullCube", "LiftPegUpright", "PickCube", "StackCube"]
+    names = list(_task_files())
+    return [t for t in order if t in names] + [t for t in names if t not in order]
+
+
+_KNOWN_TASK_KEYS = {"task", "env_id", "instruction", "max_episode_steps", "entities", "robots", "attrs", "cameras", "layout"}
+_KNOWN_ROBOT_KEYS = {"robot", "layout", "cameras", "attrs", "max_episode_steps"}
+
+
+@cache
+def load_pair_spec(robot: str, task: str) -> PairSpec:
+    """Merge ``envs/robots/<robot>.yaml`` and ``envs/tasks/<task>.yaml`` for one pair."""
+    get_embodiment(robot)  # unknown robots fail here, listing the valid names
+    files = _task_files()
+    if task not in files:
+        raise KeyError(f"unknown task {task!r}; available tasks: {', '.join(list_tasks())}")
+    task_path = files[task]
+    task_data = _read_yaml(task_path)
+    robot_path = env_spec_dir() / "robots" / f"{robot}.yaml"
+    if not robot_path.exists():
+        raise FileNotFoundError(
+            f"robot {robot!r} is registered but has no env spec {robot_path}; add one "
+            "(see docs/embodiments.md)"
+        )
+    robot_data = _read_yaml(robot_path)
+    for path, data, known in ((task_path, task_data, _KNOWN_TASK_KEYS), (robot_path, robot_data, _KNOWN_ROBOT_KEYS)):
+        unknown = set(data) - known
+        if unknown:
+            raise ValueError(f"{path}: unknown keys {sorted(unknown)}; allowed: {sorted(known)}")
+    per_robot = (task_data.get("robots") or {}).get(robot, {}) or {}
+    unknown = set(per_robot) - _KNOWN_ROBOT_KEYS
+    if unknown:
+        raise ValueError(f"{task_path}: robots.{robot} has unknown keys {sorted(unknown)}")
+    # Precedence: task-wide < robot defaults < task's per-robot override.
+    merged = _merge({k: task_data.get(k) or {} for k in ("attrs", "cameras")}, {k: robot_data.get(k) or {} for k in ("attrs", "cameras")})
+    merged = _merge(merged, {k: per_robot.get(k) or {} for k in ("attrs", "cameras")})
+    layout = per_robot.get("layout", robot_data.get("layout", task_data.get("layout"))) or {}
+    entities = tuple(task_data.get("entities") or ())
+    if not 1 <= len(entities) <= MAX_TASK_ENTITIES:
+        raise ValueError(f"{task_path}: 'entities' must list 1..{MAX_TASK_ENTITIES} actor names")
+    steps = int(per_robot.get("max_episode_steps", task_data.get("max_episode_steps", 0)))
+    if steps <= 0:
+        raise ValueError(f"{task_path}: max_episode_steps must be a positive integer")
+    for key in ("env_id", "instruction"):
+        if not task_data.get(key):
+            raise ValueError(f"{task_path}: missing required key {key!r}")
+    return PairSpec(
+        robot=robot,
+        task=task,
+        upstream_env_id=task_data["env_id"],
+        instruction=str(task_data["instruction"]),
+        max_episode_steps=steps,
+        entities=entities,
+        layout=Layout(center=tuple(layout.get("center", (0.0, 0.0))), scale=float(layout.get("scale", 1.0))),
+        attrs=dict(merged["attrs"]),
+        cameras={uid: CameraSpec(**{k: tuple(v) if isinstance(v, list) else v for k, v in cam.items()}) for uid, cam in merged["cameras"].items()},
+    )
+
+
+def all_pairs(robots: list[str] | None = None, tasks: list[str] | None = None) -> list[tuple[str, str]]:
+    """(robot, task) pairs in table order: robots outer, tasks inner."""
+    return [(r, t) for r in (robots or list_embodiments()) for t in (tasks or list_tasks())]
+
+
+def instruction_index(task: str) -> int:
+    """Stable integer id of a task's instruction (one instruction per task)."""
+    tasks = list_tasks()
+    if task not in tasks:
+        raise KeyError(f"unknown task {task!r}; available tasks: {', '.join(tasks)}")
+    return tasks.index(task)
