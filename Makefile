@@ -33,7 +33,9 @@ test: setup lint
 	$(BIN)/python -m pytest -q
 
 demo: setup
-	$(BIN)/motif-rl run --recipe quickstart
+	@if [ -f recipes/quickstart.yaml ]; then $(BIN)/motif-rl run --recipe quickstart; \
+	else echo "[demo] the quickstart recipe is not yet available; checking all 18 (robot, task) environments instead"; \
+	  $(BIN)/motif-rl envs check; fi
 
 bench: setup
 	@for b in bench/*.py; do echo "== $$b"; $(BIN)/python $$b || exit 1; done

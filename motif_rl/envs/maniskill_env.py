@@ -133,7 +133,7 @@ class ManiSkillWrapper(EnvBase):
             keys.ROBOT_ID: self._robot_id,
             keys.TASK_ID: self._task_id,
             keys.INSTRUCTION_ID: self._instruction_id,
-            keys.EPISODE_SEED: torch.as_tensor(self._env.unwrapped._episode_seed, dtype=torch.int64).reshape(-1).to(dev).expand(self.num_envs),
+            keys.EPISODE_SEED: self._episode_seed,
             keys.SUCCESS: success,
             keys.SUCCESS_ONCE: self._success_once.clone(),
         }
@@ -158,6 +158,8 @@ class ManiSkillWrapper(EnvBase):
         if seed is not None and self.num_envs > 1:
             seed = [seed + i for i in range(self.num_envs)]
         obs, info = self._env.reset(seed=seed, options=options)
+        seeds = torch.as_tensor(self._env.unwrapped._episode_seed, dtype=torch.int64).reshape(-1)
+        self._episode_seed = seeds.to(self.device).expand(self.num_envs).clone()
         td = self._obs_to_td(obs, info)
         false = torch.zeros(self.num_envs, 1, dtype=torch.bool, device=self.device)
         td.update({keys.DONE: false, keys.TERMINATED: false.clone(), keys.TRUNCATED: false.clone()})

@@ -123,14 +123,14 @@ def _merge(base: dict, override: dict) -> dict:
 
 
 @cache
-def _task_files() -> dict[str, Path]:
-    return {p.stem: p for p in sorted((env_spec_dir() / "tasks").glob("*.yaml"))}
+def _task_files(spec_dir: Path) -> dict[str, Path]:
+    return {p.stem: p for p in sorted((spec_dir / "tasks").glob("*.yaml"))}
 
 
-def list_tasks() -> list[str]:
+def list_tasks(spec_dir: Path | None = None) -> list[str]:
     """Task names with a spec under ``envs/tasks``, in the paper's column order."""
     order = ["PushCube", "PlaceSphere", "PullCube", "LiftPegUpright", "PickCube", "StackCube"]
-    names = list(_task_files())
+    names = list(_task_files(Path(spec_dir or env_spec_dir())))
     return [t for t in order if t in names] + [t for t in names if t not in order]
 
 
@@ -138,16 +138,20 @@ _KNOWN_TASK_KEYS = {"task", "env_id", "instruction", "max_episode_steps", "entit
 _KNOWN_ROBOT_KEYS = {"robot", "layout", "cameras", "attrs", "max_episode_steps"}
 
 
-@cache
-def load_pair_spec(robot: str, task: str) -> PairSpec:
+def load_pair_spec(robot: str, task: str, spec_dir: Path | None = None) -> PairSpec:
     """Merge ``envs/robots/<robot>.yaml`` and ``envs/tasks/<task>.yaml`` for one pair."""
+    return _load_pair_spec(robot, task, Path(spec_dir or env_spec_dir()))
+
+
+@cache
+def _load_pair_spec(robot: str, task: str, spec_dir: Path) -> PairSpec:
     get_embodiment(robot)  # unknown robots fail here, listing the valid names
-    files = _task_files()
+    files = _task_files(spec_dir)
     if task not in files:
-        raise KeyError(f"unknown task {task!r}; available tasks: {', '.join(list_tasks())}")
+        raise KeyError(f"unknown task {task!r}; available tasks: {', '.join(list_tasks(spec_dir))}")
     task_path = files[task]
     task_data = _read_yaml(task_path)
-    robot_path = env_spec_dir() / "robots" / f"{robot}.yaml"
+    robot_path = spec_dir / "robots" / f"{robot}.yaml"
     if not robot_path.exists():
         raise FileNotFoundError(
             f"robot {robot!r} is registered but has no env spec {robot_path}; add one "

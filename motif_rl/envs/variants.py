@@ -25,6 +25,7 @@ from mani_skill.utils.structs.pose import Pose
 from motif_rl.embodiment import EmbodimentSpec, get_embodiment
 from motif_rl.envs import agents as _agents  # noqa: F401  (registers motif-rl's agents)
 from motif_rl.envs.spec import MAX_TASK_ENTITIES, Layout, PairSpec, load_pair_spec
+from motif_rl.geometry import poses_in_frame
 
 
 def _layout_pose(layout: Layout, pose: Pose, scale_z: bool) -> Pose:
@@ -97,6 +98,8 @@ class MotifTaskMixin:
             qpos[:, : spec.num_arm_joints] += noise
             self.agent.reset(qpos)
             self.agent.robot.set_pose(sapien.Pose(p=list(spec.base_position)))
+        # The base never moves during an episode: observations reuse its pose.
+        self._motif_base_pose = self.agent.robot.pose.raw_pose.clone()
 
     # -- cameras -------------------------------------------------------------------
     def _place_cameras(self, configs):
@@ -129,18 +132,17 @@ class MotifTaskMixin:
         return configs
 
     # -- observations --------------------------------------------------------------
-    def motif_base_pose(self) -> Pose:
-        return self.agent.robot.pose
-
     def _get_obs_extra(self, info: dict):
         obs = super()._get_obs_extra(info)
-        to_base = self.motif_base_pose().inv()
-        obs["motif_tcp_pose"] = (to_base * self.agent.tcp.pose).raw_pose
-        states = [(to_base * getattr(self, n).pose).raw_pose for n in self.pair_spec.entities]
-        pad = MAX_TASK_ENTITIES - len(states)
-        if pad:
-            states += [torch.zeros_like(states[0])] * pad
-        obs["motif_task_state"] = torch.stack(states, dim=-2)
+        world = torch.stack(
+            [self.agent.tcp.pose.raw_pose] + [getattr(self, n).pose.raw_pose for n in self.pair_spec.entities],
+            dim=1,
+        )  # (B, 1 + n_entities, 7)
+        local = poses_in_frame(world, self._motif_base_pose)
+        obs["motif_tcp_pose"] = local[:, 0]
+        state = local.new_zeros(local.shape[0], MAX_TASK_ENTITIES, 7)
+        state[:, : local.shape[1] - 1] = local[:, 1:]
+        obs["motif_task_state"] = state
         return obs
 
 

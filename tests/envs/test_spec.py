@@ -1,0 +1,67 @@
+import shutil
+from pathlib import Path
+
+import pytest
+
+from motif_rl.envs.spec import MAX_TASK_ENTITIES, all_pairs, env_spec_dir, list_tasks, load_pair_spec
+
+PAPER_TASKS = ["PushCube", "PlaceSphere", "PullCube", "LiftPegUpright", "PickCube", "StackCube"]
+
+
+def test_paper_tasks_in_table_order():
+    assert list_tasks() == PAPER_TASKS
+    assert len(all_pairs()) == 18
+
+
+@pytest.mark.parametrize(("robot", "task"), all_pairs())
+def test_every_pair_spec_loads(robot, task):
+    spec = load_pair_spec(robot, task)
+    assert spec.instruction and spec.max_episode_steps >= 150  # motion-planned demos take 60-230 steps
+    assert 1 <= len(spec.entities) <= MAX_TASK_ENTITIES
+    assert spec.gym_id == f"Motif-{task}-{robot}-v1"
+
+
+def test_widowxai_layouts_move_towards_its_base():
+    assert load_pair_spec("panda", "PushCube").layout.is_identity
+    assert load_pair_spec("widowxai", "PushCube").layout.center[0] < load_pair_spec("widowxai", "PullCube").layout.center[0] < 0
+
+
+def test_unknown_task_lists_valid_names():
+    with pytest.raises(KeyError, match="PushCube, PlaceSphere"):
+        load_pair_spec("panda", "OpenDoor")
+
+
+def test_unknown_robot_lists_valid_names():
+    with pytest.raises(KeyError, match="registered robots"):
+        load_pair_spec("ur5", "PushCube")
+
+
+@pytest.fixture
+def spec_copy(tmp_path: Path) -> Path:
+    shutil.copytree(env_spec_dir(), tmp_path / "envs")
+    return tmp_path / "envs"
+
+
+def test_unknown_yaml_key_is_rejected(spec_copy: Path):
+    path = spec_copy / "tasks" / "PushCube.yaml"
+    path.write_text(path.read_text() + "spawn_regoin: 1\n")
+    with pytest.raises(ValueError, match="unknown keys.*spawn_regoin"):
+        load_pair_spec("panda", "PushCube", spec_dir=spec_copy)
+
+
+def test_missing_robot_env_spec_names_the_file(spec_copy: Path):
+    (spec_copy / "robots" / "xarm6.yaml").unlink()
+    with pytest.raises(FileNotFoundError, match="xarm6.yaml"):
+        load_pair_spec("xarm6", "PushCube", spec_dir=spec_copy)
+
+
+def test_bad_layout_is_rejected(spec_copy: Path):
+    path = spec_copy / "robots" / "panda.yaml"
+    path.write_text(path.read_text().replace("scale: 1.0", "scale: -1.0"))
+    with pytest.raises(ValueError, match="layout.scale"):
+        load_pair_spec("panda", "PushCube", spec_dir=spec_copy)
+
+
+def test_per_robot_override_beats_robot_default(spec_copy: Path):
+    spec = load_pair_spec("widowxai", "PushCube", spec_dir=spec_copy)
+    assert spec.layout.center == (-0.3, 0.0)  # envs/tasks/PushCube.yaml, not envs/robots/widowxai.yaml
