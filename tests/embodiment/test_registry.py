@@ -2,7 +2,12 @@ import dataclasses
 
 import pytest
 
-from motif_rl.embodiment import EmbodimentSpec, get_embodiment, list_embodiments, register_embodiment, robot_index
+from motif_rl.embodiment import (
+    get_embodiment,
+    list_embodiments,
+    register_embodiment,
+    robot_index,
+)
 
 
 def test_paper_robots_are_registered_in_table_order():

@@ -3,7 +3,13 @@ from pathlib import Path
 
 import pytest
 
-from motif_rl.envs.spec import MAX_TASK_ENTITIES, all_pairs, env_spec_dir, list_tasks, load_pair_spec
+from motif_rl.envs.spec import (
+    MAX_TASK_ENTITIES,
+    all_pairs,
+    env_spec_dir,
+    list_tasks,
+    load_pair_spec,
+)
 
 PAPER_TASKS = ["PushCube", "PlaceSphere", "PullCube", "LiftPegUpright", "PickCube", "StackCube"]
 
