@@ -7,4 +7,4 @@ robot: widowxai
 layout: {center: [-0.25, 0.0], scale: 1.0}
 cameras:
   # Its TCP frame approaches along +x.
-  wrist_camera: {eye: [-0.1, 0.0, 0.0], target: [0.2, 0.0, 0.0], mount: tcp}
+  wrist_camera: {eye: [-0.1, 0.0, 0.08], target: [0.15, 0.0, 0.0], mount: tcp}

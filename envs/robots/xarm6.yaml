@@ -2,4 +2,4 @@
 robot: xarm6
 layout: {center: [0.0, 0.0], scale: 1.0}
 cameras:
-  wrist_camera: {eye: [0.0, 0.0, -0.1], target: [0.0, 0.0, 0.2], mount: tcp}
+  wrist_camera: {eye: [0.08, 0.0, -0.1], target: [0.0, 0.0, 0.15], mount: tcp}

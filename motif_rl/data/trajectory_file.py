@@ -1,0 +1,243 @@
+"""Read and validate ManiSkill trajectory files (``<Task>.h5`` + ``<Task>.json``) of one pair.
+
+The format (agreed with the demos side; docs/data.md): ManiSkill's ``RecordEpisode``
+output on a motif-rl variant env, obs mode ``state_dict``, control mode = the robot's
+``pd_joint_pos``. Per kept episode the h5 holds a group ``traj_<episode_id>`` with
+``actions`` (T, A), ``terminated``/``truncated``/``success`` (T,), ``obs/agent/qpos`` and
+``qvel`` (T+1, J), ``obs/extra/motif_tcp_pose`` (T+1, 7), ``obs/extra/motif_task_state``
+(T+1, E, 7), optional ``progress`` (T+1,) and optional ``obs/sensor_data/<cam>/rgb``
+(T+1, H, W, 3). The json sidecar lists the episodes in file (= generation) order.
+
+Every problem raises :class:`DataFormatError` naming the file, the pair and the fix.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import re
+from dataclasses import dataclass
+from pathlib import Path
+
+import h5py
+import numpy as np
+
+FORMAT_VERSION = 1
+# ManiSkill camera uids that motif-rl reads as RGB observations, and the key each becomes.
+CAMERAS = {"base_camera": "rgb_base", "wrist_camera": "rgb_wrist"}
+_GYM_ID = re.compile(r"^Motif-(?P<task>[A-Za-z0-9]+)-(?P<robot>[A-Za-z0-9_]+)-v\d+$")
+
+
+class DataFormatError(ValueError):
+    """A trajectory file is missing, corrupt, or does not follow the agreed format."""
+
+
+@dataclass(frozen=True)
+class EpisodeInfo:
+    """One stored episode, as the json sidecar lists it."""
+
+    # Position in the file (0 = first generated episode): the few-shot split keeps the first K.
+    index_in_file: int
+    # ManiSkill's ``episode_id`` (the h5 group is ``traj_<episode_id>``).
+    episode_id: int
+    # Seed the episode was reset with (``episode_seed`` or ``reset_kwargs.seed``; -1 if absent).
+    seed: int
+    # Number of actions T (the episode holds T + 1 observations).
+    num_steps: int
+
+    @property
+    def group(self) -> str:
+        return f"traj_{self.episode_id}"
+
+
+@dataclass(frozen=True)
+class PairFile:
+    """Metadata of one pair's trajectory file (no arrays are read)."""
+
+    robot: str
+    task: str
+    instruction: str
+    control_mode: str
+    h5_path: Path
+    json_path: Path
+    episodes: tuple[EpisodeInfo, ...]
+    # Cameras with RGB in the file (ManiSkill uids; empty for state-only files).
+    cameras: tuple[str, ...]
+
+    @property
+    def pair(self) -> str:
+        return f"{self.robot}/{self.task}"
+
+    def fingerprint(self) -> dict:
+        """What the on-disk cache is keyed by: h5 size + mtime, sha256 of the json sidecar."""
+        st = self.h5_path.stat()
+        digest = hashlib.sha256(self.json_path.read_bytes()).hexdigest()
+        return {"h5": str(self.h5_path.resolve()), "size": st.st_size, "mtime_ns": st.st_mtime_ns, "json_sha256": digest}
+
+
+def find_pair_files(dataset_dir: str | Path) -> list[Path]:
+    """All ``<robot>/<Task>.h5`` files under ``dataset_dir``, sorted."""
+    root = Path(dataset_dir)
+    if not root.is_dir():
+        raise DataFormatError(f"dataset directory {root} does not exist; generate demos with `motif-rl demos generate` or point at a folder of <robot>/<Task>.h5 files")
+    files = sorted(root.glob("*/*.h5"))
+    if not files:
+        raise DataFormatError(f"{root} holds no <robot>/<Task>.h5 trajectory files")
+    return files
+
+
+def _read_json(path: Path) -> dict:
+    if not path.exists():
+        raise DataFormatError(f"{path} is missing: every <Task>.h5 needs its ManiSkill json sidecar next to it")
+    try:
+        data = json.loads(path.read_text())
+    except (json.JSONDecodeError, UnicodeDecodeError) as err:
+        raise DataFormatError(f"{path}: not valid JSON ({err}); the file is corrupt or truncated - regenerate it") from None
+    if not isinstance(data, dict) or not isinstance(data.get("episodes"), list):
+        raise DataFormatError(f"{path}: expected ManiSkill's sidecar with an 'episodes' list")
+    return data
+
+
+def _identify(meta: dict, h5_path: Path) -> tuple[str, str, str]:
+    """(robot, task, instruction) from the ``motif`` block, else the variant's gym id."""
+    motif = meta.get("motif")
+    if isinstance(motif, dict) and motif.get("robot") and motif.get("task"):
+        version = motif.get("format_version", FORMAT_VERSION)
+        if version != FORMAT_VERSION:
+            raise DataFormatError(f"{h5_path}: motif format_version {version}, this motif-rl reads version {FORMAT_VERSION}")
+        return str(motif["robot"]), str(motif["task"]), str(motif.get("instruction", ""))
+    env_id = str((meta.get("env_info") or {}).get("env_id", ""))
+    match = _GYM_ID.match(env_id)
+    if match:
+        return match["robot"], match["task"], ""
+    raise DataFormatError(
+        f"{h5_path}: cannot tell which robot/task it holds (no 'motif' block in the json and env_id "
+        f"{env_id!r} is not a motif-rl variant 'Motif-<Task>-<robot>-v1'); record demos on "
+        "make_maniskill_env(robot, task) or add {\"motif\": {\"robot\": ..., \"task\": ...}} to the json"
+    )
+
+
+def read_pair_file(h5_path: str | Path, *, check_h5: bool = True) -> PairFile:
+    """Read and check one pair's metadata: json sidecar, control modes and (``check_h5``) the h5
+    groups, episode lengths and cameras. ``check_h5=False`` reads the json only (cache look-up)."""
+    from motif_rl.embodiment import get_embodiment
+    from motif_rl.envs.spec import list_tasks, load_pair_spec
+
+    h5_path = Path(h5_path)
+    json_path = h5_path.with_suffix(".json")
+    meta = _read_json(json_path)
+    robot, task, instruction = _identify(meta, h5_path)
+    pair = f"{robot}/{task}"
+    try:
+        spec = get_embodiment(robot)
+    except KeyError as err:
+        raise DataFormatError(f"{h5_path} ({pair}): {err.args[0]}") from None
+    if task not in list_tasks():
+        raise DataFormatError(f"{h5_path} ({pair}): unknown task {task!r}; known tasks: {', '.join(list_tasks())}")
+    instruction = instruction or load_pair_spec(robot, task).instruction
+
+    modes = {str(ep.get("control_mode")) for ep in meta["episodes"] if ep.get("control_mode") is not None}
+    env_mode = (meta.get("env_info") or {}).get("env_kwargs", {}).get("control_mode")
+    motif_mode = (meta.get("motif") or {}).get("control_mode")
+    modes |= {str(m) for m in (env_mode, motif_mode) if m is not None}
+    if len(modes) > 1:
+        raise DataFormatError(
+            f"{json_path} ({pair}): mixed control modes {sorted(modes)}; one action space per robot is "
+            f"needed ({spec.control_mode}) - convert with ManiSkill's replay_trajectory "
+            f"--target-control-mode {spec.control_mode}"
+        )
+    mode = modes.pop() if modes else spec.control_mode
+    if mode != spec.control_mode:
+        raise DataFormatError(
+            f"{json_path} ({pair}): control mode {mode!r}, but {robot}'s action space is "
+            f"{spec.control_mode!r} - convert with ManiSkill's replay_trajectory --target-control-mode {spec.control_mode}"
+        )
+
+    episodes = []
+    for i, ep in enumerate(meta["episodes"]):
+        seed = ep.get("episode_seed", (ep.get("reset_kwargs") or {}).get("seed", -1))
+        seed = int(seed[0] if isinstance(seed, list) else (-1 if seed is None else seed))
+        episodes.append(EpisodeInfo(index_in_file=i, episode_id=int(ep["episode_id"]), seed=seed, num_steps=int(ep.get("elapsed_steps") or -1)))
+    cams: tuple[str, ...] = ()
+    if check_h5:
+        try:
+            with h5py.File(h5_path, "r") as f:
+                for k, ep in enumerate(episodes):
+                    if ep.group not in f:
+                        raise DataFormatError(f"{h5_path} ({pair}): {json_path.name} lists episode {ep.episode_id} but the h5 has no group {ep.group} (truncated file?)")
+                    if "actions" not in f[ep.group]:
+                        raise DataFormatError(f"{h5_path} ({pair}): {ep.group} has no 'actions' dataset")
+                    episodes[k] = EpisodeInfo(index_in_file=ep.index_in_file, episode_id=ep.episode_id, seed=ep.seed, num_steps=int(f[ep.group]["actions"].shape[0]))
+                if episodes:
+                    cams = tuple(c for c in CAMERAS if f"obs/sensor_data/{c}/rgb" in f[episodes[0].group])
+        except OSError as err:
+            raise DataFormatError(f"{h5_path} ({pair}): cannot read the HDF5 file ({err}); it is corrupt or truncated - regenerate or re-download it") from None
+    return PairFile(robot=robot, task=task, instruction=instruction, control_mode=mode, h5_path=h5_path, json_path=json_path, episodes=tuple(episodes), cameras=cams)
+
+
+def _dataset(f: h5py.File, path: str, where: str, hint: str = "") -> np.ndarray:
+    if path not in f:
+        raise DataFormatError(f"{where}: missing dataset '{path}'{hint}")
+    return np.asarray(f[path][()])
+
+
+def read_episode_arrays(f: h5py.File, pair: PairFile, episode: EpisodeInfo, *, cameras: tuple[str, ...] = ()) -> dict[str, np.ndarray]:
+    """Arrays of one episode, checked for shapes and finiteness.
+
+    Returns ``actions`` (T, A), ``qpos``/``qvel`` (T+1, J), ``tcp_pose`` (T+1, 7),
+    ``task_state`` (T+1, E, 7), ``progress`` (T+1,), ``terminated``/``truncated``/
+    ``success`` (T,) and ``rgb/<cam>`` (T+1, H, W, 3) for each requested camera.
+    """
+    from motif_rl.embodiment import get_embodiment
+
+    spec = get_embodiment(pair.robot)
+    g = episode.group
+    where = f"{pair.h5_path} ({pair.pair}, {g})"
+    tcp_hint = " (missing TCP poses: record with a motif-rl variant env, which adds obs/extra/motif_tcp_pose, or replay the file through one)"
+    try:
+        out = {
+            "actions": _dataset(f, f"{g}/actions", where),
+            "qpos": _dataset(f, f"{g}/obs/agent/qpos", where),
+            "qvel": _dataset(f, f"{g}/obs/agent/qvel", where),
+            "tcp_pose": _dataset(f, f"{g}/obs/extra/motif_tcp_pose", where, tcp_hint),
+            "task_state": _dataset(f, f"{g}/obs/extra/motif_task_state", where, " (record with a motif-rl variant env)"),
+        }
+        T = out["actions"].shape[0]
+        for flag in ("terminated", "truncated", "success"):
+            out[flag] = np.asarray(f[f"{g}/{flag}"][()], dtype=bool) if f"{g}/{flag}" in f else np.zeros(T, dtype=bool)
+        out["progress"] = np.asarray(f[f"{g}/progress"][()], dtype=np.float32) if f"{g}/progress" in f else np.arange(T + 1, dtype=np.float32) / max(T, 1)
+        for cam in cameras:
+            out[f"rgb/{cam}"] = _dataset(f, f"{g}/obs/sensor_data/{cam}/rgb", where, " (other episodes of this dataset have RGB)")
+    except OSError as err:
+        raise DataFormatError(f"{where}: cannot read ({err}); the file is corrupt or truncated") from None
+
+    T = out["actions"].shape[0]
+    if T < 1:
+        raise DataFormatError(f"{where}: episode has no actions")
+    expect = {
+        "actions": (T, spec.action_dim),
+        "qpos": (T + 1, spec.num_joints),
+        "qvel": (T + 1, spec.num_joints),
+        "tcp_pose": (T + 1, 7),
+        "progress": (T + 1,),
+        "terminated": (T,),
+        "truncated": (T,),
+        "success": (T,),
+    }
+    for name, shape in expect.items():
+        if tuple(out[name].shape) != shape:
+            raise DataFormatError(f"{where}: '{name}' has shape {tuple(out[name].shape)}, expected {shape} ({pair.robot}: A={spec.action_dim}, J={spec.num_joints}, T={T})")
+    ts = out["task_state"]
+    if ts.ndim != 3 or ts.shape[0] != T + 1 or ts.shape[2] != 7:
+        raise DataFormatError(f"{where}: 'motif_task_state' has shape {tuple(ts.shape)}, expected ({T + 1}, E, 7)")
+    for name in ("actions", "qpos", "qvel", "tcp_pose", "task_state", "progress"):
+        arr = out[name]
+        bad = ~np.isfinite(arr)
+        if bad.any():
+            step = int(np.argwhere(bad)[0][0])
+            raise DataFormatError(f"{where}: '{name}' holds NaN/inf (first at step {step}); drop or regenerate this episode")
+    q = np.linalg.norm(out["tcp_pose"][:, 3:], axis=-1)
+    if not np.allclose(q, 1.0, atol=1e-2):
+        raise DataFormatError(f"{where}: TCP quaternions are not unit length (|q| in [{q.min():.3f}, {q.max():.3f}]); expected [x,y,z,qw,qx,qy,qz]")
+    return out
+

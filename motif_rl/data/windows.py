@@ -1,0 +1,198 @@
+"""Training windows drawn with TorchRL's ``SliceSampler`` from a :class:`~motif_rl.data.buffer.DemoDataset`.
+
+One window = L consecutive storage rows of one episode, starting at row t::
+
+    episode rows:   0   1   2  ...  t  t+1 ... t+H_a-1 ... t+H_s-1 ...  T   (T = last row, done)
+    Stage I     :              [  pose window: H_s TCP poses, KTC'd -> POSE_WINDOW       ]
+    Stage III   :              obs_t, proprio_t
+                               [ H_a actions -> ACTION_CHUNK ]
+                               [  pose window from t (motif target), H_s steps         ]
+
+    near the end (t + H_s - 1 > T):
+                               t ... T | T   T   T  ...     <- padding repeats the last row
+    WINDOW_MASK        :       1 ... 1 | 0   0   0  ...
+    ACTION_CHUNK_MASK  :       1 ..1 0 | 0   0   0  ...     <- row T has no real action
+
+Padding (TorchRL's ``output_layout="batch_time"``): steps past the episode end repeat the
+episode's last row - the last pose (so the canonical window "holds still"), its progress
+(1.0) and its action - and are False in WINDOW_MASK. The action at row t is real only
+for t < T, so ACTION_CHUNK_MASK = WINDOW_MASK[:H_a] & ~done. Episodes shorter than the
+window are one padded window. The sampler picks an episode uniformly, then a start
+uniformly inside it (TorchRL's semantics: short episodes are not down-weighted). Stage
+II/III never start at the final row (it has no action): such draws are re-drawn.
+
+One epoch (``len(sampler)`` batches) = as many windows as there are start rows.
+"""
+
+from __future__ import annotations
+
+import math
+
+import torch
+from tensordict import TensorDict
+
+from motif_rl import keys
+from motif_rl.canonical import KTCTransform
+from motif_rl.data.buffer import DemoDataset, dim_mask_tables
+
+MASK_KEY = ("collector", "mask")
+
+
+class _WindowSampler:
+    """Shared machinery: a TensorDictReplayBuffer + SliceSampler over the dataset's storage.
+
+    The buffer's sampler draws (B, L) row indices and the padding mask; this class then
+    gathers only the keys its stage needs (why not ``buffer.sample()``: it gathers every
+    key at every step, e.g. 32 RGB frames per window where Stage III needs one).
+    """
+
+    exclude_final_row = False
+
+    def __init__(self, dataset: DemoDataset, *, batch_size: int, slice_len: int, ktc: bool, align_approach_axis: bool, replacement: bool, seed: int | None):
+        if batch_size < 1:
+            raise ValueError(f"batch_size must be >= 1, got {batch_size}")
+        if slice_len < 2:
+            raise ValueError(f"window length must be >= 2, got {slice_len}")
+        self.dataset, self.batch_size, self.slice_len = dataset, batch_size, slice_len
+        self.buffer = dataset.make_buffer(slice_len=slice_len, num_slices=batch_size, replacement=replacement, seed=seed)
+        self.ktc = KTCTransform(enabled=ktc, align_approach_axis=align_approach_axis)
+        d = dataset.data
+        self._col = {k: d.get(k) for k in d.keys()}  # memmapped columns, looked up once
+        self._done = self._col[keys.DONE].reshape(-1)
+
+    def _draw(self) -> tuple[torch.Tensor, torch.Tensor]:
+        """(B, L) row indices and (B, L) bool mask of real steps."""
+        B, L = self.batch_size, self.slice_len
+        if not self.exclude_final_row:
+            idx, info = self.buffer.sampler.sample(self.buffer.storage, B * L)
+            return idx[0], info[MASK_KEY]
+        # Over-draw a little and drop windows that start on an episode's final row.
+        idx_parts, mask_parts, have = [], [], 0
+        for _ in range(100):
+            idx, info = self.buffer.sampler.sample(self.buffer.storage, (B + max(8, B // 4)) * L)
+            good = ~self._done[idx[0][:, 0]]
+            idx_parts.append(idx[0][good])
+            mask_parts.append(info[MASK_KEY][good])
+            have += int(good.sum())
+            if have >= B:
+                return torch.cat(idx_parts)[:B], torch.cat(mask_parts)[:B]
+        raise RuntimeError("could not draw windows with a real action: are all episodes a single step?")
+
+    def _pose_window(self, idx: torch.Tensor, mask: torch.Tensor, robot_id: torch.Tensor, h: int) -> dict:
+        poses = self._col[keys.TCP_POSE][idx[:, :h]]  # (B, H_s, 7)
+        return {
+            keys.POSE_WINDOW: self.ktc.canonicalize(poses, robot_id),  # (B, H_s, 9)
+            keys.WINDOW_PROGRESS: self._col[keys.PROGRESS][idx[:, :h]],  # (B, H_s)
+            keys.WINDOW_MASK: mask[:, :h],  # (B, H_s)
+        }
+
+    def _ids(self, first: torch.Tensor) -> dict:
+        return {k: self._col[k][first] for k in (keys.ROBOT_ID, keys.TASK_ID, keys.INSTRUCTION_ID, keys.EPISODE_ID, keys.PROGRESS)}
+
+    @property
+    def num_windows(self) -> int:
+        """Distinct start rows (windows per epoch)."""
+        return len(self.dataset) - (self.dataset.num_episodes if self.exclude_final_row else 0)
+
+    def __len__(self) -> int:
+        return math.ceil(self.num_windows / self.batch_size)
+
+    def __iter__(self):
+        for _ in range(len(self)):
+            yield self.sample()
+
+    def sample(self) -> TensorDict:
+        raise NotImplementedError
+
+
+class StageIWindows(_WindowSampler):
+    """Stage I batches: KTC'd TCP windows.
+
+    Yields TensorDict (B,): POSE_WINDOW (B, H_s, 9), WINDOW_PROGRESS (B, H_s), WINDOW_MASK
+    (B, H_s), ROBOT_ID / TASK_ID / INSTRUCTION_ID / EPISODE_ID (B,), PROGRESS (B,) at the start.
+
+    Args:
+        dataset: from :func:`~motif_rl.data.buffer.load_demonstrations`.
+        batch_size: B windows per batch.
+        window: H_s steps.
+        ktc: False = the "w/o KTC" ablation (absolute pose / scale).
+        align_approach_axis: see :mod:`motif_rl.canonical`.
+        replacement: False = TorchRL's ``SliceSamplerWithoutReplacement`` (each episode once
+            per pass over the episodes; the last batch of a pass may be smaller; it has no
+            ``span`` option, so windows of episodes longer than the window never cross their end).
+        seed: seed of the sampler's own generator (None = torch's global RNG).
+    """
+
+    def __init__(self, dataset: DemoDataset, batch_size: int = 128, *, window: int = 32, ktc: bool = True, align_approach_axis: bool = True, replacement: bool = True, seed: int | None = None):
+        super().__init__(dataset, batch_size=batch_size, slice_len=window, ktc=ktc, align_approach_axis=align_approach_axis, replacement=replacement, seed=seed)
+        self.window = window
+
+    def sample(self) -> TensorDict:
+        idx, mask = self._draw()
+        first = idx[:, 0]
+        ids = self._ids(first)
+        out = {**self._pose_window(idx, mask, ids[keys.ROBOT_ID], self.window), **ids}
+        return TensorDict(out, batch_size=[idx.shape[0]])
+
+
+class StageIIIWindows(_WindowSampler):
+    """Stage III (and, with ``include_actions=False``, Stage II) samples at a start row t.
+
+    Yields TensorDict (B,) with
+        observation at t: TCP_POSE (B, 7), TASK_STATE (B, E, 7), TASK_STATE_MASK (B, E),
+            RGB_BASE / RGB_WRIST (B, H, W, 3) uint8 when the dataset has them;
+        PROPRIO (B, P_max) normalised, zero-padded; PROPRIO_DIM_MASK (B, P_max);
+        ACTION_CHUNK (B, H_a, A_max) normalised actions t..t+H_a-1, zero-padded dims;
+            ACTION_CHUNK_MASK (B, H_a); ACTION_DIM_MASK (B, A_max)   [if include_actions];
+        POSE_WINDOW (B, H_s, 9), WINDOW_PROGRESS (B, H_s), WINDOW_MASK (B, H_s): the window from t;
+        ROBOT_ID / TASK_ID / INSTRUCTION_ID / EPISODE_ID (B,), PROGRESS (B,) at t.
+
+    Normalisation uses ``dataset.stats`` (per-robot min/max to [-1, 1]); invert actions with
+    ``dataset.stats.action_normalizer().denormalize(chunk, robot_id)``.
+    """
+
+    exclude_final_row = True
+
+    def __init__(self, dataset: DemoDataset, batch_size: int = 64, *, window: int = 32, action_horizon: int = 16, include_actions: bool = True, include_rgb: bool = True, ktc: bool = True, align_approach_axis: bool = True, replacement: bool = True, seed: int | None = None):
+        if action_horizon < 1:
+            raise ValueError(f"action_horizon (H_a) must be >= 1, got {action_horizon}")
+        super().__init__(dataset, batch_size=batch_size, slice_len=max(window, action_horizon), ktc=ktc, align_approach_axis=align_approach_axis, replacement=replacement, seed=seed)
+        self.window, self.action_horizon = window, action_horizon
+        self.include_actions, self.include_rgb = include_actions, include_rgb
+        self.proprio_dim_mask, self.action_dim_mask = dim_mask_tables()
+        self.proprio_norm = dataset.stats.proprio_normalizer()
+        self.action_norm = dataset.stats.action_normalizer()
+
+    def sample(self) -> TensorDict:
+        idx, mask = self._draw()
+        first = idx[:, 0]
+        ids = self._ids(first)
+        rid = ids[keys.ROBOT_ID]
+        out = {
+            keys.TCP_POSE: self._col[keys.TCP_POSE][first],
+            keys.TASK_STATE: self._col[keys.TASK_STATE][first],
+            keys.TASK_STATE_MASK: self._col[keys.TASK_STATE_MASK][first],
+            **self._pose_window(idx, mask, rid, self.window),
+            **ids,
+        }
+        if self.include_rgb:
+            for k in self.dataset.rgb_keys:
+                out[k] = self._col[k][first]
+        if self.include_actions:
+            p_mask, a_mask = self.proprio_dim_mask[rid], self.action_dim_mask[rid]
+            out[keys.PROPRIO] = self.proprio_norm.normalize(self._col[keys.PROPRIO][first], rid) * p_mask
+            out[keys.PROPRIO_DIM_MASK] = p_mask
+            h = idx[:, : self.action_horizon]
+            chunk = self.action_norm.normalize(self._col[keys.ACTION][h], rid)  # (B, H_a, A_max)
+            out[keys.ACTION_CHUNK] = chunk * a_mask[:, None, :]
+            out[keys.ACTION_CHUNK_MASK] = mask[:, : self.action_horizon] & ~self._done[h]
+            out[keys.ACTION_DIM_MASK] = a_mask
+        return TensorDict(out, batch_size=[idx.shape[0]])
+
+
+class StageIIWindows(StageIIIWindows):
+    """Stage II samples: observation at t + the pose window from t (no proprio/actions)."""
+
+    def __init__(self, dataset: DemoDataset, batch_size: int = 128, **kwargs):
+        kwargs.setdefault("include_actions", False)
+        super().__init__(dataset, batch_size, **kwargs)
