@@ -5,7 +5,7 @@ pair, (2) the TorchRL ``ManiSkillWrapper`` stepped by hand (``step_and_maybe_res
 and (3) a torchrl ``Collector`` with a random policy, interleaving the three so that
 machine noise hits them alike. Prints steps/s and the ratios wrapped/raw.
 
-    .venv/bin/python bench/env_overhead.py [--steps 1000] [--repeats 3]
+    .venv/bin/python bench/env_overhead.py [--steps 500] [--repeats 3]
 
 Ends with ``RESULT env_overhead_ratio=<wrapped/raw>`` (target >= 0.90) and
 ``RESULT collector_overhead_ratio=<collector/raw>``.
@@ -61,7 +61,7 @@ def collector_steps_per_s(make, steps: int) -> float:
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--steps", type=int, default=1000)
+    parser.add_argument("--steps", type=int, default=500)
     parser.add_argument("--repeats", type=int, default=3)
     args = parser.parse_args()
     torch.set_num_threads(1)

@@ -48,3 +48,8 @@ MOTIF_Z_Q = "motif_z_q"  # (M, d_e) float: quantised tokens z_q (the chosen code
 MOTIF_CODES = "motif_codes"  # (M,) int64: codebook index of each token
 POSE_WINDOW_RECON = "pose_window_recon"  # (H_s, 9) float: decoder reconstruction of POSE_WINDOW (canonical units)
 EMBODIMENT_LOGITS = "embodiment_logits"  # (M, R) float: embodiment discriminator logits per token (R robots)
+
+# Stage II context and prediction (motif_rl.predictor); Stage III cross-attends to the context
+CONTEXT_TOKENS = "context_tokens"  # (N_c, D_c) float: frozen observation + language tokens
+CONTEXT_MASK = "context_mask"  # (N_c,) bool: True for real context tokens
+MOTIF_PRED = "motif_pred"  # (M, d_e) float: predicted continuous motif tokens (z-hat)
