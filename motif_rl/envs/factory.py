@@ -74,6 +74,7 @@ def make_env(
     reward_mode: str = "normalized_dense",
     ignore_terminations: bool = False,
     seed: int | None = None,
+    episode_seeds=None,
     **kwargs,
 ) -> ManiSkillWrapper:
     """TorchRL env of one (robot, task) pair.
@@ -88,9 +89,12 @@ def make_env(
         reward_mode: ManiSkill reward mode ("normalized_dense", "dense", "sparse").
         ignore_terminations: keep stepping after success (see :class:`ManiSkillWrapper`).
         seed: seed of the first reset.
+        episode_seeds: explicit seeds of the coming episodes, one per reset (evaluation).
     """
     env = make_maniskill_env(robot, task, obs, num_envs, sim_backend, render_mode, reward_mode, **kwargs)
-    wrapped = ManiSkillWrapper(env, robot, task, ignore_terminations=ignore_terminations, device=device)
+    wrapped = ManiSkillWrapper(
+        env, robot, task, ignore_terminations=ignore_terminations, device=device, episode_seeds=episode_seeds
+    )
     if seed is not None:
         wrapped.set_seed(seed)
     return wrapped

@@ -40,6 +40,9 @@ class ManiSkillWrapper(EnvBase):
             time limit, so ``success_at_end`` can be measured); ``success_once`` records
             whether it was solved on the way.
         device: device of the output tensors (defaults to the sim's device).
+        episode_seeds: seeds of the coming episodes, consumed one per env reset in order
+            (evaluation uses this to run exactly the seeds it reports); once they run out,
+            ManiSkill's own seeded RNG draws the next episodes.
 
     Examples:
         >>> from motif_rl.envs import make_env
@@ -49,7 +52,7 @@ class ManiSkillWrapper(EnvBase):
         torch.Size([1, 10, 1])
     """
 
-    def __init__(self, env, robot: str, task: str, *, ignore_terminations: bool = False, device=None):
+    def __init__(self, env, robot: str, task: str, *, ignore_terminations: bool = False, device=None, episode_seeds=None):
         self._env = env
         self.robot, self.task = robot, task
         self.embodiment = get_embodiment(robot)
@@ -70,6 +73,7 @@ class ManiSkillWrapper(EnvBase):
         self._entity_mask = mask
         self._success_once = torch.zeros(B, 1, dtype=torch.bool, device=dev)
         self._pending_seed: int | None = None
+        self._episode_seeds = [int(s) for s in (episode_seeds or ())]
 
     @property
     def instruction(self) -> str:
@@ -153,17 +157,25 @@ class ManiSkillWrapper(EnvBase):
             self._success_once[env_idx] = False
         else:
             self._success_once.zero_()
-        seed = self._pending_seed
-        self._pending_seed = None
-        if seed is not None and self.num_envs > 1:
-            seed = [seed + i for i in range(self.num_envs)]
-        obs, info = self._env.reset(seed=seed, options=options)
+        obs, info = self._env.reset(seed=self._next_reset_seed(options.get("env_idx")), options=options)
         seeds = torch.as_tensor(self._env.unwrapped._episode_seed, dtype=torch.int64).reshape(-1)
         self._episode_seed = seeds.to(self.device).expand(self.num_envs).clone()
         td = self._obs_to_td(obs, info)
         false = torch.zeros(self.num_envs, 1, dtype=torch.bool, device=self.device)
         td.update({keys.DONE: false, keys.TERMINATED: false.clone(), keys.TRUNCATED: false.clone()})
         return td
+
+    def _next_reset_seed(self, env_idx: torch.Tensor | None):
+        """Seed(s) for this reset: ``set_seed``'s, else the next scheduled ones, else None."""
+        n = self.num_envs if env_idx is None else len(env_idx)
+        if self._pending_seed is not None:
+            seed, self._pending_seed = self._pending_seed, None
+            return seed if self.num_envs == 1 else [seed + i for i in range(n)]
+        if self._episode_seeds:
+            seeds, self._episode_seeds = self._episode_seeds[:n], self._episode_seeds[n:]
+            if len(seeds) == n:
+                return seeds[0] if self.num_envs == 1 else seeds
+        return None
 
     def _step(self, tensordict: TensorDictBase) -> TensorDictBase:
         action = tensordict.get(keys.ACTION).to(self._sim_device)

@@ -1,4 +1,4 @@
-"""``motif-rl eval`` (not yet available) and ``motif-rl report RUN_DIR [RUN_DIR ...]``.
+"""``motif-rl eval --policy CKPT|random ...`` and ``motif-rl report RUN_DIR [RUN_DIR ...]``.
 
 Imports only argparse and the stdlib at module level; handlers import the rest.
 """
@@ -9,12 +9,32 @@ import sys
 
 
 def cmd_eval(args) -> int:
-    print(
-        "motif-rl eval: not yet available: needs a trained policy (issue 7). "
-        "`motif-rl report RUN_DIR ...` works on existing results.json files.",
-        file=sys.stderr,
-    )
-    return 2
+    from motif_rl.eval.policies import PolicyError, policy_allocation
+    from motif_rl.eval.protocol import select_pairs
+    from motif_rl.eval.results import ResultsError
+    from motif_rl.eval.resume import OutputDirInUse, pair_errors
+    from motif_rl.eval.runner import EvalRequest, run_evaluation
+    from motif_rl.eval.tables import run_report_markdown
+
+    try:
+        allocation = policy_allocation(args.policy)
+        request = EvalRequest(
+            policy=args.policy, pairs=select_pairs(args.pairs, allocation), out=args.out, episodes=args.episodes,
+            workers=args.workers, seed=args.seed, video=args.video, obs=args.obs, overwrite=args.overwrite,
+            pair_timeout_s=args.pair_timeout, allocation=allocation, metadata={"method": args.method} if args.method else {},
+        )
+        results = run_evaluation(request)
+    except (PolicyError, OutputDirInUse, ResultsError, ValueError, KeyError) as err:
+        print(f"error: {err.args[0] if isinstance(err, KeyError) else err}", file=sys.stderr)
+        for e in pair_errors(args.out) if "request" in locals() else []:
+            print(f"  {e.get('pair')}: {str(e.get('message', '')).splitlines()[0]}", file=sys.stderr)
+        return 1
+    print(run_report_markdown(results))
+    errors = pair_errors(args.out)
+    for e in errors:
+        print(f"[eval] FAILED {e.get('pair')}: {str(e.get('message', '')).splitlines()[0]}", file=sys.stderr)
+    print(f"[eval] results, tables and plots in {args.out}" + (f"; videos in {args.out}/videos" if args.video else ""))
+    return 1 if errors else 0
 
 
 def cmd_report(args) -> int:
@@ -32,8 +52,24 @@ def cmd_report(args) -> int:
 
 
 def register(subparsers) -> None:
-    p = subparsers.add_parser("eval", help="evaluate a policy on (robot, task) pairs (needs issue 7)")
-    p.set_defaults(func=cmd_eval, accepts_any=True)
+    p = subparsers.add_parser(
+        "eval",
+        help="roll a policy out on (robot, task) pairs and write results.json, tables and plots",
+        description="Evaluate a policy checkpoint (or 'random') with TorchRL collectors. Rerunning the same "
+        "command resumes: finished pairs are kept, crashed ones retried.",
+    )
+    p.add_argument("--policy", required=True, help="policy checkpoint directory, or 'random'")
+    p.add_argument("--pairs", default="all", help="all | few | full | robot:Task,robot:Task,...")
+    p.add_argument("--episodes", type=int, default=50, help="episodes per pair (default 50, as the paper)")
+    p.add_argument("--workers", type=int, default=2, help="pairs evaluated in parallel processes")
+    p.add_argument("--seed", type=int, default=0, help="base evaluation seed (episode seeds are >= 1,000,000)")
+    p.add_argument("--video", type=int, default=0, help="save this many MP4 rollouts per pair")
+    p.add_argument("--obs", default="state", choices=["state", "rgb"])
+    p.add_argument("--out", default="eval", help="output directory")
+    p.add_argument("--method", default=None, help="method name recorded in results.json (for report)")
+    p.add_argument("--pair-timeout", type=float, default=3600.0, help="seconds before a pair counts as hung")
+    p.add_argument("--overwrite", action="store_true", help="replace another run's results in --out")
+    p.set_defaults(func=cmd_eval)
 
     p = subparsers.add_parser(
         "report",

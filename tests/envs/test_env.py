@@ -141,3 +141,10 @@ def test_gpu_parallel_sim():
     rollout = env.rollout(3)
     assert rollout[keys.PROPRIO].shape == (4, 3, 18)
     env.close()
+
+
+def test_episode_seed_schedule_is_consumed_one_per_reset():
+    env = make_env("panda", "PushCube", episode_seeds=[1_000_003, 1_000_004])
+    assert [int(env.reset()[keys.EPISODE_SEED]) for _ in range(2)] == [1_000_003, 1_000_004]
+    env.reset()  # schedule exhausted: ManiSkill's RNG takes over
+    env.close()

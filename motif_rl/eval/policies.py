@@ -1,0 +1,74 @@
+"""What ``motif-rl eval --policy`` accepts: ``random`` or a checkpoint directory.
+
+A checkpoint's ``manifest.json`` names its ``stage``; :data:`ACTOR_LOADERS` maps a stage
+to the function that turns the checkpoint into a TorchRL actor for one robot. Stages
+register here as they land (the MOTIF policy, the baselines).
+"""
+
+from __future__ import annotations
+
+import importlib
+import json
+from pathlib import Path
+
+# manifest "stage" -> "module:function" with signature (ckpt_dir, robot) -> TensorDictModule
+ACTOR_LOADERS: dict[str, str] = {
+    "policy": "motif_rl.policy:load_actor",
+    "diffusion_policy": "motif_rl.baselines:load_actor",
+}
+
+
+class PolicyError(ValueError):
+    """The ``--policy`` argument names nothing that can act."""
+
+
+def describe_policy(spec: str) -> dict:
+    """JSON-able identity of a policy spec (goes into the evaluation's identity)."""
+    if spec == "random":
+        return {"policy": "random"}
+    path = Path(spec).expanduser().resolve()
+    manifest = _manifest(path)
+    return {"policy": str(path), "stage": manifest.get("stage"), "step": manifest.get("step")}
+
+
+def policy_allocation(spec: str) -> dict | None:
+    """The few/full allocation the policy was trained with (from its manifest), if any."""
+    if spec == "random":
+        return None
+    from motif_rl.eval.protocol import allocation_from_manifest
+
+    return allocation_from_manifest(_manifest(Path(spec).expanduser().resolve()))
+
+
+def load_policy(spec: str, robot: str, env):
+    """A TorchRL actor for ``robot`` acting in ``env`` (used for its action spec)."""
+    if spec == "random":
+        from torchrl.envs.utils import RandomPolicy
+
+        return RandomPolicy(env.action_spec)
+    path = Path(spec).expanduser().resolve()
+    stage = _manifest(path).get("stage")
+    target = ACTOR_LOADERS.get(stage)
+    if target is None:
+        raise PolicyError(
+            f"{path}: a checkpoint of stage {stage!r} cannot act; evaluate a policy checkpoint "
+            f"(stages {', '.join(ACTOR_LOADERS)}) or 'random'"
+        )
+    module_name, fn_name = target.split(":")
+    try:
+        loader = getattr(importlib.import_module(module_name), fn_name)
+    except (ModuleNotFoundError, AttributeError) as err:
+        raise PolicyError(f"{path}: loading stage {stage!r} needs {target}, which is not available ({err})") from None
+    return loader(path, robot)
+
+
+def _manifest(path: Path) -> dict:
+    if not path.is_dir():
+        raise PolicyError(f"--policy {path}: not a checkpoint directory (or 'random')")
+    from motif_rl.train.checkpoint import resolve_checkpoint
+
+    ckpt = resolve_checkpoint(path)
+    try:
+        return json.loads((ckpt / "manifest.json").read_text())
+    except (OSError, json.JSONDecodeError) as err:
+        raise PolicyError(f"{ckpt}/manifest.json: cannot read the checkpoint manifest ({err})") from None

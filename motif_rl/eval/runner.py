@@ -1,0 +1,206 @@
+"""``motif-rl eval``: roll a policy out in each requested pair with TorchRL collectors.
+
+One worker process per pair (up to ``workers`` at once): a crash or a hang in one pair's
+simulator is recorded with the pair and seed, and the other pairs go on. Inside a
+worker, a torchrl ``Collector`` runs the pair's episodes, one batch per episode:
+
+    seeds  = eval_seed(seed, 0 .. episodes-1)       (disjoint from demo seeds)
+    env    = make_env(robot, task, ignore_terminations=True, episode_seeds=seeds)
+    batch  = T = max_episode_steps frames = one whole episode
+    success_once = batch["next", "success_once"][-1]   success_at_end = batch["next", "success"][-1]
+
+Episodes run to the time limit (success does not end them) so that both the paper's
+criterion (``success_once``) and ``success_at_end`` are measured. Each finished pair is
+written to its own file and never rewritten; rerunning the same command resumes.
+"""
+
+from __future__ import annotations
+
+import multiprocessing as mp
+import time
+import traceback
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+
+from motif_rl.eval.metrics import EpisodeRecord
+
+
+@dataclass
+class EvalRequest:
+    """One evaluation run."""
+
+    # "random" or a policy checkpoint directory.
+    policy: str
+    # (robot, task) pairs to evaluate, in table order.
+    pairs: list[tuple[str, str]]
+    # Output directory (results.json, per-pair files, videos).
+    out: str
+    # Episodes per pair (the paper: 50).
+    episodes: int = 50
+    # Pairs evaluated at the same time, each in its own process.
+    workers: int = 1
+    # Base evaluation seed: episode i of a pair uses motif_rl.seeds.eval_seed(seed, i).
+    seed: int = 0
+    # Episodes per pair to save as MP4 (the first ones).
+    video: int = 0
+    # Observation mode of the envs ("state" or "rgb").
+    obs: str = "state"
+    # Seconds a pair may take before its worker is considered hung and stopped.
+    pair_timeout_s: float = 3600.0
+    # Replace another run's results in ``out``.
+    overwrite: bool = False
+    # Few/full allocation (robot -> task -> kind); default: the policy's, else paper Table 2a.
+    allocation: dict | None = None
+    # "module:function" building the TorchRL env of a pair (tests swap in fakes).
+    env_factory: str = "motif_rl.envs:make_env"
+    # Free-form facts stored in results.json (method name, shots, ...).
+    metadata: dict = field(default_factory=dict)
+
+    def __post_init__(self):
+        if self.episodes < 1:
+            raise ValueError(f"--episodes must be >= 1, got {self.episodes}")
+        if self.workers < 1:
+            raise ValueError(f"--workers must be >= 1, got {self.workers}")
+        if self.video < 0 or self.video > self.episodes:
+            raise ValueError(f"--video must be in [0, episodes={self.episodes}], got {self.video}")
+        if self.seed < 0:
+            raise ValueError(f"--seed must be >= 0, got {self.seed}")
+        if not self.pairs:
+            raise ValueError("no pairs to evaluate")
+
+    def identity(self) -> dict:
+        """What must match for a rerun to resume this output dir."""
+        from motif_rl.eval.policies import describe_policy
+
+        return {**describe_policy(self.policy), "episodes": self.episodes, "seed": self.seed, "obs": self.obs}
+
+
+def _resolve(target: str):
+    import importlib
+
+    module, name = target.split(":")
+    return getattr(importlib.import_module(module), name)
+
+
+def rollout_pair(request: EvalRequest, robot: str, task: str) -> list[EpisodeRecord]:
+    """Evaluate one pair in this process; returns its episode records."""
+    import torch
+    from torchrl.collectors import Collector
+    from torchrl.envs.utils import ExplorationType, set_exploration_type
+
+    from motif_rl import keys
+    from motif_rl.eval.policies import load_policy
+    from motif_rl.seeds import eval_seed
+
+    torch.set_num_threads(1)
+    seeds = [eval_seed(request.seed, i) for i in range(request.episodes)]
+    make_env = _resolve(request.env_factory)
+    records: list[EpisodeRecord] = []
+
+    def record(td, seed: int) -> EpisodeRecord:
+        nxt = td["next"]
+        return EpisodeRecord(
+            robot=robot, task=task, seed=seed,
+            success_once=bool(nxt[keys.SUCCESS_ONCE][..., -1, :].any()),
+            success_at_end=bool(nxt[keys.SUCCESS][..., -1, :].any()),
+            length=int(td.shape[-1]), episode_return=float(nxt[keys.REWARD].sum()),
+        )
+
+    # Videos: the first `video` episodes, stepped by hand so each frame can be rendered.
+    if request.video:
+        from motif_rl.eval.video import write_video
+
+        env = make_env(robot, task, obs=request.obs, ignore_terminations=True, episode_seeds=seeds[: request.video], render_mode="rgb_array")
+        policy = load_policy(request.policy, robot, env)
+        steps = env.pair_spec.max_episode_steps
+        for seed in seeds[: request.video]:
+            frames: list = []
+
+            def grab(e, _td, frames=frames):
+                frames.append(e.base_env.render()[0].cpu().numpy())
+
+            with set_exploration_type(ExplorationType.DETERMINISTIC), torch.no_grad():
+                td = env.rollout(steps, policy, callback=grab, break_when_any_done=False)
+            rec = record(td[0], seed)
+            records.append(rec)
+            write_video(Path(request.out) / "videos", robot, task, seed, frames, rec.success_once)
+        env.close()
+
+    rest = seeds[request.video :]
+    if rest:
+        env = make_env(robot, task, obs=request.obs, ignore_terminations=True, episode_seeds=rest)
+        steps = env.pair_spec.max_episode_steps
+        policy = load_policy(request.policy, robot, env)
+        collector = Collector(env, policy, frames_per_batch=steps, total_frames=steps * len(rest), exploration_type=ExplorationType.DETERMINISTIC)
+        try:
+            for batch in collector:
+                seed = int(batch[keys.EPISODE_SEED][0, 0])
+                if seed != rest[len(records) - request.video]:
+                    raise RuntimeError(f"{robot}/{task}: collector batch is not one whole episode (seed {seed})")
+                records.append(record(batch[0], seed))
+        finally:
+            collector.shutdown()
+    return records
+
+
+def _pair_worker(request_dict: dict, robot: str, task: str, few: bool) -> None:
+    """Process entry point: evaluate a pair and save it, or save the error."""
+    from motif_rl.eval.resume import save_pair, save_pair_error
+
+    request = EvalRequest(**request_dict)
+    try:
+        save_pair(request.out, rollout_pair(request, robot, task), few=few)
+    except Exception as err:  # reported with the pair; the parent carries on with the others
+        save_pair_error(request.out, robot, task, None, f"{type(err).__name__}: {err}\n{traceback.format_exc(limit=5)}")
+        raise SystemExit(1) from None
+
+
+def run_evaluation(request: EvalRequest, progress: bool = True) -> dict:
+    """Evaluate every pending pair and (re)write the run's reports; returns results.json's dict."""
+    from tqdm import tqdm
+
+    from motif_rl.eval.policies import describe_policy, policy_allocation
+    from motif_rl.eval.protocol import PAPER_ALLOCATION, check_pairs, is_few
+    from motif_rl.eval.report import write_run_report
+    from motif_rl.eval.resume import (
+        claim_output_dir,
+        pending_pairs,
+        rebuild_results,
+        save_pair_error,
+    )
+
+    allocation = request.allocation or policy_allocation(request.policy) or PAPER_ALLOCATION
+    check_pairs(allocation, request.pairs)
+    out = Path(request.out)
+    claim_output_dir(out, request.identity(), overwrite=request.overwrite)
+    todo = pending_pairs(out, request.pairs)
+    ctx = mp.get_context("spawn")  # fresh interpreters: a simulator crash stays in its process
+    running: dict[tuple[str, str], tuple[mp.Process, float]] = {}
+    bar = tqdm(total=len(request.pairs), initial=len(request.pairs) - len(todo), desc="eval pairs", disable=not progress)
+    while todo or running:
+        while todo and len(running) < request.workers:
+            robot, task = todo.pop(0)
+            proc = ctx.Process(target=_pair_worker, args=(asdict(request), robot, task, is_few(allocation, robot, task)), daemon=True)
+            proc.start()
+            running[(robot, task)] = (proc, time.monotonic())
+        time.sleep(0.2)
+        for (robot, task), (proc, started) in list(running.items()):
+            timed_out = time.monotonic() - started > request.pair_timeout_s
+            if proc.is_alive() and not timed_out:
+                continue
+            if timed_out and proc.is_alive():
+                proc.kill()
+                proc.join()
+                save_pair_error(out, robot, task, None, f"hung: no result after {request.pair_timeout_s:.0f} s, worker stopped")
+            elif proc.exitcode not in (0, 1):  # 1: the worker saved its own error
+                save_pair_error(out, robot, task, None, f"worker died (exit code {proc.exitcode})")
+            del running[(robot, task)]
+            bar.update(1)
+            bar.set_postfix_str(f"{robot}/{task}")
+    bar.close()
+    described = describe_policy(request.policy)
+    method = request.metadata.get("method") or described.get("stage") or described["policy"]
+    metadata = {**request.metadata, "method": method, "policy": request.policy, "episodes": request.episodes, "seed": request.seed}
+    results = rebuild_results(out, allocation, metadata)
+    write_run_report(out, results)
+    return results
