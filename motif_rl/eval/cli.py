@@ -55,10 +55,10 @@ def register(subparsers) -> None:
     p = subparsers.add_parser(
         "eval",
         help="roll a policy out on (robot, task) pairs and write results.json, tables and plots",
-        description="Evaluate a policy checkpoint (or 'random') with TorchRL collectors. Rerunning the same "
+        description="Evaluate a policy checkpoint (or 'random'/'hold') with TorchRL collectors. Rerunning the same "
         "command resumes: finished pairs are kept, crashed ones retried.",
     )
-    p.add_argument("--policy", required=True, help="policy checkpoint directory, or 'random'")
+    p.add_argument("--policy", required=True, help="policy checkpoint directory, 'random' or 'hold' (keeps the arm still)")
     p.add_argument("--pairs", default="all", help="all | few | full | robot:Task,robot:Task,...")
     p.add_argument("--episodes", type=int, default=50, help="episodes per pair (default 50, as the paper)")
     p.add_argument("--workers", type=int, default=2, help="pairs evaluated in parallel processes")

@@ -1,4 +1,8 @@
-"""What ``motif-rl eval --policy`` accepts: ``random`` or a checkpoint directory.
+"""What ``motif-rl eval --policy`` accepts: ``random``, ``hold`` or a checkpoint directory.
+
+``random`` samples uniform joint targets (the floor every method must beat); ``hold``
+commands the current arm joint positions with the gripper open (a deterministic
+do-nothing policy, used as a base policy in tests).
 
 A checkpoint's ``manifest.json`` names its ``stage``; :data:`ACTOR_LOADERS` maps a stage
 to the function that turns the checkpoint into a TorchRL actor for one robot. Stages
@@ -11,6 +15,8 @@ import importlib
 import json
 from pathlib import Path
 
+import torch
+
 # manifest "stage" -> "module:function" with signature (ckpt_dir, robot) -> TensorDictModule
 ACTOR_LOADERS: dict[str, str] = {
     "policy": "motif_rl.policy:load_actor",
@@ -22,10 +28,13 @@ class PolicyError(ValueError):
     """The ``--policy`` argument names nothing that can act."""
 
 
+BUILTIN_POLICIES = ("random", "hold")
+
+
 def describe_policy(spec: str) -> dict:
     """JSON-able identity of a policy spec (goes into the evaluation's identity)."""
-    if spec == "random":
-        return {"policy": "random"}
+    if spec in BUILTIN_POLICIES:
+        return {"policy": spec}
     path = Path(spec).expanduser().resolve()
     manifest = _manifest(path)
     return {"policy": str(path), "stage": manifest.get("stage"), "step": manifest.get("step")}
@@ -33,7 +42,7 @@ def describe_policy(spec: str) -> dict:
 
 def policy_allocation(spec: str) -> dict | None:
     """The few/full allocation the policy was trained with (from its manifest), if any."""
-    if spec == "random":
+    if spec in BUILTIN_POLICIES:
         return None
     from motif_rl.eval.protocol import allocation_from_manifest
 
@@ -46,6 +55,8 @@ def load_policy(spec: str, robot: str, env):
         from torchrl.envs.utils import RandomPolicy
 
         return RandomPolicy(env.action_spec)
+    if spec == "hold":
+        return hold_policy(robot)
     path = Path(spec).expanduser().resolve()
     stage = _manifest(path).get("stage")
     target = ACTOR_LOADERS.get(stage)
@@ -60,6 +71,27 @@ def load_policy(spec: str, robot: str, env):
     except (ModuleNotFoundError, AttributeError) as err:
         raise PolicyError(f"{path}: loading stage {stage!r} needs {target}, which is not available ({err})") from None
     return loader(path, robot)
+
+
+class _HoldJoints(torch.nn.Module):
+    def __init__(self, num_arm_joints: int, gripper_open: float):
+        super().__init__()
+        self.num_arm_joints, self.gripper_open = num_arm_joints, gripper_open
+
+    def forward(self, proprio: torch.Tensor) -> torch.Tensor:
+        arm = proprio[..., : self.num_arm_joints]
+        return torch.cat([arm, torch.full_like(arm[..., :1], self.gripper_open)], dim=-1)
+
+
+def hold_policy(robot: str):
+    """TensorDictModule: proprio (B, 2J) -> action (B, A) = current arm joints + gripper open."""
+    from tensordict.nn import TensorDictModule
+
+    from motif_rl import keys
+    from motif_rl.embodiment import get_embodiment
+
+    spec = get_embodiment(robot)
+    return TensorDictModule(_HoldJoints(spec.num_arm_joints, spec.gripper_open), in_keys=[keys.PROPRIO], out_keys=[keys.ACTION])
 
 
 def _manifest(path: Path) -> dict:

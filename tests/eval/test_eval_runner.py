@@ -68,3 +68,21 @@ def test_cli_refuses_another_runs_output_dir(tmp_path, capsys):
     (out / "eval_run.json").write_text(json.dumps({"policy": "other", "episodes": 9, "seed": 0, "obs": "state"}))
     assert main(["eval", "--policy", "random", "--pairs", "panda:PushCube", "--episodes", "1", "--out", str(out)]) == 1
     assert "overwrite" in capsys.readouterr().err
+
+
+@pytest.mark.sim
+@pytest.mark.parametrize("robot", ["panda", "xarm6", "widowxai"])
+def test_hold_policy_keeps_the_arm_still(robot):
+    import torch
+
+    from motif_rl import keys
+    from motif_rl.envs import make_env
+    from motif_rl.eval.policies import load_policy
+
+    env = make_env(robot, "PushCube", seed=0)
+    policy = load_policy("hold", robot, env)
+    rollout = env.rollout(20, policy)
+    tcp = rollout["next", keys.TCP_POSE][0, :, :3]
+    assert (tcp - rollout[keys.TCP_POSE][0, :1, :3]).norm(dim=-1).max() < 0.02
+    assert torch.equal(rollout[keys.ACTION], policy(rollout.exclude(keys.ACTION))[keys.ACTION])  # deterministic
+    env.close()
