@@ -80,7 +80,7 @@ class ManiSkillWrapper(EnvBase):
         return self.pair_spec.instruction
 
     @property
-    def base_env(self):
+    def maniskill_env(self):
         """The ManiSkill env (unwrapped ``BaseEnv``): scene, agent, rendering."""
         return self._env.unwrapped
 

@@ -86,6 +86,7 @@ def rollout_pair(request: EvalRequest, robot: str, task: str) -> list[EpisodeRec
     """Evaluate one pair in this process; returns its episode records."""
     import torch
     from torchrl.collectors import Collector
+    from torchrl.envs import InitTracker, TransformedEnv
     from torchrl.envs.utils import ExplorationType, set_exploration_type
 
     from motif_rl import keys
@@ -94,7 +95,11 @@ def rollout_pair(request: EvalRequest, robot: str, task: str) -> list[EpisodeRec
 
     torch.set_num_threads(1)
     seeds = [eval_seed(request.seed, i) for i in range(request.episodes)]
-    make_env = _resolve(request.env_factory)
+    make_pair_env = _resolve(request.env_factory)
+
+    def make_env(*args, **kwargs):
+        # InitTracker adds `is_init`: chunked actors re-plan on it (a no-op for the others).
+        return TransformedEnv(make_pair_env(*args, **kwargs), InitTracker())
     records: list[EpisodeRecord] = []
 
     def record(td, seed: int) -> EpisodeRecord:
@@ -117,7 +122,7 @@ def rollout_pair(request: EvalRequest, robot: str, task: str) -> list[EpisodeRec
             frames: list = []
 
             def grab(e, _td, frames=frames):
-                frames.append(e.base_env.render()[0].cpu().numpy())
+                frames.append(e.maniskill_env.render()[0].cpu().numpy())
 
             with set_exploration_type(ExplorationType.DETERMINISTIC), torch.no_grad():
                 td = env.rollout(steps, policy, callback=grab, break_when_any_done=False)

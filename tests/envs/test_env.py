@@ -85,7 +85,7 @@ def test_success_once_latches_and_resets_with_episode():
 def test_ignore_terminations_keeps_terminated_false():
     env = make_env("panda", "PushCube", seed=0, ignore_terminations=True)
     td = env.reset()
-    env.base_env.evaluate = lambda: {"success": torch.ones(1, dtype=torch.bool), "fail": torch.zeros(1, dtype=torch.bool)}
+    env.maniskill_env.evaluate = lambda: {"success": torch.ones(1, dtype=torch.bool), "fail": torch.zeros(1, dtype=torch.bool)}
     td = env.rand_step(td)
     assert bool(td["next", keys.SUCCESS]) and not bool(td["next", keys.TERMINATED])
     env.close()
