@@ -21,6 +21,7 @@ import torch
 ACTOR_LOADERS: dict[str, str] = {
     "policy": "motif_rl.policy:load_actor",
     "diffusion_policy": "motif_rl.baselines:load_actor",
+    "residual": "motif_rl.rl:load_actor",
 }
 
 
@@ -96,7 +97,7 @@ def hold_policy(robot: str):
 
 def _manifest(path: Path) -> dict:
     if not path.is_dir():
-        raise PolicyError(f"--policy {path}: not a checkpoint directory (or 'random')")
+        raise PolicyError(f"--policy {path}: not a checkpoint directory (nor 'random' / 'hold')")
     from motif_rl.train.checkpoint import resolve_checkpoint
 
     ckpt = resolve_checkpoint(path)

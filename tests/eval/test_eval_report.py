@@ -99,11 +99,6 @@ def test_report_bad_input(tmp_path, capsys):
     assert not (tmp_path / "o").exists()
 
 
-def test_eval_is_not_yet_available(capsys):
-    assert main(["eval", "--policy", "x"]) == 2
-    assert "needs a trained policy (issue 7)" in capsys.readouterr().err
-
-
 @pytest.mark.parametrize("shots", ["five"])
 def test_bad_shot_count_in_manifest(tmp_path, shots, capsys):
     run = make_run(tmp_path / "r", "motif", 5, metadata=False)
