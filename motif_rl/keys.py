@@ -53,3 +53,10 @@ EMBODIMENT_LOGITS = "embodiment_logits"  # (M, R) float: embodiment discriminato
 CONTEXT_TOKENS = "context_tokens"  # (N_c, D_c) float: frozen observation + language tokens
 CONTEXT_MASK = "context_mask"  # (N_c,) bool: True for real context tokens
 MOTIF_PRED = "motif_pred"  # (M, d_e) float: predicted continuous motif tokens (z-hat)
+
+# Stage III actor (motif_rl.policy): rollout-time entries
+POLICY_PROPRIO = "policy_proprio"  # (P_max,) float: PROPRIO normalised per robot and zero-padded (the policy's input at rollout)
+POLICY_ACTION_CHUNK = "policy_action_chunk"  # (H_a, A) float: current action chunk in the env's action space (de-normalised)
+
+# Residual RL (motif_rl.rl): the combined actor keeps the frozen base actor's proposal
+BASE_ACTION = "base_action"  # (A,) float: the base actor's action before the residual correction (env action space)

@@ -1,0 +1,134 @@
+"""The deployed MOTIF policy as one TorchRL actor (paper Algorithm 1, Inference).
+
+    TensorDictSequential:
+      PROPRIO --ProprioInput--> POLICY_PROPRIO
+      obs --context encoders--> CONTEXT_TOKENS, CONTEXT_MASK --predictor--> MOTIF_PRED
+          --Stage I codebook--> MOTIF_Z_Q                      (skipped for motif="none")
+      --flow policy (Euler, 4 steps)--> ACTION_CHUNK (normalised) --de-normalise--> POLICY_ACTION_CHUNK (H_a, A)
+    wrapped by torchrl's MultiStepActorWrapper: one ACTION per env step from the cached chunk,
+    a new chunk every ``n_action_steps`` steps and whenever ``is_init`` is set (env reset).
+
+Execution, per env (H_a = 16, n_action_steps = 8)::
+
+    step      0 1 2 3 4 5 6 7 | 8 9 ... 15 | 16 ...      is_init at a reset -> plan at once
+    plan      P . . . . . . . | P . ...  . | P
+    action    c0[0..7]        | c1[0..7]   | c2 ...     (c_k[8..15] are never executed)
+
+The env needs torchrl's ``InitTracker`` (``with_init_tracker(env)``) and a leading batch
+dim (``make_env`` gives batch [1]).
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import torch
+from tensordict import TensorDictBase
+from tensordict.nn import TensorDictModuleBase, TensorDictSequential
+from torchrl.envs import InitTracker, TransformedEnv
+from torchrl.modules.tensordict_module.actors import MultiStepActorWrapper
+
+from motif_rl import keys
+from motif_rl.config.overrides import from_dict
+from motif_rl.data.normalization import NormalizationStats
+from motif_rl.embodiment import get_embodiment
+from motif_rl.policy.conditioning import Conditioning, load_conditioning
+from motif_rl.policy.config import PolicyStageConfig
+from motif_rl.policy.flow import FlowMatching
+from motif_rl.policy.model import MotifFlowPolicy, PolicyShapes
+from motif_rl.policy.modules import make_policy_modules
+from motif_rl.policy.projectors import UnknownRobotError
+from motif_rl.train.checkpoint import CheckpointError, load_checkpoint, load_state_checked
+
+
+def with_init_tracker(env):
+    """``TransformedEnv(env, InitTracker())``: adds the ``is_init`` flag the actor re-plans on."""
+    return TransformedEnv(env, InitTracker())
+
+
+def check_conditioning(expected: dict, conditioning: Conditioning, where) -> None:
+    """Refuse a Stage II predictor / Stage I tokenizer other than the one the policy was trained with."""
+    got = conditioning.fingerprint()
+    for key, what in (("codebook_sha256", "Stage I tokenizer (codebook)"), ("predictor_sha256", "Stage II predictor"), ("context_sha256", "Stage II context encoders")):
+        if key in expected and got.get(key) != expected[key]:
+            raise CheckpointError(
+                f"the policy {where} was trained with another {what} than the one given "
+                f"({expected.get('predictor_checkpoint', '?')} at training time): use the predictor checkpoint it was trained with, or retrain the policy on this one"
+            )
+
+
+class ChunkedActor(TensorDictModuleBase):
+    """``MultiStepActorWrapper`` for any number of batch dims.
+
+    Why not the wrapper alone: it selects re-planning envs with a boolean mask, which flattens
+    the batch, and then cannot store the chunk of a ``[N, 1]`` batch (``SerialEnv`` of
+    ``make_env``'s batch-[1] envs). Here the batch is flattened around it and restored.
+    """
+
+    def __init__(self, wrapper: MultiStepActorWrapper):
+        super().__init__()
+        self.wrapper = wrapper
+        self.in_keys, self.out_keys = wrapper.in_keys, wrapper.out_keys
+
+    @property
+    def actor(self) -> TensorDictSequential:
+        """The inner (chunk-producing) TensorDictSequential."""
+        return self.wrapper.actor
+
+    def forward(self, tensordict: TensorDictBase) -> TensorDictBase:
+        if keys.IS_INIT not in tensordict.keys():
+            raise KeyError(f"the chunked actor needs {keys.IS_INIT!r} to know when an episode starts: wrap the env with torchrl's InitTracker (motif_rl.policy.with_init_tracker(env))")
+        if tensordict.ndim <= 1:
+            return self.wrapper(tensordict)
+        flat = self.wrapper(tensordict.reshape(-1))
+        tensordict.update(flat.reshape(tensordict.shape).select(*self.out_keys, strict=False))
+        return tensordict
+
+
+def make_actor(policy: MotifFlowPolicy, flow: FlowMatching, conditioning: Conditioning, stats: NormalizationStats, robot: str, motif: str, n_action_steps: int = 8, noise_seed: int = 0) -> ChunkedActor:
+    """Compose the frozen conditioning and the flow policy into the chunk-executing actor for ``robot``."""
+    if robot not in policy.shapes.robots:
+        raise UnknownRobotError(f"this policy has no projector for robot {robot!r}; it knows {', '.join(policy.shapes.robots)}")
+    if motif == "ground_truth":
+        raise ValueError("a policy trained with policy.motif=ground_truth needs the FUTURE pose window, which a rollout does not have: it is an offline upper bound (compare its validation loss); deploy a motif=predicted or motif=none policy")
+    H = policy.shapes.action_horizon
+    if not 1 <= n_action_steps <= H:
+        raise ValueError(f"n_action_steps must be in [1, H_a={H}], got {n_action_steps}")
+    policy.eval()
+    proprio_in, sampler, action_out = make_policy_modules(policy, flow, robot, stats.action_normalizer(), stats.proprio_normalizer(), noise_seed)
+    seq = TensorDictSequential(proprio_in, conditioning.module(motif), sampler, action_out)
+    return ChunkedActor(MultiStepActorWrapper(seq, n_steps=H, action_keys=[keys.ACTION], chunk_keys=[keys.POLICY_ACTION_CHUNK], replan_interval=n_action_steps))
+
+
+def load_actor(ckpt_dir: str | Path, robot: str, *, conditioning: Conditioning | None = None, env=None, n_action_steps: int | None = None, device: str | torch.device = "cpu") -> ChunkedActor:
+    """The deployed actor of a Stage III checkpoint for ``robot``.
+
+    conditioning: the frozen Stage II/I modules (default: loaded from the predictor checkpoint
+        recorded in the policy's manifest); checked against the fingerprints recorded at training.
+    env: if given, its action spec must be this robot's action space.
+    n_action_steps: actions executed per chunk (default: the checkpoint's policy.actor.n_action_steps).
+    """
+    ckpt = load_checkpoint(ckpt_dir)
+    if ckpt.manifest.get("stage") != "policy" or "policy" not in ckpt.config:
+        raise CheckpointError(f"{ckpt.path} is a {ckpt.manifest.get('stage')!r} checkpoint, not a Stage III policy checkpoint")
+    pcfg = from_dict(PolicyStageConfig, ckpt.config["policy"], prefix="policy.")
+    shapes = PolicyShapes(**ckpt.manifest["shapes"])
+    if robot not in shapes.robots:
+        raise UnknownRobotError(f"the policy {ckpt.path} has no projector for robot {robot!r}; it knows {', '.join(shapes.robots)}")
+    spec = get_embodiment(robot)
+    if env is not None:
+        a = env.action_spec.shape[-1]
+        if a != spec.action_dim:
+            raise ValueError(f"the env's actions are {a}-D but {robot}'s action space (the policy's decoder) is {spec.action_dim}-D: pass the env of {robot} ({spec.control_mode})")
+    if conditioning is None:
+        path = ckpt.manifest.get("conditioning", {}).get("predictor_checkpoint")
+        if not path or not Path(path).exists():
+            raise CheckpointError(f"the policy {ckpt.path} records the predictor checkpoint {path!r}, which is not there: pass conditioning=... (or the Stage II checkpoint it was trained with)")
+        conditioning = load_conditioning(path)
+    check_conditioning(ckpt.manifest.get("conditioning", {}), conditioning, ckpt.path)
+    policy = MotifFlowPolicy(pcfg.model, shapes, pcfg.flow.num_buckets)
+    load_state_checked(policy, ckpt.submodule_state("policy"), "policy", ckpt.path)
+    stats = NormalizationStats.from_state_dict(ckpt.manifest["dataset"]["robots"], ckpt.normalization)
+    actor = make_actor(policy, FlowMatching.from_config(pcfg.flow), conditioning, stats, robot, pcfg.motif, n_action_steps or pcfg.actor.n_action_steps, pcfg.actor.noise_seed)
+    conditioning.to(device)
+    return actor.to(device)

@@ -1,0 +1,52 @@
+"""Stage III objective as a TorchRL loss module: ``loss_flow`` = L_3 (paper Eq. for L_3).
+
+Reads a batch that already carries the frozen conditioning (CONTEXT_TOKENS, CONTEXT_MASK,
+and MOTIF_Z_Q unless the policy is motif-free) next to the Stage III sample keys
+(PROPRIO, ROBOT_ID, ACTION_CHUNK + masks). x_1 = ACTION_CHUNK (normalised data), x_0 ~ N(0, I).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import torch
+from tensordict import TensorDict, TensorDictBase
+from torchrl.objectives import LossModule
+
+from motif_rl import keys
+from motif_rl.policy.flow import FlowMatching
+from motif_rl.policy.model import MotifFlowPolicy
+
+
+class FlowPolicyLoss(LossModule):
+    """``forward(batch) -> TensorDict(loss_flow, tau_mean)``; sum the ``loss_*`` entries to train."""
+
+    @dataclass
+    class _AcceptedKeys:
+        action_chunk: str = keys.ACTION_CHUNK
+        action_chunk_mask: str = keys.ACTION_CHUNK_MASK
+        action_dim_mask: str = keys.ACTION_DIM_MASK
+        proprio: str = keys.PROPRIO
+        robot_id: str = keys.ROBOT_ID
+        motif: str = keys.MOTIF_Z_Q
+        context: str = keys.CONTEXT_TOKENS
+        context_mask: str = keys.CONTEXT_MASK
+
+    def __init__(self, policy: MotifFlowPolicy, flow: FlowMatching):
+        super().__init__()
+        self.policy, self.flow = policy, flow
+
+    def _forward_value_estimator_keys(self, **kwargs) -> None:  # no value estimator here
+        pass
+
+    def forward(self, tensordict: TensorDictBase) -> TensorDict:
+        k = self.tensor_keys
+        x1 = tensordict.get(k.action_chunk)  # (B, H_a, A_max) data
+        dim_mask = tensordict.get(k.action_dim_mask)
+        x0 = torch.randn_like(x1) * dim_mask[:, None, :].to(x1.dtype)  # noise, zero in padded dims
+        tau = self.flow.sample_tau(x1.shape[0], device=x1.device)
+        x_tau = self.flow.interpolate(x0, x1, tau)
+        motif = tensordict.get(k.motif) if self.policy.uses_motifs else None
+        v = self.policy(x_tau, tau, tensordict.get(k.proprio), tensordict.get(k.robot_id).reshape(-1), motif, tensordict.get(k.context), tensordict.get(k.context_mask, None))
+        loss = self.flow.loss(v, x0, x1, tensordict.get(k.action_chunk_mask), dim_mask)
+        return TensorDict({"loss_flow": loss, "tau_mean": tau.mean().detach()}, batch_size=[])

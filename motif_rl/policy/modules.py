@@ -1,0 +1,107 @@
+"""TensorDict wrappers of the Stage III pieces used by the actor (in/out keys from ``motif_rl.keys``).
+
+    PROPRIO (B, P_r) raw          --ProprioInput-->  POLICY_PROPRIO (B, P_max) normalised, padded
+    POLICY_PROPRIO, ROBOT_ID, MOTIF_Z_Q, CONTEXT_TOKENS, CONTEXT_MASK
+                                  --FlowSampler-->   ACTION_CHUNK (B, H_a, A_max) normalised
+    ACTION_CHUNK, ROBOT_ID        --ActionOutput-->  POLICY_ACTION_CHUNK (B, H_a, A_r) in the env's units
+"""
+
+from __future__ import annotations
+
+import torch
+from tensordict.nn import TensorDictModule
+from torch import nn
+from torchrl.envs.utils import ExplorationType, exploration_type
+
+from motif_rl import keys
+from motif_rl.data.normalization import EmbodimentNormalizer
+from motif_rl.embodiment import get_embodiment, list_embodiments, robot_index
+from motif_rl.policy.flow import FlowMatching
+from motif_rl.policy.model import MotifFlowPolicy
+
+
+class NonFiniteActionError(RuntimeError):
+    """The policy produced NaN/inf actions: the env is not stepped with them."""
+
+
+class ProprioInput(nn.Module):
+    """Raw (B, P_r) proprio of one robot -> (B, P_max) normalised and zero-padded."""
+
+    def __init__(self, robot: str, normalizer: EmbodimentNormalizer, p_max: int):
+        super().__init__()
+        self.robot, self.rid, self.p = robot, robot_index(robot), get_embodiment(robot).proprio_dim
+        self.normalizer, self.p_max = normalizer, p_max
+
+    def forward(self, proprio: torch.Tensor, robot_id: torch.Tensor) -> torch.Tensor:
+        if proprio.shape[-1] != self.p:
+            raise ValueError(f"proprio has {proprio.shape[-1]} dims but this actor drives {self.robot} ({self.p}-D proprio): use the env of the robot the actor was loaded for")
+        if (robot_id.reshape(-1) != self.rid).any():
+            other = sorted({list_embodiments()[int(r)] for r in robot_id.reshape(-1).tolist() if 0 <= int(r) < len(list_embodiments())})
+            raise ValueError(f"this actor was loaded for robot {self.robot} but the observation comes from {', '.join(other) or 'an unknown robot'}: load_actor(ckpt, robot=...) for that robot")
+        padded = torch.nn.functional.pad(proprio.float(), (0, self.p_max - self.p))
+        rid = robot_id.reshape(-1).long()
+        return self.normalizer.normalize(padded, rid) * (torch.arange(self.p_max, device=proprio.device) < self.p)
+
+
+class FlowSampler(nn.Module):
+    """Integrates the policy's velocity from noise to a normalised chunk (B, H_a, A_max).
+
+    Under ``ExplorationType.DETERMINISTIC`` the initial noise is one fixed draw (seeded by
+    ``noise_seed``), so a rollout repeats exactly; otherwise fresh N(0, I) noise per chunk.
+    """
+
+    def __init__(self, policy: MotifFlowPolicy, flow: FlowMatching, robot: str, noise_seed: int = 0):
+        super().__init__()
+        self.policy, self.flow = policy, flow
+        s = policy.shapes
+        self.a = get_embodiment(robot).action_dim
+        gen = torch.Generator().manual_seed(noise_seed)
+        self.register_buffer("fixed_noise", torch.randn(s.action_horizon, s.action_dim_max, generator=gen))
+        self.register_buffer("dim_mask", torch.arange(s.action_dim_max) < self.a)
+
+    @torch.no_grad()
+    def forward(self, proprio, robot_id, motif, context, context_mask):
+        B = proprio.shape[0]
+        if exploration_type() == ExplorationType.DETERMINISTIC:
+            noise = self.fixed_noise.expand(B, -1, -1).clone()
+        else:
+            noise = torch.randn(B, *self.fixed_noise.shape, device=proprio.device)
+        mask = self.dim_mask.expand(B, -1)
+        return self.policy.sample(self.flow, proprio, robot_id.reshape(-1), motif, context, context_mask, noise=noise, action_dim_mask=mask)
+
+
+class ActionOutput(nn.Module):
+    """(B, H_a, A_max) normalised chunk -> (B, H_a, A_r) in the robot's action units; NaN is an error."""
+
+    def __init__(self, robot: str, normalizer: EmbodimentNormalizer):
+        super().__init__()
+        self.robot, self.a, self.normalizer = robot, get_embodiment(robot).action_dim, normalizer
+
+    def forward(self, chunk: torch.Tensor, robot_id: torch.Tensor) -> torch.Tensor:
+        out = self.normalizer.denormalize(chunk, robot_id.reshape(-1).long())[..., : self.a]
+        if not torch.isfinite(out).all():
+            raise NonFiniteActionError(f"the policy produced non-finite actions for {self.robot} (NaN/inf in {int((~torch.isfinite(out)).sum())} entries); not stepping the env. Check the checkpoint's weights and the observation for NaNs")
+        return out
+
+
+def make_policy_modules(policy: MotifFlowPolicy, flow: FlowMatching, robot: str, action_norm: EmbodimentNormalizer, proprio_norm: EmbodimentNormalizer, noise_seed: int = 0) -> list[TensorDictModule]:
+    """[ProprioInput, FlowSampler, ActionOutput] as TensorDictModules."""
+    motif_key = [keys.MOTIF_Z_Q] if policy.uses_motifs else []
+    sampler = FlowSampler(policy, flow, robot, noise_seed)
+    sampler_fn = sampler if policy.uses_motifs else _NoMotif(sampler)
+    return [
+        TensorDictModule(ProprioInput(robot, proprio_norm, policy.shapes.proprio_dim_max), in_keys=[keys.PROPRIO, keys.ROBOT_ID], out_keys=[keys.POLICY_PROPRIO]),
+        TensorDictModule(sampler_fn, in_keys=[keys.POLICY_PROPRIO, keys.ROBOT_ID, *motif_key, keys.CONTEXT_TOKENS, keys.CONTEXT_MASK], out_keys=[keys.ACTION_CHUNK]),
+        TensorDictModule(ActionOutput(robot, action_norm), in_keys=[keys.ACTION_CHUNK, keys.ROBOT_ID], out_keys=[keys.POLICY_ACTION_CHUNK]),
+    ]
+
+
+class _NoMotif(nn.Module):
+    """FlowSampler for a motif-free policy (no MOTIF_Z_Q input)."""
+
+    def __init__(self, sampler: FlowSampler):
+        super().__init__()
+        self.sampler = sampler
+
+    def forward(self, proprio, robot_id, context, context_mask):
+        return self.sampler(proprio, robot_id, None, context, context_mask)

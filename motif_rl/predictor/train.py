@@ -1,0 +1,232 @@
+"""Stage II training loop: the multimodal motif predictor (paper Algorithm 1, Stage II).
+
+Readable top to bottom: frozen Stage I tokenizer -> data -> context encoders + resampler +
+loss -> optimiser + schedule -> (resume) -> loop (sample, L2, backward, clip, step, log,
+validate, checkpoint) -> held-out metrics (Full vs Few) -> ``eval.json``.
+
+    motif-rl train predictor --recipe cpu --tokenizer runs/cpu/tokenizer predictor.train.epochs=1
+
+Reuses Stage I's machinery (``motif_rl.train``): checkpoint folders, resume state, warm-up +
+cosine schedule, metrics CSV/TensorBoard, NaN guard. The tokenizer's weights are hashed
+before training and checked at every checkpoint: Stage II never changes them.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import time
+from pathlib import Path
+
+import torch
+from tqdm import tqdm
+
+from motif_rl.config.overrides import to_dict
+from motif_rl.config.schema import RecipeConfig
+from motif_rl.encoders.factory import build_context_encoder
+from motif_rl.encoders.frozen import state_sha256
+from motif_rl.predictor.config import PredictorStageConfig
+from motif_rl.predictor.data import make_stage2_sources
+from motif_rl.predictor.loss import MotifPredictorLoss
+from motif_rl.predictor.metrics import evaluate_predictor, format_metrics
+from motif_rl.predictor.model import MotifPredictor
+from motif_rl.train.checkpoint import (
+    CheckpointError,
+    CheckpointManager,
+    config_differences,
+    load_checkpoint,
+    load_state_checked,
+)
+from motif_rl.train.metrics import MetricsLogger
+from motif_rl.train.provenance import run_manifest
+from motif_rl.train.rng import capture_rng, restore_rng, seed_everything
+from motif_rl.train.schedule import warmup_cosine_scheduler
+from motif_rl.train.tokenizer import NonFiniteLossError, resolve_device
+
+# Fields that may change between an interrupted run and its resume (they do not alter the math).
+RESUMABLE_CHANGES = ("predictor.train.max_steps", "predictor.train.num_threads", "predictor.train.log_every", "predictor.tokenizer_checkpoint", "predictor.eval_windows", "device")
+
+
+class FrozenModuleChangedError(RuntimeError):
+    """A module that Stage II must leave untouched (Stage I tokenizer, a pretrained backbone) changed."""
+
+
+def load_frozen_tokenizer(path: str | Path, cfg: RecipeConfig, pcfg: PredictorStageConfig):
+    """The Stage I tokenizer of checkpoint ``path``, frozen; checks M and d_e against the recipe."""
+    from motif_rl.tokenizer.pretrained import load_tokenizer
+
+    if not str(path):
+        raise CheckpointError("no tokenizer checkpoint: pass --tokenizer RUN_OR_CHECKPOINT_DIR (a Stage I run, e.g. runs/cpu/tokenizer) or set predictor.tokenizer_checkpoint")
+    tokenizer, _, ckpt = load_tokenizer(path, window_size=cfg.data.window_size)
+    m, want = tokenizer.cfg, cfg.tokenizer.model
+    bad = [f"{what}: {have} in the checkpoint, {exp} in this recipe ({key})" for what, have, exp, key in (
+        ("d_e", m.latent_dim, want.latent_dim, "tokenizer.model.latent_dim"),
+        ("M", m.num_tokens, want.num_tokens, "tokenizer.model.num_tokens"),
+        ("M", m.num_tokens, pcfg.model.num_latents, "predictor.model.num_latents"),
+    ) if have != exp]
+    if bad:
+        raise CheckpointError(f"tokenizer checkpoint {ckpt.path} does not fit this recipe:\n  " + "\n  ".join(bad) + "\nuse the tokenizer trained with this recipe, or override those keys to the checkpoint's values")
+    tokenizer.requires_grad_(False).eval()
+    return tokenizer, ckpt
+
+
+def frozen_fingerprints(tokenizer, context) -> dict[str, str]:
+    """sha256 of every module Stage II must not change."""
+    out = {"tokenizer": state_sha256(tokenizer)}
+    for name, part in context.parts.items():
+        image = getattr(part, "image_encoder", None)
+        if image is not None and getattr(image, "frozen", False):
+            out[f"context.{name}.backbone"] = state_sha256(image.backbone.module)  # = identity()["params_sha256"]
+    return out
+
+
+def check_frozen(before: dict[str, str], tokenizer, context) -> None:
+    changed = [k for k, v in frozen_fingerprints(tokenizer, context).items() if before.get(k) != v]
+    if changed:
+        raise FrozenModuleChangedError(f"frozen modules changed during Stage II training: {changed} (their weights must stay as loaded; is something calling requires_grad_(True) on them?)")
+
+
+def run_config(cfg: RecipeConfig, pcfg: PredictorStageConfig, tokenizer) -> dict:
+    """config.json of a predictor checkpoint: the recipe, its predictor section, the tokenizer's real sizes."""
+    out = to_dict(cfg)
+    out["tokenizer"]["model"] = to_dict(tokenizer.cfg)
+    out["predictor"] = to_dict(pcfg)
+    return out
+
+
+def train_predictor(
+    cfg: RecipeConfig,
+    pcfg: PredictorStageConfig,
+    out_dir: str | Path,
+    tokenizer_checkpoint: str | Path | None = None,
+    resume: bool = False,
+    sources=None,
+    progress: bool = True,
+    context_kwargs: dict | None = None,
+) -> Path:
+    """Train Stage II; checkpoints + metrics + ``eval.json`` go to ``out_dir``. Returns the final checkpoint.
+
+    sources: (train, held-out) window sources (default: from ``cfg.data``).
+    context_kwargs: extra arguments of ``build_context_encoder`` (e.g. an already-built model).
+    """
+    tcfg = pcfg.train
+    out_dir = Path(out_dir)
+    if tcfg.num_threads:
+        torch.set_num_threads(tcfg.num_threads)
+    device = resolve_device(cfg.device)
+    ckpts = CheckpointManager(out_dir, keep=tcfg.keep_checkpoints)
+    if not resume and ckpts.latest() is not None:
+        raise FileExistsError(f"{out_dir} already holds checkpoints ({ckpts.latest().name}): pass --resume to continue it, or --out a new folder")
+
+    # 1. The frozen Stage I tokenizer (target encoder E_phi + codebook C).
+    tok_path = tokenizer_checkpoint or pcfg.tokenizer_checkpoint
+    tokenizer, tok_ckpt = load_frozen_tokenizer(tok_path, cfg, pcfg)
+
+    # 2. Data: observation at t + pose window from t; held-out windows for validation and metrics.
+    enc = pcfg.encoders
+    train_src, val_src = sources if sources is not None else make_stage2_sources(cfg.data, enc.cameras if enc.vision != "none" else None, progress=progress)
+    generator = seed_everything(cfg.seed)
+
+    # 3. Context encoders, resampler, loss. Stage I and pretrained backbones are fingerprinted.
+    context = build_context_encoder(enc, **(context_kwargs or {}))
+    predictor = MotifPredictor(pcfg.model, enc.context_dim, tokenizer.cfg.latent_dim)
+    loss_module = MotifPredictorLoss(context, predictor, tokenizer).to(device)
+    fingerprints = frozen_fingerprints(tokenizer, context)
+
+    # 4. Optimiser over what Stage II trains (xi: resampler, projections, state/CNN encoders).
+    steps_per_epoch = max(1, math.ceil(train_src.num_windows / tcfg.batch_size))
+    schedule_steps = tcfg.epochs * steps_per_epoch
+    total_steps = min(schedule_steps, tcfg.max_steps) if tcfg.max_steps else schedule_steps
+    params = [p for p in loss_module.parameters() if p.requires_grad]
+    optimizer = torch.optim.AdamW(params, lr=tcfg.lr, betas=tuple(tcfg.betas), weight_decay=tcfg.weight_decay)
+    scheduler = warmup_cosine_scheduler(optimizer, schedule_steps, tcfg.warmup_ratio)
+    val_every = tcfg.val_every or steps_per_epoch
+    ckpt_every = tcfg.checkpoint_every or steps_per_epoch
+    config = run_config(cfg, pcfg, tokenizer)
+
+    def save(step: int) -> Path:
+        check_frozen(fingerprints, tokenizer, context)
+        state = {f"context.{k}": v for k, v in context.checkpoint_state().items()}
+        state.update({f"predictor.{k}": v for k, v in predictor.state_dict().items()})
+        state.update({f"tokenizer.{k}": v for k, v in tokenizer.state_dict().items()})  # frozen copy: self-contained inference
+        manifest = run_manifest(
+            "predictor", cfg, step=step, total_steps=total_steps, num_train_windows=train_src.num_windows,
+            encoders=context.identity(),
+            tokenizer={"checkpoint": str(tok_ckpt.path), "params_sha256": fingerprints["tokenizer"], "step": tok_ckpt.manifest.get("step")},
+            frozen_sha256=fingerprints,
+        )
+        train_state = {"step": step, "optimizer": optimizer.state_dict(), "scheduler": scheduler.state_dict(), "rng": capture_rng(generator)}
+        return ckpts.save(step, config=config, model_state=state, normalization={"pose_mean": tokenizer.pose_mean, "pose_std": tokenizer.pose_std}, manifest=manifest, train_state=train_state)
+
+    # 5. Resume: weights, optimiser, scheduler, step and RNGs; same config and same tokenizer weights.
+    start_step = 0
+    if resume:
+        latest = ckpts.latest()
+        if latest is None:
+            raise CheckpointError(f"--resume: no checkpoint under {out_dir / 'checkpoints'} to resume from")
+        ckpt = load_checkpoint(latest, with_train_state=True)
+        diffs = [d for d in config_differences(ckpt.config, config) if not d.startswith(RESUMABLE_CHANGES)]
+        if diffs:
+            raise CheckpointError(f"--resume: {latest} was trained with another config:\n  " + "\n  ".join(diffs) + "\nresume with the same recipe and overrides")
+        if ckpt.manifest["tokenizer"]["params_sha256"] != fingerprints["tokenizer"]:
+            raise CheckpointError(f"--resume: {latest} was trained against another tokenizer (weights hash differs from {tok_ckpt.path}); resume with the same --tokenizer")
+        context.load_checkpoint_state(ckpt.submodule_state("context"), str(latest))
+        load_state_checked(predictor, ckpt.submodule_state("predictor"), "predictor", latest)
+        optimizer.load_state_dict(ckpt.train_state["optimizer"])
+        scheduler.load_state_dict(ckpt.train_state["scheduler"])
+        restore_rng(ckpt.train_state["rng"], generator)
+        start_step = int(ckpt.train_state["step"])
+        print(f"[train predictor] resumed from {latest} at step {start_step}/{total_steps}")
+
+    # 6. The loop.
+    logger = MetricsLogger(out_dir, start_step=start_step)
+    last_good = None
+    final = ckpts.latest() if start_step >= total_steps else None
+    t0 = time.perf_counter()
+    bar = tqdm(range(start_step, total_steps), initial=start_step, total=total_steps, desc="predictor", disable=not progress, dynamic_ncols=True)
+    loss_module.train()
+    try:
+        for step in bar:
+            batch = train_src.sample(tcfg.batch_size, generator).to(device)
+            loss_td = loss_module(batch)
+            loss = loss_td["loss_pred"]
+            values = {k: float(v.detach()) for k, v in loss_td.items()}
+            if not torch.isfinite(loss):
+                where = ckpts.latest()
+                raise NonFiniteLossError(
+                    f"loss_pred became non-finite at step {step}. "
+                    + (f"Last finite values (step {last_good[0]}): " + ", ".join(f"{k}={v:.6g}" for k, v in last_good[1].items()) if last_good else "No step had finished yet.")
+                    + f" Last good checkpoint: {where if where else 'none yet'} (not overwritten). Check the data for NaNs, or lower predictor.train.lr, then --resume."
+                )
+            optimizer.zero_grad(set_to_none=True)
+            loss.backward()
+            grad_norm = torch.nn.utils.clip_grad_norm_(params, tcfg.grad_clip if tcfg.grad_clip > 0 else float("inf"))
+            optimizer.step()
+            scheduler.step()
+            done = step + 1
+            last_good = (step, values)
+            if done % tcfg.log_every == 0 or done == total_steps:
+                row = {f"train/{k}": v for k, v in values.items()}
+                row.update({"train/grad_norm": float(grad_norm), "train/lr": scheduler.get_last_lr()[0], "train/windows_per_s": (done - start_step) * tcfg.batch_size / (time.perf_counter() - t0)})
+                logger.log(done, row)
+                bar.set_postfix(loss=f"{values['loss_pred']:.4f}")
+            if done % val_every == 0 or done == total_steps:
+                val = evaluate_predictor(loss_module, val_src, cfg.data.allocation, num_windows=tcfg.val_batches * tcfg.batch_size, batch_size=tcfg.batch_size, seed=cfg.seed + 2, device=device)
+                logger.log(done, {f"val/{g}/{k}": v for g, m in val.items() for k, v in m.items() if k != "windows"})
+            if done % ckpt_every == 0 or done == total_steps:
+                final = save(done)
+    finally:
+        bar.close()
+        logger.close()
+
+    # 7. Held-out metrics of the final model, Full vs Few pairs.
+    check_frozen(fingerprints, tokenizer, context)
+    metrics = evaluate_predictor(loss_module, val_src, cfg.data.allocation, num_windows=pcfg.eval_windows, batch_size=min(256, max(2, pcfg.eval_windows)), seed=cfg.seed + 5, device=device, progress=progress)
+    report = {"checkpoint": str(final), "held_out": val_src is not train_src, "train_seconds": time.perf_counter() - t0, "steps": total_steps, "metrics": metrics}
+    tmp = out_dir / f".eval.json.tmp-{os.getpid()}"
+    tmp.write_text(json.dumps(report, indent=2) + "\n")
+    os.replace(tmp, out_dir / "eval.json")
+    if progress:
+        print(format_metrics(metrics))
+    return final

@@ -1,0 +1,86 @@
+"""SB3 SAC / PPO set up for residual learning: zero-initialised output, progressive exploration.
+
+- zero init: the layer that produces the mean residual (SAC ``actor.mu``, PPO ``action_net``)
+  starts at zero, so the deterministic residual is 0 and the run starts at the base policy;
+- progressive exploration (Policy Decorator, Yuan et al. 2024): while collecting, the residual
+  is applied with probability ``min(1, t / H)`` and replaced by 0 otherwise. It is done in
+  SAC's ``_sample_action`` so the replay buffer stores the residual that was really executed.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import torch
+from stable_baselines3 import PPO, SAC
+
+from motif_rl.rl.config import ResidualConfig
+
+
+class ProgressiveSAC(SAC):
+    """SB3 SAC whose exploration residual is mixed in with probability min(1, num_timesteps / H)."""
+
+    def __init__(self, *args, progressive_steps: int = 0, **kwargs):
+        self.progressive_steps = int(progressive_steps)
+        super().__init__(*args, **kwargs)
+        self._mix_rng = np.random.default_rng(self.seed)
+
+    def mix_probability(self) -> float:
+        if self.progressive_steps <= 0:
+            return 1.0
+        return min(1.0, self.num_timesteps / self.progressive_steps)
+
+    def _sample_action(self, learning_starts, action_noise=None, n_envs=1):
+        action, buffer_action = super()._sample_action(learning_starts, action_noise, n_envs)
+        p = self.mix_probability()
+        if p < 1.0:
+            # residual space is symmetric [-1, 1]: 0 is "no correction" in both scaled and unscaled form
+            keep = (self._mix_rng.random(n_envs) < p).astype(action.dtype)[:, None]
+            action, buffer_action = action * keep, buffer_action * keep
+        self.logger.record("residual/mix_probability", p)
+        return action, buffer_action
+
+
+def zero_init_residual(model) -> None:
+    """Zero the mean-residual output layer of an SB3 SAC or PPO model (in place)."""
+    head = model.actor.mu if isinstance(model, SAC) else model.policy.action_net
+    with torch.no_grad():
+        head.weight.zero_()
+        head.bias.zero_()
+
+
+def make_model(cfg: ResidualConfig, env, tensorboard_log: str | None = None):
+    """A fresh SB3 model for ``cfg.algo`` on the (vec) env, with the switched-on residual practices."""
+    common = {"seed": cfg.seed, "device": cfg.device, "tensorboard_log": tensorboard_log, "verbose": 0}
+    if cfg.algo == "sac":
+        s = cfg.sac
+        model = ProgressiveSAC(
+            "MlpPolicy", env, progressive_steps=cfg.progressive_horizon, learning_rate=s.learning_rate,
+            buffer_size=s.buffer_size, learning_starts=s.learning_starts, batch_size=s.batch_size, gamma=s.gamma,
+            tau=s.tau, train_freq=s.train_freq, gradient_steps=s.gradient_steps, ent_coef=_ent_coef(s.ent_coef),
+            policy_kwargs={"net_arch": list(s.net_arch)}, **common,
+        )
+    else:
+        p = cfg.ppo
+        n_steps = p.n_steps
+        model = PPO(
+            "MlpPolicy", env, learning_rate=p.learning_rate, n_steps=n_steps, batch_size=p.batch_size,
+            n_epochs=p.n_epochs, gamma=p.gamma, gae_lambda=p.gae_lambda, clip_range=p.clip_range, ent_coef=p.ent_coef,
+            policy_kwargs={"net_arch": {"pi": list(p.net_arch), "vf": list(p.net_arch)}, "log_std_init": p.log_std_init},
+            **common,
+        )
+    if cfg.zero_init:
+        zero_init_residual(model)
+    return model
+
+
+def load_model(cfg: ResidualConfig, path: str, env):
+    """An SB3 model saved by a residual run (SB3's own zip format), attached to ``env``."""
+    cls = ProgressiveSAC if cfg.algo == "sac" else PPO
+    return cls.load(path, env=env, device=cfg.device)
+
+
+def _ent_coef(value: str):
+    try:
+        return float(value)
+    except ValueError:
+        return value

@@ -1,0 +1,182 @@
+"""``ResidualConfig``: every setting of a residual RL run (LeRobot style: a comment per field).
+
+Defaults are the ``residual-rl`` recipe's values. Dotted ``key=value`` overrides work on it
+(``sac.learning_rate=1e-3``, ``alpha=0.2``) through :func:`motif_rl.config.overrides.apply_overrides`.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+ALGORITHMS = ("sac", "ppo")
+REWARD_MODES = ("normalized_dense", "sparse")
+
+
+@dataclass
+class SACSection:
+    """stable-baselines3 SAC hyper-parameters (ManiSkill's SAC baseline values where it has them)."""
+
+    # Adam learning rate of actor, critics and the entropy coefficient.
+    learning_rate: float = 3e-4
+    # Replay buffer capacity in transitions (SB3 allocates it whole at the start).
+    buffer_size: int = 100_000
+    # Env steps of uniformly random residuals (inside the alpha bound) before the first update.
+    learning_starts: int = 1_000
+    # Minibatch size of each gradient step.
+    batch_size: int = 256
+    # Discount; short manipulation horizons favour < 0.99 (ManiSkill's SAC uses 0.8).
+    gamma: float = 0.9
+    # Polyak coefficient of the target critics.
+    tau: float = 0.01
+    # Env steps (per worker) between updates.
+    train_freq: int = 1
+    # Gradient steps per update.
+    gradient_steps: int = 1
+    # Hidden sizes of the actor and critic MLPs.
+    net_arch: list[int] = field(default_factory=lambda: [256, 256])
+    # Initial entropy coefficient, learned towards -A nats ("auto"); a number fixes it.
+    ent_coef: str = "auto_0.1"
+
+    def __post_init__(self):
+        for name in ("buffer_size", "batch_size", "train_freq", "gradient_steps"):
+            if getattr(self, name) < 1:
+                raise ValueError(f"sac.{name} must be >= 1, got {getattr(self, name)}")
+        if self.learning_starts < 0:
+            raise ValueError(f"sac.learning_starts must be >= 0, got {self.learning_starts}")
+        if not 0 < self.gamma <= 1 or not 0 < self.tau <= 1:
+            raise ValueError(f"sac.gamma and sac.tau must be in (0, 1], got {self.gamma}, {self.tau}")
+        if self.learning_rate <= 0 or not self.net_arch or min(self.net_arch) < 1:
+            raise ValueError("sac.learning_rate must be > 0 and sac.net_arch a non-empty list of positive sizes")
+
+
+@dataclass
+class PPOSection:
+    """stable-baselines3 PPO hyper-parameters."""
+
+    # Adam learning rate.
+    learning_rate: float = 3e-4
+    # Env steps per worker per rollout (the update period).
+    n_steps: int = 1024
+    # Minibatch size of the PPO epochs.
+    batch_size: int = 64
+    # Optimisation epochs over each rollout.
+    n_epochs: int = 10
+    # Discount.
+    gamma: float = 0.9
+    # GAE lambda.
+    gae_lambda: float = 0.95
+    # Clipping range of the probability ratio.
+    clip_range: float = 0.2
+    # Entropy bonus coefficient.
+    ent_coef: float = 0.0
+    # Initial log standard deviation of the Gaussian residual (small: explore near the base).
+    log_std_init: float = -1.0
+    # Hidden sizes of the policy and value MLPs.
+    net_arch: list[int] = field(default_factory=lambda: [256, 256])
+
+    def __post_init__(self):
+        for name in ("n_steps", "batch_size", "n_epochs"):
+            if getattr(self, name) < 1:
+                raise ValueError(f"ppo.{name} must be >= 1, got {getattr(self, name)}")
+        if self.learning_rate <= 0 or not self.net_arch or min(self.net_arch) < 1:
+            raise ValueError("ppo.learning_rate must be > 0 and ppo.net_arch a non-empty list of positive sizes")
+
+
+@dataclass
+class ResidualConfig:
+    """One residual RL run: a frozen base actor on one (robot, task) pair, plus a learned correction."""
+
+    # Base policy: a policy checkpoint dir (the frozen MOTIF actor) or "hold" (keeps the arm still).
+    policy: str = "hold"
+    # Target robot (motif_rl.embodiment name).
+    robot: str = "widowxai"
+    # Target task (motif_rl.envs.spec.list_tasks name).
+    task: str = "StackCube"
+    # Total env steps of training (all workers together).
+    steps: int = 100_000
+    # RL algorithm: "sac" (off-policy, the default: sample-efficient on a slow CPU sim) or "ppo".
+    algo: str = "sac"
+    # Residual scale in the normalised action space [-1, 1]: the residual moves each action dim by at most alpha.
+    alpha: float = 0.1
+    # Per-dimension alpha (one value per action dim, A values); empty = `alpha` for every dim.
+    alpha_per_dim: list[float] = field(default_factory=list)
+    # Zero-initialise the residual's output layer, so training starts exactly at the base policy.
+    zero_init: bool = True
+    # Progressive exploration (Policy Decorator): the residual is applied with probability min(1, t/H), H = this many env steps;
+    # 0 = always applied; -1 = the algorithm's default (5000 for SAC; PPO does not support it: its log-probs would not match).
+    progressive_steps: int = -1
+    # Reward: ManiSkill's "normalized_dense" reward, or "sparse" (1 on success).
+    reward: str = "normalized_dense"
+    # Run every training episode to the time limit (success does not terminate, as ManiSkill's SAC baseline);
+    # False: success terminates the episode (terminated=True, no bootstrap).
+    ignore_terminations: bool = True
+    # Env worker processes (SB3 SubprocVecEnv when > 1; each runs one simulator and one base actor).
+    workers: int = 1
+    # Seed of the algorithm and of the training episode seeds (drawn below motif_rl.seeds.EVAL_SEED_OFFSET).
+    seed: int = 0
+    # Env steps between checkpoints (the refined policy as safetensors + SB3's files for resuming).
+    checkpoint_every: int = 10_000
+    # Evaluation episodes before and after training (motif-rl eval's code and seeds); 0 = skip evaluation.
+    eval_episodes: int = 50
+    # Base evaluation seed (the same as motif-rl eval --seed).
+    eval_seed: int = 0
+    # Evaluation pairs run in parallel processes (only one pair here, so 1 is enough).
+    eval_workers: int = 1
+    # Torch device of the networks ("cpu"; "cuda" if there is one).
+    device: str = "cpu"
+    # Torch CPU threads of the training process.
+    torch_threads: int = 1
+    # Show SB3's progress bar.
+    progress_bar: bool = True
+    # SAC hyper-parameters.
+    sac: SACSection = field(default_factory=SACSection)
+    # PPO hyper-parameters.
+    ppo: PPOSection = field(default_factory=PPOSection)
+
+    def __post_init__(self):
+        if self.algo not in ALGORITHMS:
+            raise ValueError(f"unknown algorithm algo={self.algo!r}; choose one of {', '.join(ALGORITHMS)}")
+        if self.reward not in REWARD_MODES:
+            raise ValueError(f"unknown reward={self.reward!r}; choose one of {', '.join(REWARD_MODES)}")
+        if not self.alpha > 0:
+            raise ValueError(f"alpha must be > 0 (the residual's scale in the normalised action space), got {self.alpha}")
+        if any(not a > 0 for a in self.alpha_per_dim):
+            raise ValueError(f"every alpha_per_dim value must be > 0, got {self.alpha_per_dim}")
+        if self.alpha > 2 or any(a > 2 for a in self.alpha_per_dim):
+            raise ValueError("alpha > 2 lets the residual exceed the whole action range [-1, 1]; use alpha <= 2 (1 = half the range)")
+        if self.steps < 1:
+            raise ValueError(f"steps must be >= 1, got {self.steps}")
+        if self.workers < 1 or self.eval_workers < 1 or self.torch_threads < 1:
+            raise ValueError("workers, eval_workers and torch_threads must be >= 1")
+        if self.checkpoint_every < 1:
+            raise ValueError(f"checkpoint_every must be >= 1 env steps, got {self.checkpoint_every}")
+        if self.eval_episodes < 0 or self.eval_seed < 0 or self.seed < 0:
+            raise ValueError("eval_episodes, eval_seed and seed must be >= 0")
+        if self.progressive_steps < -1:
+            raise ValueError(f"progressive_steps must be -1 (default), 0 (off) or > 0, got {self.progressive_steps}")
+        if self.algo == "ppo" and self.progressive_steps > 0:
+            raise ValueError(
+                "progressive exploration (progressive_steps > 0) needs an off-policy algorithm: with PPO the executed action "
+                "would not be the one its log-probability was computed for; use algo=sac or progressive_steps=0"
+            )
+        if self.policy == "random":
+            raise ValueError("a residual needs a deterministic base policy: pass a policy checkpoint or 'hold', not 'random'")
+
+    @property
+    def progressive_horizon(self) -> int:
+        """H of the progressive exploration schedule after defaults (0 = off)."""
+        if self.progressive_steps >= 0:
+            return self.progressive_steps
+        return 5_000 if self.algo == "sac" else 0
+
+    def alpha_vector(self, action_dim: int) -> list[float]:
+        """alpha per action dim (A,)."""
+        if not self.alpha_per_dim:
+            return [self.alpha] * action_dim
+        if len(self.alpha_per_dim) != action_dim:
+            raise ValueError(f"alpha_per_dim has {len(self.alpha_per_dim)} values but {self.robot}'s actions are {action_dim}-D")
+        return list(self.alpha_per_dim)
+
+    def pair_identity(self) -> dict:
+        """What a resumed run must share with the run it resumes."""
+        return {"policy": self.policy, "robot": self.robot, "task": self.task, "algo": self.algo}

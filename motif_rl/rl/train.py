@@ -1,0 +1,238 @@
+"""``train_residual``: evaluate the base policy, train the residual with SB3, evaluate the result.
+
+Run directory::
+
+    <out>/
+      residual_run.json                 the run's ResidualConfig (a resume must name the same pair)
+      eval_before/                      motif-rl eval of the base policy
+      eval_after/step_XXXXXXXX/         motif-rl eval of the refined policy at its final step (same seeds)
+      checkpoints/step_XXXXXXXX/ LATEST the refined policy: safetensors + JSON, loads without pickle
+      sb3/step_XXXXXXXX/ LATEST         SB3's model.zip (+ replay_buffer.pkl for SAC): SB3's own format,
+                                        which pickles some parts; used only to resume training
+      tb/                               TensorBoard logs (SB3's logger)
+      curve.csv  learning_curve.png  report.json  report.md
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import shutil
+import time
+from dataclasses import dataclass
+from functools import partial
+from pathlib import Path
+
+from motif_rl.config.overrides import from_dict, to_dict
+from motif_rl.rl.config import ResidualConfig
+
+RUN_FILE = "residual_run.json"
+SB3_DIR = "sb3"
+SB3_STATE = "state.json"
+
+
+class ResumeError(ValueError):
+    """A run directory that cannot be (re)used as asked."""
+
+
+class EvaluationError(RuntimeError):
+    """The before/after evaluation of a pair did not produce a result."""
+
+
+@dataclass
+class RunPaths:
+    """Where a residual run keeps its files."""
+
+    root: Path
+
+    @property
+    def run_file(self) -> Path:
+        return self.root / RUN_FILE
+
+    @property
+    def sb3(self) -> Path:
+        return self.root / SB3_DIR
+
+    @property
+    def curve(self) -> Path:
+        return self.root / "curve.csv"
+
+
+def base_policy_spec(policy: str) -> str:
+    """The base policy as recorded in the run: "hold" or an absolute checkpoint path."""
+    return policy if policy == "hold" else str(Path(policy).expanduser().resolve())
+
+
+def _write_json(path: Path, data) -> None:
+    tmp = path.parent / f".{path.name}.tmp-{os.getpid()}"
+    tmp.write_text(json.dumps(data, indent=2) + "\n")
+    os.replace(tmp, path)
+
+
+def prepare_run_dir(cfg: ResidualConfig, out: str | Path, resume: bool) -> tuple[RunPaths, Path | None]:
+    """Claim ``out`` for this run, or check it holds the run being resumed; returns (paths, SB3 checkpoint to resume)."""
+    paths = RunPaths(Path(out))
+    wanted = {**cfg.pair_identity(), "policy": base_policy_spec(cfg.policy)}
+    if paths.run_file.is_file():
+        saved = from_dict(ResidualConfig, json.loads(paths.run_file.read_text())["config"])
+        have = {**saved.pair_identity(), "policy": base_policy_spec(saved.policy)}
+        if not resume:
+            raise ResumeError(f"{paths.root} already holds a residual run ({have['robot']}/{have['task']}, {have['algo']}): pass --resume to continue it, or choose another --out")
+        if have != wanted:
+            diffs = ", ".join(f"{k}: {have[k]!r} in the run, {wanted[k]!r} asked" for k in have if have[k] != wanted[k])
+            raise ResumeError(f"cannot resume {paths.root} with a different pair/base/algorithm ({diffs}); resume with the run's own settings or choose another --out")
+    elif resume:
+        raise ResumeError(f"nothing to resume in {paths.root} (no {RUN_FILE}); drop --resume to start a new run there")
+    paths.root.mkdir(parents=True, exist_ok=True)
+    _write_json(paths.run_file, {"config": to_dict(cfg)})
+    latest = paths.sb3 / "LATEST"
+    sb3_ckpt = paths.sb3 / latest.read_text().strip() if resume and latest.is_file() else None
+    return paths, sb3_ckpt
+
+
+def check_base_policy(policy: str, robot: str) -> None:
+    """Load the base actor once here, so a checkpoint that cannot act for ``robot`` fails before any work."""
+    from motif_rl.eval.policies import load_policy
+
+    load_policy(policy, robot, None)
+
+
+def _make_residual_env(robot: str, task: str, policy: str, alpha: list[float], reward: str, ignore_terminations: bool):
+    """One training env (top-level so SubprocVecEnv can pickle it): ResidualEnv + SB3's Monitor."""
+    import torch
+    from stable_baselines3.common.monitor import Monitor
+
+    from motif_rl.rl.env import ResidualEnv
+
+    torch.set_num_threads(1)
+    return Monitor(ResidualEnv(robot, task, policy, alpha=alpha, reward=reward, ignore_terminations=ignore_terminations))
+
+
+def make_vec_env(cfg: ResidualConfig):
+    """DummyVecEnv (1 worker) or SubprocVecEnv (workers > 1) of ResidualEnvs."""
+    from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv
+
+    from motif_rl.embodiment import get_embodiment
+
+    alpha = cfg.alpha_vector(get_embodiment(cfg.robot).action_dim)
+    fns = [partial(_make_residual_env, cfg.robot, cfg.task, base_policy_spec(cfg.policy), alpha, cfg.reward, cfg.ignore_terminations) for _ in range(cfg.workers)]
+    return SubprocVecEnv(fns, start_method="spawn") if cfg.workers > 1 else DummyVecEnv(fns)
+
+
+def evaluate(cfg: ResidualConfig, policy: str, out: Path, method: str) -> dict:
+    """``motif-rl eval`` of one policy on the run's pair (the same code, seeds and collectors).
+
+    ``out`` belongs to this run: an earlier evaluation there with other settings (e.g. another
+    ``eval_episodes`` before a resume) is replaced; the same one is resumed.
+    """
+    from motif_rl.eval.results import ResultsError
+    from motif_rl.eval.resume import pair_errors
+    from motif_rl.eval.runner import EvalRequest, run_evaluation
+
+    request = EvalRequest(
+        policy=policy, pairs=[(cfg.robot, cfg.task)], out=str(out), episodes=cfg.eval_episodes, workers=cfg.eval_workers,
+        seed=cfg.eval_seed, metadata={"method": method}, overwrite=True,
+    )
+    try:
+        return run_evaluation(request, progress=cfg.progress_bar)
+    except ResultsError as err:
+        errors = "; ".join(str(e.get("message", "")).splitlines()[0] for e in pair_errors(out))
+        raise EvaluationError(f"evaluating {policy} on {cfg.robot}/{cfg.task} failed ({errors or err}); see {out}") from None
+
+
+class _Saver:
+    """Writes both checkpoints (refined policy + SB3 resume state) and the curve, every ``checkpoint_every`` steps."""
+
+    def __init__(self, cfg: ResidualConfig, paths: RunPaths, layout, action_map, manifest: dict, curve, train_seconds: float):
+        from motif_rl.train.checkpoint import CheckpointManager
+
+        self.cfg, self.paths, self.layout, self.action_map, self.manifest, self.curve = cfg, paths, layout, action_map, manifest, curve
+        self.policy_ckpts = CheckpointManager(paths.root, keep=3)
+        self.seconds_before, self.started = train_seconds, time.monotonic()
+
+    def train_seconds(self) -> float:
+        return self.seconds_before + time.monotonic() - self.started
+
+    def __call__(self, model) -> Path:
+        from motif_rl.rl.actor import residual_checkpoint_fields
+        from motif_rl.rl.callbacks import write_curve
+        from motif_rl.rl.network import residual_from_sb3
+
+        step = int(model.num_timesteps)
+        fields = residual_checkpoint_fields(
+            residual=residual_from_sb3(model), action_map=self.action_map, layout=self.layout,
+            config=to_dict(self.cfg), manifest={**self.manifest, "step": step, "train_seconds": self.train_seconds()},
+        )
+        policy_dir = self.policy_ckpts.save(step, **fields)
+        # SB3's own files for resuming: written into a temp folder, then renamed into place.
+        self.paths.sb3.mkdir(parents=True, exist_ok=True)
+        name = f"step_{step:08d}"
+        tmp = self.paths.sb3 / f".{name}.tmp-{os.getpid()}"
+        shutil.rmtree(tmp, ignore_errors=True)
+        tmp.mkdir()
+        model.save(str(tmp / "model.zip"))
+        if hasattr(model, "replay_buffer"):
+            model.save_replay_buffer(str(tmp / "replay_buffer.pkl"))
+        _write_json(tmp / SB3_STATE, {"step": step, "train_seconds": self.train_seconds(), "policy_checkpoint": str(policy_dir)})
+        final = self.paths.sb3 / name
+        if final.exists():
+            shutil.rmtree(final)
+        os.replace(tmp, final)
+        pointer = self.paths.sb3 / f".LATEST.tmp-{os.getpid()}"
+        pointer.write_text(name + "\n")
+        os.replace(pointer, self.paths.sb3 / "LATEST")
+        for old in self.paths.sb3.glob("step_*"):
+            if old.name != name:
+                shutil.rmtree(old, ignore_errors=True)
+        write_curve(self.paths.curve, self.curve.rows)
+        return policy_dir
+
+
+def train_residual(cfg: ResidualConfig, out: str | Path, *, resume: bool = False) -> dict:
+    """The whole run (see the module docstring); returns report.json's dict."""
+    import torch
+
+    from motif_rl.eval.policies import policy_allocation
+    from motif_rl.rl.algorithms import load_model, make_model
+    from motif_rl.rl.callbacks import CurveCallback, PeriodicCheckpoint, read_curve
+    from motif_rl.rl.report import write_report
+
+    torch.set_num_threads(cfg.torch_threads)
+    base = base_policy_spec(cfg.policy)
+    check_base_policy(base, cfg.robot)
+    paths, sb3_ckpt = prepare_run_dir(cfg, out, resume)
+    before = evaluate(cfg, base, paths.root / "eval_before", "base") if cfg.eval_episodes else None
+
+    env = make_vec_env(cfg)
+    try:
+        layout, action_map = env.get_attr("layout", [0])[0], env.get_attr("residual_action", [0])[0]
+        seconds = 0.0
+        if sb3_ckpt is not None:
+            state = json.loads((sb3_ckpt / SB3_STATE).read_text())
+            model = load_model(cfg, str(sb3_ckpt / "model.zip"), env)
+            if (sb3_ckpt / "replay_buffer.pkl").is_file():
+                model.load_replay_buffer(str(sb3_ckpt / "replay_buffer.pkl"))
+            seconds = float(state["train_seconds"])
+            env.seed(cfg.seed + int(model.num_timesteps))  # fresh episode seeds after a resume
+            rows = [r for r in read_curve(paths.curve) if r["env_steps"] <= model.num_timesteps]
+        else:
+            model = make_model(cfg, env, tensorboard_log=str(paths.root / "tb"))
+            rows = []
+        model.tensorboard_log = str(paths.root / "tb")
+        allocation = policy_allocation(base)
+        manifest = {"robot": cfg.robot, "task": cfg.task, "base_policy": base, "algo": cfg.algo, **({"allocation": allocation} if allocation else {})}
+        curve = CurveCallback(rows)
+        saver = _Saver(cfg, paths, layout, action_map, manifest, curve, seconds)
+        remaining = cfg.steps - int(model.num_timesteps)
+        if remaining > 0:
+            model.learn(
+                total_timesteps=remaining, callback=[curve, PeriodicCheckpoint(cfg.checkpoint_every, saver)],
+                progress_bar=cfg.progress_bar, reset_num_timesteps=sb3_ckpt is None, tb_log_name="residual",
+            )
+        final = saver(model)
+        train_seconds = saver.train_seconds()
+    finally:
+        env.close()
+    after = evaluate(cfg, str(final), paths.root / "eval_after" / final.name, f"residual-{cfg.algo}") if cfg.eval_episodes else None
+    return write_report(paths.root, cfg, before, after, curve.rows, env_steps=int(model.num_timesteps), train_seconds=train_seconds, policy_checkpoint=str(final))
+

@@ -1,0 +1,55 @@
+"""Metric logging to TensorBoard and a long-format CSV (``step,name,value``) side by side."""
+
+from __future__ import annotations
+
+import csv
+import math
+import os
+from pathlib import Path
+
+
+class MetricsLogger:
+    """``log(step, {"train/loss_recon": 0.1, ...})`` -> ``<run>/metrics.csv`` and ``<run>/tb``.
+
+    On resume from ``start_step``, rows logged after that step by the interrupted run are
+    dropped from the CSV (atomically) and TensorBoard purges them (``purge_step``).
+    """
+
+    def __init__(self, run_dir: str | Path, start_step: int = 0, tensorboard: bool = True):
+        self.run_dir = Path(run_dir)
+        self.run_dir.mkdir(parents=True, exist_ok=True)
+        self.csv_path = self.run_dir / "metrics.csv"
+        if start_step > 0 and self.csv_path.exists():
+            self._truncate_after(start_step)
+        new = not self.csv_path.exists()
+        self._fh = open(self.csv_path, "a", newline="")  # noqa: SIM115 (kept open for the run; closed in close())
+        self._csv = csv.writer(self._fh)
+        if new:
+            self._csv.writerow(["step", "name", "value"])
+        self._tb = None
+        if tensorboard:
+            from torch.utils.tensorboard import SummaryWriter
+
+            self._tb = SummaryWriter(str(self.run_dir / "tb"), purge_step=start_step if start_step > 0 else None)
+
+    def _truncate_after(self, step: int) -> None:
+        with open(self.csv_path, newline="") as fh:
+            rows = list(csv.reader(fh))
+        keep = rows[:1] + [r for r in rows[1:] if r and int(r[0]) <= step]
+        tmp = self.csv_path.with_suffix(".csv.tmp")
+        with open(tmp, "w", newline="") as fh:
+            csv.writer(fh).writerows(keep)
+        os.replace(tmp, self.csv_path)
+
+    def log(self, step: int, values: dict[str, float]) -> None:
+        for name, value in values.items():
+            value = float(value)
+            self._csv.writerow([step, name, repr(value) if math.isfinite(value) else str(value)])
+            if self._tb is not None:
+                self._tb.add_scalar(name, value, step)
+        self._fh.flush()
+
+    def close(self) -> None:
+        self._fh.close()
+        if self._tb is not None:
+            self._tb.close()

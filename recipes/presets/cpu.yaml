@@ -1,0 +1,18 @@
+# The paper's structure at CPU size: same H_s, M, K, conv stack, neighbourhood and losses;
+# narrower and shallower networks. Trains Stage I in minutes on two cores.
+base: paper
+name: cpu
+device: cpu
+tokenizer:
+  model:
+    d_model: 64
+    latent_dim: 64
+    encoder_layers: 2
+    decoder_layers: 2
+    num_heads: 4
+    discriminator_hidden: 64
+    dropout: 0.0        # dropout's RNG (bernoulli) took 31% of a CPU step at d=64; the model is small
+  train:
+    epochs: 4           # ~1700 steps on the 18 x 50 synthetic set (55k windows): the 10-minute CPU budget
+    lr: 1.0e-3          # small models on few steps need a larger peak lr than the paper's 1e-4
+    num_threads: 1      # on 2 shared cores, 2 torch threads ran 5-10x slower per step than 1
