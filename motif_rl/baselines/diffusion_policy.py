@@ -27,7 +27,7 @@ from torch import nn
 from torchrl.objectives import LossModule
 
 from motif_rl import keys
-from motif_rl.config.schema import TrainConfig
+from motif_rl.config.train import TrainConfig
 from motif_rl.nn.dit import DiT
 from motif_rl.nn.time_embedding import bucket_sinusoid
 from motif_rl.policy.flow import masked_mse

@@ -17,6 +17,10 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
+from motif_rl.config.train import TrainConfig
+from motif_rl.policy.config import PolicyStageConfig
+from motif_rl.predictor.config import PredictorStageConfig
+
 ALLOCATION_VALUES = ("full", "few", "none")
 
 
@@ -127,41 +131,6 @@ class TokenizerLossConfig:
         _check(self.nce_label in ("instruction", "task"), f"tokenizer.loss.nce_label must be 'instruction' or 'task', got {self.nce_label!r}")
 
 
-@dataclass
-class TrainConfig:
-    """Optimisation and bookkeeping of one stage's training loop (paper Table 8)."""
-
-    batch_size: int = 128  # windows per optimiser step
-    epochs: int = 20  # passes over the training windows (one epoch = num_windows / batch_size steps)
-    max_steps: int = 0  # stop after this many steps (0 = run all epochs); for smoke tests
-    lr: float = 1e-4  # peak learning rate (AdamW)
-    weight_decay: float = 0.01  # AdamW weight decay
-    betas: list[float] = field(default_factory=lambda: [0.9, 0.999])  # AdamW betas
-    warmup_ratio: float = 0.05  # share of steps with linear warm-up, then cosine decay to 0
-    grad_clip: float = 1.0  # max global gradient norm (0 = no clipping)
-    log_every: int = 10  # steps between metric rows (TensorBoard + CSV)
-    val_every: int = 0  # steps between validation passes (0 = once per epoch)
-    val_batches: int = 4  # batches per validation pass
-    checkpoint_every: int = 0  # steps between checkpoints (0 = once per epoch); the last one is always written
-    keep_checkpoints: int = 2  # how many step checkpoints to keep (the newest)
-    num_threads: int = 0  # torch CPU threads (0 = leave torch's default)
-
-    def __post_init__(self):
-        _check(self.batch_size >= 2, f"train.batch_size must be >= 2 (InfoNCE needs pairs), got {self.batch_size}")
-        _check(self.epochs >= 1, f"train.epochs must be >= 1, got {self.epochs}")
-        _check(self.max_steps >= 0, f"train.max_steps must be >= 0, got {self.max_steps}")
-        _check(self.lr > 0, f"train.lr must be > 0, got {self.lr}")
-        _check(self.weight_decay >= 0, f"train.weight_decay must be >= 0, got {self.weight_decay}")
-        _check(len(self.betas) == 2 and all(0 <= b < 1 for b in self.betas), f"train.betas must be two numbers in [0, 1), got {self.betas}")
-        _check(0.0 <= self.warmup_ratio < 1.0, f"train.warmup_ratio must be in [0, 1), got {self.warmup_ratio}")
-        _check(self.grad_clip >= 0, f"train.grad_clip must be >= 0, got {self.grad_clip}")
-        _check(self.log_every >= 1, f"train.log_every must be >= 1, got {self.log_every}")
-        _check(self.val_every >= 0 and self.val_batches >= 1, "train.val_every must be >= 0 and train.val_batches >= 1")
-        _check(self.checkpoint_every >= 0, f"train.checkpoint_every must be >= 0, got {self.checkpoint_every}")
-        _check(self.keep_checkpoints >= 1, f"train.keep_checkpoints must be >= 1, got {self.keep_checkpoints}")
-        _check(self.num_threads >= 0, f"train.num_threads must be >= 0, got {self.num_threads}")
-
-
 def _tokenizer_train_defaults() -> TrainConfig:
     return TrainConfig(batch_size=128, epochs=20)
 
@@ -184,6 +153,8 @@ class RecipeConfig:
     device: str = "auto"  # "cpu", "cuda", "cuda:N" or "auto" (cuda when available)
     data: DataConfig = field(default_factory=DataConfig)  # dataset and windows
     tokenizer: TokenizerStageConfig = field(default_factory=TokenizerStageConfig)  # Stage I
+    predictor: PredictorStageConfig = field(default_factory=PredictorStageConfig)  # Stage II
+    policy: PolicyStageConfig = field(default_factory=PolicyStageConfig)  # Stage III
 
     def __post_init__(self):
         _check(self.device == "auto" or self.device == "cpu" or self.device.startswith("cuda"), f"device must be 'auto', 'cpu' or 'cuda[:N]', got {self.device!r}")

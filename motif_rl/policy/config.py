@@ -16,7 +16,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
-from motif_rl.config.schema import TrainConfig
+from motif_rl.config.train import TrainConfig
 
 MOTIF_MODES = ("predicted", "none", "ground_truth")
 INTEGRATORS = ("euler", "rk4")

@@ -15,7 +15,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 from motif_rl import keys
-from motif_rl.config.schema import TrainConfig
+from motif_rl.config.train import TrainConfig
 
 VISION_OPTIONS = ("none", "cnn", "dinov2")
 LANGUAGE_OPTIONS = ("none", "fixed", "minilm", "t5")

@@ -35,3 +35,10 @@ tokenizer:
     weight_decay: 0.01
     warmup_ratio: 0.05
     grad_clip: 1.0
+predictor:   # paper Table 7 (middle column): frozen DINOv2 + T5 features, Perceiver resampler
+  encoders: {vision: dinov2, vision_weights: facebook/dinov2-base, language: t5, language_weights: google-t5/t5-base, context_dim: 512}
+  model: {dim: 512, depth: 6, heads: 8, dim_head: 64, num_latents: 16}
+  train: {batch_size: 128, epochs: 30, lr: 1.0e-4}
+policy:      # paper Table 7 (right column): 16-layer DiT, hidden 512, 8 heads, dropout 0.2
+  model: {hidden_size: 512, num_layers: 16, num_heads: 8, dropout: 0.2}
+  train: {batch_size: 64, epochs: 60, lr: 1.0e-4}
