@@ -17,6 +17,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
+from motif_rl.config.run import RunConfig
 from motif_rl.config.train import TrainConfig
 from motif_rl.policy.config import PolicyStageConfig
 from motif_rl.predictor.config import PredictorStageConfig
@@ -155,6 +156,7 @@ class RecipeConfig:
     tokenizer: TokenizerStageConfig = field(default_factory=TokenizerStageConfig)  # Stage I
     predictor: PredictorStageConfig = field(default_factory=PredictorStageConfig)  # Stage II
     policy: PolicyStageConfig = field(default_factory=PolicyStageConfig)  # Stage III
+    run: RunConfig = field(default_factory=RunConfig)  # demos + evaluation around the stages (motif-rl run)
 
     def __post_init__(self):
         _check(self.device == "auto" or self.device == "cpu" or self.device.startswith("cuda"), f"device must be 'auto', 'cpu' or 'cuda[:N]', got {self.device!r}")

@@ -1,0 +1,207 @@
+"""Generate a demonstration dataset for many pairs over worker processes.
+
+One task per pair: each worker process records whole pairs (``record_pair``) and sends
+``(pair, successes, attempts)`` messages to the parent, which draws one progress bar
+per pair. Rerunning on the same directory fills in what is missing.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import multiprocessing as mp
+import os
+import queue as queue_lib
+import shlex
+import sys
+import time
+from concurrent.futures import ProcessPoolExecutor
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from motif_rl.demos.format import (
+    MANIFEST,
+    DemoFormatError,
+    atomic_write_json,
+    pair_paths,
+    read_json,
+    validate_pair,
+)
+from motif_rl.demos.record import PairGenerationError, record_pair
+
+_QUEUE = None  # the worker's progress queue (set by the pool initializer)
+
+
+@dataclass
+class GenerateConfig:
+    """What ``motif-rl demos generate`` makes."""
+
+    # Dataset directory (created if missing; an existing one is extended).
+    out: Path
+    # Robots and tasks (all pairs of the two lists are generated).
+    robots: list[str]
+    tasks: list[str]
+    # Successful demonstrations wanted per pair.
+    num: int = 50
+    # Base seed: attempt i of every pair uses seed demo_seed(seed, i).
+    seed: int = 0
+    # Worker processes (each records one pair at a time).
+    workers: int = 1
+    # Give up on a pair after this many attempts (default 3 * num + 10).
+    max_attempts: int | None = None
+    # Rewrite a pair's files after this many new successes (resume granularity).
+    commit_every: int = 10
+    # The command line that made the dataset (for the manifest).
+    command: str = field(default_factory=lambda: shlex.join(["motif-rl", *sys.argv[1:]]))
+
+    def __post_init__(self) -> None:
+        from motif_rl.embodiment import get_embodiment
+        from motif_rl.envs.spec import list_tasks
+
+        self.out = Path(self.out)
+        for r in self.robots:
+            get_embodiment(r)
+        for t in self.tasks:
+            if t not in list_tasks():
+                raise KeyError(f"unknown task {t!r}; available tasks: {', '.join(list_tasks())}")
+        if self.num < 1:
+            raise ValueError(f"--num must be >= 1, got {self.num}")
+        if self.workers < 1:
+            raise ValueError(f"--workers must be >= 1, got {self.workers}")
+        if self.commit_every < 1:
+            raise ValueError("commit_every must be >= 1")
+
+
+def _init_worker(queue) -> None:
+    global _QUEUE
+    _QUEUE = queue
+    import torch
+
+    torch.set_num_threads(1)
+
+
+def _run_pair(cfg: GenerateConfig, robot: str, task: str, update=None) -> tuple[str, str, str]:
+    """Record one pair; returns (robot, task, error message or "").
+
+    Progress goes to ``update(robot, task, successes, attempts)`` in-process, else to the worker's queue.
+    """
+
+    def report(successes: int, attempts: int) -> None:
+        if update is not None:
+            update(robot, task, successes, attempts)
+        elif _QUEUE is not None:
+            _QUEUE.put((robot, task, successes, attempts))
+
+    try:
+        record_pair(cfg.out, robot, task, cfg.num, cfg.seed, cfg.max_attempts, cfg.commit_every, report)
+    except (PairGenerationError, DemoFormatError) as err:
+        return robot, task, str(err)
+    except Exception as err:  # a crash in one pair must not hide the others' results
+        return robot, task, f"pair {robot}/{task}: {type(err).__name__}: {err}"
+    return robot, task, ""
+
+
+def generate(cfg: GenerateConfig) -> dict[tuple[str, str], str]:
+    """Generate every pair of ``cfg``; returns ``{(robot, task): error}`` for pairs that fell short."""
+    from tqdm import tqdm
+
+    cfg.out.mkdir(parents=True, exist_ok=True)
+    pairs = [(r, t) for r in cfg.robots for t in cfg.tasks]
+    bars = {
+        p: tqdm(total=cfg.num, desc=f"{p[0]}/{p[1]}", position=i, leave=True, dynamic_ncols=True, unit="demo")
+        for i, p in enumerate(pairs)
+    }
+
+    started: set[tuple[str, str]] = set()
+
+    def update(robot, task, successes, attempts) -> None:
+        bar = bars[(robot, task)]
+        if (robot, task) not in started:  # restart the bar's clock when its pair starts
+            started.add((robot, task))
+            bar.reset(total=cfg.num)
+        bar.n = min(successes, cfg.num)
+        bar.set_postfix_str(f"attempts={attempts} success={successes / max(attempts, 1):.0%}", refresh=False)
+        bar.refresh()
+
+    errors: dict[tuple[str, str], str] = {}
+    if cfg.workers == 1:
+        for robot, task in pairs:
+            _, _, err = _run_pair(cfg, robot, task, update)
+            if err:
+                errors[(robot, task)] = err
+            write_manifest(cfg)
+    else:
+        ctx = mp.get_context("spawn")  # SAPIEN/mplib state must not be forked
+        q = ctx.Queue()
+        with ProcessPoolExecutor(cfg.workers, mp_context=ctx, initializer=_init_worker, initargs=(q,)) as pool:
+            futures = [pool.submit(_run_pair, cfg, r, t) for r, t in pairs]
+            pending = set(futures)
+            while pending:
+                with contextlib.suppress(queue_lib.Empty):
+                    update(*q.get(timeout=0.5))
+                for fut in [f for f in pending if f.done()]:
+                    pending.discard(fut)
+                    robot, task, err = fut.result()
+                    if err:
+                        errors[(robot, task)] = err
+                    write_manifest(cfg)
+            while True:
+                try:
+                    update(*q.get_nowait())
+                except queue_lib.Empty:
+                    break
+    for bar in bars.values():
+        bar.close()
+    write_manifest(cfg)
+    return errors
+
+
+def _versions() -> dict[str, str]:
+    from importlib.metadata import PackageNotFoundError, version
+
+    out = {}
+    for pkg in ("mani-skill", "sapien", "mplib", "numpy", "motif-rl"):
+        try:
+            out[pkg] = version(pkg)
+        except PackageNotFoundError:
+            out[pkg] = "unknown"
+    return out
+
+
+def write_manifest(cfg: GenerateConfig) -> dict:
+    """Rewrite ``manifest.json`` from the pair files now in ``cfg.out`` (atomic)."""
+    path = cfg.out / MANIFEST
+    old = read_json(path) if path.exists() else {}
+    pairs = {}
+    for robot in cfg.robots:
+        for task in cfg.tasks:
+            _, json_path = pair_paths(cfg.out, robot, task)
+            entry: dict = {"requested": cfg.num, "episodes": 0}
+            if json_path.exists():
+                try:
+                    s = validate_pair(cfg.out, robot, task, full=False)
+                    entry.update(
+                        episodes=s.episodes, attempts=s.attempts, expert_success_rate=round(s.success_rate, 4),
+                        generation_s=round(s.generation_s, 1), seeds=s.seeds,
+                    )
+                except DemoFormatError as err:
+                    entry["error"] = str(err)
+            pairs[f"{robot}/{task}"] = entry
+    robots = sorted(set(old.get("robots", [])) | set(cfg.robots), key=(old.get("robots", []) + cfg.robots).index)
+    tasks = sorted(set(old.get("tasks", [])) | set(cfg.tasks), key=(old.get("tasks", []) + cfg.tasks).index)
+    merged_pairs = {**old.get("pairs", {}), **pairs}
+    commands = [c for c in old.get("commands", []) if c != cfg.command] + [cfg.command]
+    manifest = {
+        "format_version": 1,
+        "robots": robots,
+        "tasks": tasks,
+        "num_per_pair": max(cfg.num, int(old.get("num_per_pair", 0))),
+        "base_seed": cfg.seed,
+        "seed_rule": "attempt i of a pair uses seed base_seed + i (motif_rl.seeds.demo_seed); evaluation seeds are >= 1000000",
+        "pairs": merged_pairs,
+        "versions": _versions(),
+        "commands": commands,
+        "updated": time.strftime("%Y-%m-%dT%H:%M:%S"),
+        "host_cpus": os.cpu_count(),
+    }
+    atomic_write_json(path, manifest)
+    return manifest

@@ -1,0 +1,212 @@
+"""Record expert demonstrations of one (robot, task) pair with ManiSkill's ``RecordEpisode``.
+
+The recorder writes every kept episode to a scratch file; every ``commit_every``
+successes the pair's dataset files are rewritten as (episodes already there) + (new
+ones), each to a temp name and then renamed, h5 first and json last. The json is the
+commit record: a killed run leaves the last committed files, and a rerun continues from
+the attempt after the last committed one (same seeds as an uninterrupted run).
+"""
+
+from __future__ import annotations
+
+import os
+import shutil
+import tempfile
+import time
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
+
+from motif_rl.demos.format import (
+    FORMAT_VERSION,
+    DemoFormatError,
+    atomic_write_json,
+    pair_paths,
+    progress,
+    publish,
+    read_json,
+    validate_pair,
+)
+from motif_rl.seeds import demo_seed
+
+ProgressFn = Callable[[int, int], None]  # (successes so far, attempts so far)
+
+
+class PairGenerationError(RuntimeError):
+    """A pair ended with fewer demonstrations than asked for (e.g. zero successes)."""
+
+
+@dataclass
+class PairState:
+    """What the pair's committed files say about its generation so far."""
+
+    # Stored successful episodes.
+    episodes: int = 0
+    # Expert attempts made so far (the next attempt's index).
+    attempts: int = 0
+    # Base seed the attempts were drawn with.
+    base_seed: int = 0
+    # Seconds spent generating so far.
+    seconds: float = 0.0
+    # Failure reasons and how often they happened.
+    failures: dict | None = None
+
+
+def committed_state(root: Path, robot: str, task: str, base_seed: int) -> PairState:
+    """State of the pair's files; a fresh state if there are none or they are inconsistent."""
+    h5_path, json_path = pair_paths(root, robot, task)
+    if not json_path.exists():
+        return PairState(base_seed=base_seed, failures={})
+    try:
+        validate_pair(root, robot, task, full=False)
+    except DemoFormatError as err:
+        print(f"[demos] {robot}/{task}: discarding inconsistent files ({err})", flush=True)
+        for p in (h5_path, json_path):
+            p.unlink(missing_ok=True)
+        return PairState(base_seed=base_seed, failures={})
+    gen = read_json(json_path)["motif"]["generation"]
+    if int(gen["base_seed"]) != base_seed:
+        raise PairGenerationError(
+            f"{json_path} was generated with --seed {gen['base_seed']}, this run uses --seed {base_seed}; "
+            "use the same seed to extend it, or a new --out directory"
+        )
+    return PairState(
+        episodes=len(read_json(json_path)["episodes"]), attempts=int(gen["attempts"]), base_seed=base_seed,
+        seconds=float(gen.get("seconds", 0.0)), failures=dict(gen.get("failures", {})),
+    )
+
+
+def _commit(root: Path, robot: str, task: str, recorder, new_ids: list[int], state: PairState) -> None:
+    """Rewrite the pair's files as old episodes + the recorder's episodes ``new_ids``."""
+    import h5py
+
+    from motif_rl.embodiment import get_embodiment
+    from motif_rl.envs.spec import load_pair_spec
+
+    h5_path, json_path = pair_paths(root, robot, task)
+    h5_path.parent.mkdir(parents=True, exist_ok=True)
+    old = read_json(json_path) if json_path.exists() else None
+    episodes = list(old["episodes"]) if old else []
+    recorder._h5_file.flush()
+    rec_json = recorder._json_data
+    rec_eps = {ep["episode_id"]: ep for ep in rec_json["episodes"]}
+    fd, tmp_h5 = tempfile.mkstemp(prefix=f".{h5_path.name}.", suffix=".tmp", dir=h5_path.parent)
+    os.close(fd)
+    try:
+        with h5py.File(tmp_h5, "w") as dst:
+            if old:
+                with h5py.File(h5_path, "r") as src:
+                    for k in range(len(episodes)):
+                        src.copy(src[f"traj_{k}"], dst, name=f"traj_{k}")
+            for rid in new_ids:
+                k = len(episodes)
+                recorder._h5_file.copy(recorder._h5_file[f"traj_{rid}"], dst, name=f"traj_{k}")
+                ep = dict(rec_eps[rid], episode_id=k)
+                dst[f"traj_{k}"].create_dataset("progress", data=progress(int(ep["elapsed_steps"])))
+                episodes.append(ep)
+        publish(tmp_h5, h5_path)
+    finally:
+        if os.path.exists(tmp_h5):
+            os.unlink(tmp_h5)
+    spec, pair = get_embodiment(robot), load_pair_spec(robot, task)
+    meta = {k: v for k, v in rec_json.items() if k != "episodes"}
+    meta["episodes"] = episodes
+    meta["motif"] = {
+        "format_version": FORMAT_VERSION,
+        "robot": robot,
+        "task": task,
+        "instruction": pair.instruction,
+        "control_mode": spec.control_mode,
+        "obs": "state",
+        "generation": {
+            "base_seed": state.base_seed,
+            "attempts": state.attempts,
+            "successes": len(episodes),
+            "seconds": round(state.seconds, 2),
+            "failures": state.failures,
+        },
+    }
+    atomic_write_json(json_path, meta)
+
+
+def record_pair(
+    root: str | os.PathLike,
+    robot: str,
+    task: str,
+    num: int,
+    base_seed: int = 0,
+    max_attempts: int | None = None,
+    commit_every: int = 10,
+    on_progress: ProgressFn | None = None,
+    min_steps: int = 10,
+) -> PairState:
+    """Generate demos of ``robot``/``task`` until ``root`` holds ``num`` (resumes existing files).
+
+    Attempt ``i`` uses seed ``demo_seed(base_seed, i)``. ``max_attempts`` (default
+    ``3 * num + 10``) bounds the total attempts; ending short raises
+    :class:`PairGenerationError` after committing what succeeded. Episodes that succeed in
+    fewer than ``min_steps`` steps (a layout already solved at reset, e.g. a PickCube goal
+    inside the cube) count as failed attempts: they would be empty demonstrations.
+    """
+    from mani_skill.utils.wrappers.record import RecordEpisode
+
+    from motif_rl.envs import make_maniskill_env
+    from motif_rl.experts import run_expert
+
+    root = Path(root)
+    state = committed_state(root, robot, task, base_seed)
+    max_attempts = 3 * num + 10 if max_attempts is None else max_attempts
+    if on_progress:
+        on_progress(state.episodes, state.attempts)
+    if state.episodes >= num:
+        return state
+    for stale in root.glob(f".scratch-{robot}-{task}-*"):  # left by a killed run
+        shutil.rmtree(stale, ignore_errors=True)
+    scratch = Path(tempfile.mkdtemp(prefix=f".scratch-{robot}-{task}-", dir=root))
+    env = RecordEpisode(
+        make_maniskill_env(robot, task, obs="state"),
+        output_dir=str(scratch),
+        trajectory_name="episodes",
+        save_on_reset=False,
+        save_video=False,
+        source_type="motionplanning",
+        source_desc="motif-rl generic two-finger mplib expert (motif_rl.experts)",
+    )
+    pending: list[int] = []
+    try:
+        while state.episodes + len(pending) < num and state.attempts < max_attempts:
+            t0 = time.perf_counter()
+            result = run_expert(env, seed=demo_seed(base_seed, state.attempts))
+            if result.success and result.steps < min_steps:  # solved at reset: nothing to imitate
+                result.success, result.reason = False, f"trivial episode (success within {min_steps} steps)"
+            env.flush_trajectory(save=result.success)
+            state.attempts += 1
+            state.seconds += time.perf_counter() - t0
+            if result.success:
+                pending.append(env._episode_id)
+            else:
+                key = result.reason.split(" [")[0]
+                state.failures[key] = state.failures.get(key, 0) + 1
+            if len(pending) >= commit_every:
+                _commit(root, robot, task, env, pending, state)
+                state.episodes += len(pending)
+                pending = []
+            if on_progress:
+                on_progress(state.episodes + len(pending), state.attempts)
+        if pending:
+            _commit(root, robot, task, env, pending, state)
+            state.episodes += len(pending)
+    finally:
+        env.close()
+        shutil.rmtree(scratch, ignore_errors=True)
+    if state.episodes == 0:
+        raise PairGenerationError(
+            f"pair {robot}/{task}: zero successful episodes in {state.attempts} expert attempts "
+            f"(seeds {demo_seed(base_seed, 0)}..{demo_seed(base_seed, state.attempts - 1)}); failures: {state.failures}"
+        )
+    if state.episodes < num:
+        raise PairGenerationError(
+            f"pair {robot}/{task}: only {state.episodes}/{num} successful episodes in {state.attempts} attempts "
+            f"(max {max_attempts}); failures: {state.failures}"
+        )
+    return state

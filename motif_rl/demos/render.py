@@ -1,0 +1,90 @@
+"""Add RGB camera observations to a state-only dataset by replaying its env states.
+
+Our own replay rather than ``mani_skill.trajectory.replay_trajectory``: it keeps every
+dataset field (``progress``, the ``motif`` block) and only adds
+``obs/sensor_data/<camera>/rgb`` (T+1, H, W, 3) uint8 per trajectory.
+"""
+
+from __future__ import annotations
+
+import os
+import shutil
+import tempfile
+from pathlib import Path
+
+import numpy as np
+
+from motif_rl.demos.format import atomic_write_json, pair_paths, publish, read_json, validate_pair
+from motif_rl.demos.inspect import dataset_pairs
+
+
+def render_pair(src: Path, dst: Path, robot: str, task: str, max_episodes: int | None = None) -> int:
+    """Write ``dst``'s copy of one pair with RGB observations; returns the episodes rendered."""
+    import h5py
+    from mani_skill.trajectory.utils import index_dict
+    from mani_skill.utils import common
+    from tqdm import tqdm
+
+    from motif_rl.envs import make_maniskill_env
+
+    summary = validate_pair(src, robot, task, full=True)
+    src_h5, src_json = pair_paths(src, robot, task)
+    dst_h5, dst_json = pair_paths(dst, robot, task)
+    dst_h5.parent.mkdir(parents=True, exist_ok=True)
+    meta = read_json(src_json)
+    count = summary.episodes if max_episodes is None else min(max_episodes, summary.episodes)
+    env = make_maniskill_env(robot, task, obs="rgb")
+    base = env.unwrapped
+    fd, tmp = tempfile.mkstemp(prefix=f".{dst_h5.name}.", suffix=".tmp", dir=dst_h5.parent)
+    os.close(fd)
+    try:
+        with h5py.File(src_h5, "r") as fin, h5py.File(tmp, "w") as fout:
+            for k in tqdm(range(count), desc=f"render {robot}/{task}", unit="ep"):
+                name = f"traj_{k}"
+                fin.copy(fin[name], fout, name=name)
+                env.reset(**meta["episodes"][k]["reset_kwargs"])
+                states = _load_group(fin[name]["env_states"])
+                frames: dict[str, list[np.ndarray]] = {}
+                for t in range(fin[name]["actions"].shape[0] + 1):
+                    base.set_state_dict(common.batch(index_dict(states, t)))
+                    obs = base.get_obs()
+                    for cam, data in obs["sensor_data"].items():
+                        frames.setdefault(cam, []).append(common.to_numpy(data["rgb"][0]))
+                for cam, images in frames.items():
+                    fout.create_dataset(f"{name}/obs/sensor_data/{cam}/rgb", data=np.stack(images), dtype=np.uint8, compression="gzip", compression_opts=4)
+        publish(tmp, dst_h5)
+    finally:
+        env.close()
+        if os.path.exists(tmp):
+            os.unlink(tmp)
+    meta["episodes"] = meta["episodes"][:count]
+    meta["motif"]["obs"] = "rgb"
+    meta["motif"]["rendered_from"] = str(src_h5)
+    atomic_write_json(dst_json, meta)
+    return count
+
+
+def _load_group(group) -> dict:
+    return {k: _load_group(v) if hasattr(v, "keys") else v[()] for k, v in group.items()}
+
+
+def render_dataset(src, dst, robots=None, tasks=None, max_episodes: int | None = None) -> None:
+    """Render every selected pair of dataset ``src`` into the new dataset ``dst``."""
+    src, dst = Path(src), Path(dst)
+    if src.resolve() == dst.resolve():
+        raise FileExistsError("render writes a new dataset: --out must differ from the source directory")
+    dst.mkdir(parents=True, exist_ok=True)
+    pairs = [(r, t) for r, t in dataset_pairs(src) if (robots is None or r in robots) and (tasks is None or t in tasks)]
+    if not pairs:
+        raise KeyError(f"{src}: no pairs match robots={robots} tasks={tasks}")
+    for robot, task in pairs:
+        render_pair(src, dst, robot, task, max_episodes)
+    if (src / "manifest.json").exists():
+        manifest = read_json(src / "manifest.json")
+        manifest["pairs"] = {k: v for k, v in manifest["pairs"].items() if tuple(k.split("/", 1)) in pairs}
+        manifest["rendered_from"] = str(src)
+        if max_episodes is not None:
+            for v in manifest["pairs"].values():
+                v["requested"] = min(v.get("requested", 0), max_episodes)
+        atomic_write_json(dst / "manifest.json", manifest)
+    shutil.rmtree(dst / ".tmp", ignore_errors=True)
