@@ -16,7 +16,7 @@ from collections.abc import Mapping, Sequence
 
 Run = tuple[str, "int | None", Mapping]
 
-FEW_LEGEND = "**Bold** cells are Few pairs (K-shot targets); the others are Full (50 demos). Rates in %; – = not evaluated."
+FEW_LEGEND = "**Bold** cells are Few pairs (K-shot targets); the others are Full (data.full_demos demos; the paper: 50). Rates in %; – = not evaluated."
 
 
 def pct(x) -> str:
