@@ -27,13 +27,12 @@ from motif_rl.policy.model import MotifFlowPolicy, PolicyShapes
 from motif_rl.train.checkpoint import (
     CheckpointError,
     CheckpointManager,
-    config_differences,
-    load_checkpoint,
     load_state_checked,
 )
 from motif_rl.train.metrics import MetricsLogger
 from motif_rl.train.provenance import run_manifest
-from motif_rl.train.rng import capture_rng, restore_rng, seed_everything
+from motif_rl.train.resume import load_resume_checkpoint, restore_train_state
+from motif_rl.train.rng import capture_rng, seed_everything
 from motif_rl.train.schedule import warmup_cosine_scheduler
 from motif_rl.train.tokenizer import NonFiniteLossError, resolve_device
 
@@ -195,20 +194,11 @@ def fit(*, name, model, loss_module, prepare, sources, tcfg, config, seed, devic
     resumable = tuple(f"{config_prefix}.train.{k}" for k in ("max_steps", "num_threads", "log_every")) + ("device",)
     start_step = 0
     if resume:
-        latest = ckpts.latest()
-        if latest is None:
-            raise CheckpointError(f"--resume: no checkpoint under {ckpts.root} to resume from")
-        ckpt = load_checkpoint(latest, with_train_state=True)
-        diffs = [d for d in config_differences(ckpt.config, config) if not d.startswith(resumable)]
-        if diffs:
-            raise CheckpointError(f"--resume: {latest} was trained with another config:\n  " + "\n  ".join(diffs) + "\nresume with the same recipe and overrides")
+        latest, ckpt = load_resume_checkpoint(ckpts, config, resumable)
         if resume_check is not None and not resume_check(ckpt):
             raise CheckpointError(f"--resume: {latest} was trained with another Stage I tokenizer / Stage II predictor than the one given")
         load_state_checked(model, ckpt.submodule_state(model_prefix), model_prefix, latest)
-        optimizer.load_state_dict(ckpt.train_state["optimizer"])
-        scheduler.load_state_dict(ckpt.train_state["scheduler"])
-        restore_rng(ckpt.train_state["rng"], generator)
-        start_step = int(ckpt.train_state["step"])
+        start_step = restore_train_state(ckpt, optimizer, scheduler, generator)
         print(f"[train {name}] resumed from {latest} at step {start_step}/{total_steps}")
 
     logger = MetricsLogger(ckpts.root.parent, start_step=start_step)

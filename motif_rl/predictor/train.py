@@ -34,13 +34,12 @@ from motif_rl.predictor.model import MotifPredictor
 from motif_rl.train.checkpoint import (
     CheckpointError,
     CheckpointManager,
-    config_differences,
-    load_checkpoint,
     load_state_checked,
 )
 from motif_rl.train.metrics import MetricsLogger
 from motif_rl.train.provenance import run_manifest
-from motif_rl.train.rng import capture_rng, restore_rng, seed_everything
+from motif_rl.train.resume import load_resume_checkpoint, restore_train_state
+from motif_rl.train.rng import capture_rng, seed_everything
 from motif_rl.train.schedule import warmup_cosine_scheduler
 from motif_rl.train.tokenizer import NonFiniteLossError, resolve_device
 
@@ -162,21 +161,12 @@ def train_predictor(
     # 5. Resume: weights, optimiser, scheduler, step and RNGs; same config and same tokenizer weights.
     start_step = 0
     if resume:
-        latest = ckpts.latest()
-        if latest is None:
-            raise CheckpointError(f"--resume: no checkpoint under {out_dir / 'checkpoints'} to resume from")
-        ckpt = load_checkpoint(latest, with_train_state=True)
-        diffs = [d for d in config_differences(ckpt.config, config) if not d.startswith(RESUMABLE_CHANGES)]
-        if diffs:
-            raise CheckpointError(f"--resume: {latest} was trained with another config:\n  " + "\n  ".join(diffs) + "\nresume with the same recipe and overrides")
+        latest, ckpt = load_resume_checkpoint(ckpts, config, RESUMABLE_CHANGES)
         if ckpt.manifest["tokenizer"]["params_sha256"] != fingerprints["tokenizer"]:
             raise CheckpointError(f"--resume: {latest} was trained against another tokenizer (weights hash differs from {tok_ckpt.path}); resume with the same --tokenizer")
         context.load_checkpoint_state(ckpt.submodule_state("context"), str(latest))
         load_state_checked(predictor, ckpt.submodule_state("predictor"), "predictor", latest)
-        optimizer.load_state_dict(ckpt.train_state["optimizer"])
-        scheduler.load_state_dict(ckpt.train_state["scheduler"])
-        restore_rng(ckpt.train_state["rng"], generator)
-        start_step = int(ckpt.train_state["step"])
+        start_step = restore_train_state(ckpt, optimizer, scheduler, generator)
         print(f"[train predictor] resumed from {latest} at step {start_step}/{total_steps}")
 
     # 6. The loop.

@@ -22,15 +22,13 @@ from motif_rl.tokenizer.discriminator import EmbodimentDiscriminator
 from motif_rl.tokenizer.loss import MotifTokenizerLoss, total_loss
 from motif_rl.tokenizer.model import MotifTokenizer
 from motif_rl.train.checkpoint import (
-    CheckpointError,
     CheckpointManager,
-    config_differences,
-    load_checkpoint,
     load_state_checked,
 )
 from motif_rl.train.metrics import MetricsLogger
 from motif_rl.train.provenance import run_manifest
-from motif_rl.train.rng import capture_rng, restore_rng, seed_everything
+from motif_rl.train.resume import load_resume_checkpoint, restore_train_state
+from motif_rl.train.rng import capture_rng, seed_everything
 from motif_rl.train.schedule import warmup_cosine_scheduler
 from motif_rl.train.windows import WindowSource, make_window_sources, pose_statistics
 
@@ -131,20 +129,11 @@ def train_tokenizer(
     # 4. Resume: weights, optimiser, scheduler, step and every RNG from the latest checkpoint.
     start_step = 0
     if resume:
-        latest = ckpts.latest()
-        if latest is None:
-            raise CheckpointError(f"--resume: no checkpoint under {out_dir / 'checkpoints'} to resume from")
-        ckpt = load_checkpoint(latest, with_train_state=True)
-        diffs = [d for d in config_differences(ckpt.config, to_dict(cfg)) if not d.startswith(RESUMABLE_CHANGES)]
-        if diffs:
-            raise CheckpointError(f"--resume: {latest} was trained with another config:\n  " + "\n  ".join(diffs) + "\nresume with the same recipe and overrides")
+        latest, ckpt = load_resume_checkpoint(ckpts, to_dict(cfg), RESUMABLE_CHANGES)
         load_state_checked(tokenizer, ckpt.submodule_state("tokenizer"), "tokenizer", latest)
         if discriminator is not None:
             load_state_checked(discriminator, ckpt.submodule_state("discriminator"), "discriminator", latest)
-        optimizer.load_state_dict(ckpt.train_state["optimizer"])
-        scheduler.load_state_dict(ckpt.train_state["scheduler"])
-        restore_rng(ckpt.train_state["rng"], generator)
-        start_step = int(ckpt.train_state["step"])
+        start_step = restore_train_state(ckpt, optimizer, scheduler, generator)
         print(f"[train tokenizer] resumed from {latest} at step {start_step}/{total_steps}")
 
     # 5. The loop.
