@@ -83,12 +83,12 @@ class Dinov2ImageEncoder(nn.Module):
 
     @classmethod
     def from_pretrained(cls, name_or_path: str = DINOV2_HUB_ID, image_size: int = 224) -> Dinov2ImageEncoder:
-        from transformers import Dinov2Model
-
         source, local = weights_source(name_or_path)
         hint = missing_weights_message("DINOv2", source, DINOV2_HUB_ID, "predictor.encoders.vision_weights", "predictor.encoders.vision=cnn (trained from scratch) or the state observation")
         if local and not Path(source).is_dir():
             raise FileNotFoundError(hint)
+        from transformers import Dinov2Model  # after the path check: the import alone takes seconds
+
         try:
             model = Dinov2Model.from_pretrained(source)
         except OSError as err:

@@ -51,8 +51,15 @@ def test_dinov2_loads_from_a_local_folder_and_stays_frozen(dinov2_dir):
 def test_dinov2_missing_weights_say_how_to_get_them(tmp_path, monkeypatch):
     with pytest.raises(FileNotFoundError, match="(?s)huggingface-cli download facebook/dinov2-base.*vision_weights"):
         Dinov2ImageEncoder.from_pretrained(str(tmp_path / "missing"))
-    # a hub id that is neither cached nor reachable (offline) fails the same way
+    # a hub id that is neither cached nor reachable (offline) fails the same way. huggingface_hub
+    # reads HF_HUB_OFFLINE / HF_HOME once, at import: patch its constants too, or it would use the
+    # real cache and retry the network for ~23 s before failing.
+    from huggingface_hub import constants
+
     monkeypatch.setenv("HF_HUB_OFFLINE", "1")
     monkeypatch.setenv("HF_HOME", str(tmp_path / "hf"))
+    monkeypatch.setattr(constants, "HF_HUB_OFFLINE", True)
+    monkeypatch.setattr(constants, "HF_HOME", str(tmp_path / "hf"))
+    monkeypatch.setattr(constants, "HF_HUB_CACHE", str(tmp_path / "hf" / "hub"))
     with pytest.raises(FileNotFoundError, match="(?s)not found at 'facebook/dinov2-base'.*transformers said"):
         Dinov2ImageEncoder.from_pretrained("facebook/dinov2-base")
