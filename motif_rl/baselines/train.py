@@ -25,6 +25,7 @@ from motif_rl.baselines.diffusion_policy import (
 from motif_rl.config.overrides import from_dict, to_dict
 from motif_rl.config.schema import RecipeConfig
 from motif_rl.data.normalization import NormalizationStats
+from motif_rl.distributed.context import DistContext
 from motif_rl.embodiment import get_embodiment, list_embodiments
 from motif_rl.policy.actor import ChunkedActor
 from motif_rl.policy.modules import ActionOutput, ProprioInput
@@ -47,17 +48,18 @@ def _build(dcfg: DiffusionPolicyConfig, shapes: dict) -> DiffusionPolicy:
 
 
 def train_diffusion_policy(cfg: RecipeConfig, dcfg: DiffusionPolicyConfig, out_dir: str | Path, resume: bool = False, sources: tuple | None = None, progress: bool = True) -> Path:
-    """Train the DP baseline on ``cfg.data``; returns the final checkpoint."""
+    """Train the DP baseline on ``cfg.data``; returns the final checkpoint (under torchrun: DDP, rank 0 writes)."""
     from motif_rl.data.buffer import padded_dims
 
     tcfg, out_dir = dcfg.train, Path(out_dir)
     if tcfg.num_threads:
         torch.set_num_threads(tcfg.num_threads)
-    device = resolve_device(cfg.device)
+    dist_ctx = DistContext.from_env(resolve_device(cfg.device), amp=tcfg.amp)  # one process, or this rank of a torchrun job
+    device = dist_ctx.device
     ckpts = CheckpointManager(out_dir, keep=tcfg.keep_checkpoints)
     if not resume and ckpts.latest() is not None:
         raise FileExistsError(f"{out_dir} already holds checkpoints ({ckpts.latest().name}): pass --resume to continue it, or --out a new folder")
-    train_src, val_src = sources if sources is not None else make_stage3_sources(cfg, progress=progress)
+    train_src, val_src = sources if sources is not None else dist_ctx.main_first(lambda: make_stage3_sources(cfg, progress=progress and dist_ctx.is_main))
     generator = seed_everything(cfg.seed)
     stats = train_src.dataset.stats
     robots = sorted({e.robot for e in train_src.dataset.episodes}, key=stats.robots.index)
@@ -65,22 +67,25 @@ def train_diffusion_policy(cfg: RecipeConfig, dcfg: DiffusionPolicyConfig, out_d
     shapes = {"robots": robots, "action_horizon": cfg.data.action_horizon, "action_dim_max": a_max, "proprio_dim_max": p_max, "num_robots": len(list_embodiments())}
     policy = _build(dcfg, shapes)
     loss_module = DiffusionLoss(policy).to(device)
-    steps_per_epoch = max(1, math.ceil(train_src.num_windows / tcfg.batch_size))
+    steps_per_epoch = max(1, math.ceil(train_src.num_windows / dist_ctx.effective_batch_size(tcfg.batch_size)))  # batch x ranks per step
     schedule_steps = tcfg.epochs * steps_per_epoch
     total_steps = min(schedule_steps, tcfg.max_steps) if tcfg.max_steps else schedule_steps
     optimizer = torch.optim.AdamW([p for p in policy.parameters() if p.requires_grad], lr=tcfg.lr, betas=tuple(tcfg.betas), weight_decay=tcfg.weight_decay)
     scheduler = warmup_cosine_scheduler(optimizer, schedule_steps, tcfg.warmup_ratio)
     config = {**to_dict(cfg), "baseline_dp": to_dict(dcfg)}
 
-    def save(step: int) -> Path:
+    def save(step: int, rank_rng: list | None = None) -> Path:
         manifest = run_manifest(
-            "diffusion_policy", cfg, step=step, total_steps=total_steps, num_train_windows=train_src.num_windows, robots=stats.robots, shapes=shapes
+            "diffusion_policy", cfg, step=step, total_steps=total_steps, num_train_windows=train_src.num_windows, robots=stats.robots, shapes=shapes,
+            **({"distributed": dist_ctx.describe(tcfg.batch_size, tcfg.lr)} if dist_ctx.distributed else {}),
         )
         train_state = {"step": step, "optimizer": optimizer.state_dict(), "scheduler": scheduler.state_dict(), "rng": capture_rng(generator)}
+        if rank_rng is not None:
+            train_state["rank_rng"] = rank_rng  # every rank's RNG states (a DDP resume continues each stream)
         return ckpts.save(step, config=config, model_state={f"dp.{k}": v for k, v in policy.state_dict().items()}, normalization=stats.state_dict(), manifest=manifest, train_state=train_state)
 
     return fit(name="baseline_dp", model=policy, loss_module=loss_module, prepare=lambda b: b, sources=(train_src, val_src), tcfg=tcfg, config=config, seed=cfg.seed, device=device, ckpts=ckpts, generator=generator,
-               optimizer=optimizer, scheduler=scheduler, total_steps=total_steps, save=save, resume=resume, progress=progress, model_prefix="dp", loss_key="loss_diffusion", config_prefix="baseline_dp")
+               optimizer=optimizer, scheduler=scheduler, total_steps=total_steps, save=save, resume=resume, progress=progress, model_prefix="dp", loss_key="loss_diffusion", config_prefix="baseline_dp", dist_ctx=dist_ctx)
 
 
 class DPSampler(nn.Module):

@@ -32,6 +32,7 @@ class TrainConfig:
     checkpoint_every: int = 0  # steps between checkpoints (0 = once per epoch); the last one is always written
     keep_checkpoints: int = 2  # how many step checkpoints to keep (the newest)
     num_threads: int = 0  # torch CPU threads (0 = leave torch's default)
+    amp: bool = False  # bf16 autocast of the training forward on CUDA (ignored on CPU; no grad scaler needed for bf16)
 
     def __post_init__(self):
         _check(self.batch_size >= 2, f"train.batch_size must be >= 2 (InfoNCE needs pairs), got {self.batch_size}")
@@ -47,3 +48,4 @@ class TrainConfig:
         _check(self.checkpoint_every >= 0, f"train.checkpoint_every must be >= 0, got {self.checkpoint_every}")
         _check(self.keep_checkpoints >= 1, f"train.keep_checkpoints must be >= 1, got {self.keep_checkpoints}")
         _check(self.num_threads >= 0, f"train.num_threads must be >= 0, got {self.num_threads}")
+        _check(isinstance(self.amp, bool), f"train.amp must be true or false, got {self.amp!r}")

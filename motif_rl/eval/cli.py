@@ -9,6 +9,8 @@ import sys
 
 
 def cmd_eval(args) -> int:
+    from motif_rl.distributed.context import launched_by_torchrun
+    from motif_rl.distributed.eval import run_distributed_evaluation
     from motif_rl.eval.policies import PolicyError, policy_allocation
     from motif_rl.eval.protocol import select_pairs
     from motif_rl.eval.results import ResultsError
@@ -20,10 +22,13 @@ def cmd_eval(args) -> int:
         allocation = policy_allocation(args.policy)
         request = EvalRequest(
             policy=args.policy, pairs=select_pairs(args.pairs, allocation), out=args.out, episodes=args.episodes,
-            workers=args.workers, seed=args.seed, video=args.video, obs=args.obs, overwrite=args.overwrite,
+            workers=args.workers, num_envs=args.num_envs, seed=args.seed, video=args.video, obs=args.obs, overwrite=args.overwrite,
             pair_timeout_s=args.pair_timeout, allocation=allocation, metadata={"method": args.method} if args.method else {},
         )
-        results = run_evaluation(request)
+        # Under torchrun the pairs are spread over the ranks; rank 0 writes the reports.
+        results = run_distributed_evaluation(request) if launched_by_torchrun() else run_evaluation(request)
+        if results is None:  # a rank > 0: its pairs are in --out, rank 0 reports
+            return 0
     except (PolicyError, OutputDirInUse, ResultsError, ValueError, KeyError) as err:
         print(f"error: {err.args[0] if isinstance(err, KeyError) else err}", file=sys.stderr)
         for e in pair_errors(args.out) if "request" in locals() else []:
@@ -61,7 +66,8 @@ def register(subparsers) -> None:
     p.add_argument("--policy", required=True, help="policy checkpoint directory, 'random' or 'hold' (keeps the arm still)")
     p.add_argument("--pairs", default="all", help="all | few | full | robot:Task,robot:Task,...")
     p.add_argument("--episodes", type=int, default=50, help="episodes per pair (default 50, as the paper)")
-    p.add_argument("--workers", type=int, default=2, help="pairs evaluated in parallel processes")
+    p.add_argument("--workers", type=int, default=2, help="pairs evaluated in parallel processes (per rank under torchrun)")
+    p.add_argument("--num-envs", type=int, default=1, help="envs per pair stepped together: > 1 runs ManiSkill's GPU sim (needs CUDA)")
     p.add_argument("--seed", type=int, default=0, help="base evaluation seed (episode seeds are >= 1,000,000)")
     p.add_argument("--video", type=int, default=0, help="save this many MP4 rollouts per pair")
     p.add_argument("--obs", default="state", choices=["state", "rgb"])

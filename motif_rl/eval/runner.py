@@ -9,6 +9,10 @@ worker, a torchrl ``Collector`` runs the pair's episodes, one batch per episode:
     batch  = T = max_episode_steps frames = one whole episode
     success_once = batch["next", "success_once"][-1]   success_at_end = batch["next", "success"][-1]
 
+With ``num_envs > 1`` (CUDA only) the env is ManiSkill's GPU-parallel sim and one batch
+holds ``num_envs`` whole episodes side by side, (num_envs, T); the same wrapper and collector.
+``motif_rl.distributed.eval`` spreads the pairs over torchrun ranks (``evaluate_pairs`` per rank).
+
 Episodes run to the time limit (success does not end them) so that both the paper's
 criterion (``success_once``) and ``success_at_end`` are measured. Each finished pair is
 written to its own file and never rewritten; rerunning the same command resumes.
@@ -39,6 +43,8 @@ class EvalRequest:
     episodes: int = 50
     # Pairs evaluated at the same time, each in its own process.
     workers: int = 1
+    # Envs of a pair stepped together in one process: > 1 is ManiSkill's GPU sim (physx_cuda, needs CUDA).
+    num_envs: int = 1
     # Base evaluation seed: episode i of a pair uses motif_rl.seeds.eval_seed(seed, i).
     seed: int = 0
     # Episodes per pair to save as MP4 (the first ones).
@@ -61,6 +67,13 @@ class EvalRequest:
             raise ValueError(f"--episodes must be >= 1, got {self.episodes}")
         if self.workers < 1:
             raise ValueError(f"--workers must be >= 1, got {self.workers}")
+        if self.num_envs < 1:
+            raise ValueError(f"--num-envs must be >= 1, got {self.num_envs}")
+        if self.num_envs > 1:
+            import torch
+
+            if not torch.cuda.is_available():
+                raise ValueError(f"--num-envs {self.num_envs} needs CUDA (ManiSkill's GPU sim, physx_cuda); on a CPU use --num-envs 1 and more --workers")
         if self.video < 0 or self.video > self.episodes:
             raise ValueError(f"--video must be in [0, episodes={self.episodes}], got {self.video}")
         if self.seed < 0:
@@ -72,7 +85,8 @@ class EvalRequest:
         """What must match for a rerun to resume this output dir."""
         from motif_rl.eval.policies import describe_policy
 
-        return {**describe_policy(self.policy), "episodes": self.episodes, "seed": self.seed, "obs": self.obs}
+        gpu_sim = {"sim_backend": "physx_cuda"} if self.num_envs > 1 else {}  # GPU physics differs from CPU physics
+        return {**describe_policy(self.policy), "episodes": self.episodes, "seed": self.seed, "obs": self.obs, **gpu_sim}
 
 
 def _resolve(target: str):
@@ -133,16 +147,23 @@ def rollout_pair(request: EvalRequest, robot: str, task: str) -> list[EpisodeRec
 
     rest = seeds[request.video :]
     if rest:
-        env = make_env(robot, task, obs=request.obs, ignore_terminations=True, episode_seeds=rest)
+        # num_envs > 1 (GPU sim): one batch = num_envs whole episodes side by side; the last
+        # round is filled up with further eval seeds whose episodes are not recorded.
+        n = request.num_envs
+        fill = [eval_seed(request.seed, request.episodes + i) for i in range(-len(rest) % n)]
+        env = make_env(robot, task, obs=request.obs, ignore_terminations=True, episode_seeds=rest + fill, **({"num_envs": n} if n > 1 else {}))
         steps = env.pair_spec.max_episode_steps
         policy = load_policy(request.policy, robot, env)
-        collector = Collector(env, policy, frames_per_batch=steps, total_frames=steps * len(rest), exploration_type=ExplorationType.DETERMINISTIC)
+        if n > 1 and isinstance(policy, torch.nn.Module):
+            policy = policy.to(env.device)  # act where the GPU sim is
+        collector = Collector(env, policy, frames_per_batch=steps * n, total_frames=steps * (len(rest) + len(fill)), exploration_type=ExplorationType.DETERMINISTIC)
         try:
-            for batch in collector:
-                seed = int(batch[keys.EPISODE_SEED][0, 0])
-                if seed != rest[len(records) - request.video]:
-                    raise RuntimeError(f"{robot}/{task}: collector batch is not one whole episode (seed {seed})")
-                records.append(record(batch[0], seed))
+            for batch in collector:  # (n, T)
+                for i in range(min(n, len(rest) - (len(records) - request.video))):
+                    seed = int(batch[keys.EPISODE_SEED][i, 0])
+                    if seed != rest[len(records) - request.video]:
+                        raise RuntimeError(f"{robot}/{task}: collector batch is not one whole episode (seed {seed})")
+                    records.append(record(batch[i], seed))
         finally:
             collector.shutdown()
     return records
@@ -160,28 +181,20 @@ def _pair_worker(request_dict: dict, robot: str, task: str, few: bool) -> None:
         raise SystemExit(1) from None
 
 
-def run_evaluation(request: EvalRequest, progress: bool = True) -> dict:
-    """Evaluate every pending pair and (re)write the run's reports; returns results.json's dict."""
+def evaluate_pairs(request: EvalRequest, todo: list[tuple[str, str]], allocation: dict, progress: bool = True, total: int | None = None) -> None:
+    """Evaluate the pairs ``todo`` into ``request.out``, each in its own process (``request.workers``
+    at a time); ``total``: pairs of the whole run, for the progress bar."""
     from tqdm import tqdm
 
-    from motif_rl.eval.policies import describe_policy, policy_allocation
-    from motif_rl.eval.protocol import PAPER_ALLOCATION, check_pairs, is_few
-    from motif_rl.eval.report import write_run_report
-    from motif_rl.eval.resume import (
-        claim_output_dir,
-        pending_pairs,
-        rebuild_results,
-        save_pair_error,
-    )
+    from motif_rl.eval.protocol import is_few
+    from motif_rl.eval.resume import save_pair_error
 
-    allocation = request.allocation or policy_allocation(request.policy) or PAPER_ALLOCATION
-    check_pairs(allocation, request.pairs)
     out = Path(request.out)
-    claim_output_dir(out, request.identity(), overwrite=request.overwrite)
-    todo = pending_pairs(out, request.pairs)
+    todo = list(todo)
+    total = len(todo) if total is None else total
     ctx = mp.get_context("spawn")  # fresh interpreters: a simulator crash stays in its process
     running: dict[tuple[str, str], tuple[mp.Process, float]] = {}
-    bar = tqdm(total=len(request.pairs), initial=len(request.pairs) - len(todo), desc="eval pairs", disable=not progress)
+    bar = tqdm(total=total, initial=total - len(todo), desc="eval pairs", disable=not progress)
     while todo or running:
         while todo and len(running) < request.workers:
             robot, task = todo.pop(0)
@@ -203,6 +216,29 @@ def run_evaluation(request: EvalRequest, progress: bool = True) -> dict:
             bar.update(1)
             bar.set_postfix_str(f"{robot}/{task}")
     bar.close()
+
+
+def run_evaluation(request: EvalRequest, progress: bool = True) -> dict:
+    """Evaluate every pending pair and (re)write the run's reports; returns results.json's dict."""
+    from motif_rl.eval.policies import policy_allocation
+    from motif_rl.eval.protocol import PAPER_ALLOCATION, check_pairs
+    from motif_rl.eval.resume import claim_output_dir, pending_pairs
+
+    allocation = request.allocation or policy_allocation(request.policy) or PAPER_ALLOCATION
+    check_pairs(allocation, request.pairs)
+    out = Path(request.out)
+    claim_output_dir(out, request.identity(), overwrite=request.overwrite)
+    evaluate_pairs(request, pending_pairs(out, request.pairs), allocation, progress, total=len(request.pairs))
+    return write_reports(request, allocation)
+
+
+def write_reports(request: EvalRequest, allocation: dict) -> dict:
+    """Rebuild results.json (+ tables, plots) from the finished pairs in ``request.out``; returns it."""
+    from motif_rl.eval.policies import describe_policy
+    from motif_rl.eval.report import write_run_report
+    from motif_rl.eval.resume import rebuild_results
+
+    out = Path(request.out)
     described = describe_policy(request.policy)
     method = request.metadata.get("method") or described.get("stage") or described["policy"]
     metadata = {**request.metadata, "method": method, "policy": request.policy, "episodes": request.episodes, "seed": request.seed}

@@ -10,11 +10,22 @@ from __future__ import annotations
 
 import sys
 
+from motif_rl.distributed.launch import (
+    add_nproc_option,
+    command_words,
+    is_main_process,
+    relaunch,
+    should_relaunch,
+)
+
 
 def cmd_train_policy(args) -> int:
+    if should_relaunch(args.nproc):  # --nproc N: the same command in N torchrun processes
+        return relaunch(args.nproc, command_words(args, ["train", "policy"], ("recipe", "predictor", "out"), ("resume", "no_progress")))
     from pathlib import Path
 
     from motif_rl.config import ConfigError
+    from motif_rl.distributed import shutdown
     from motif_rl.policy.conditioning import load_conditioning
     from motif_rl.policy.recipe import load_policy_recipe
     from motif_rl.policy.train import train_policy
@@ -33,16 +44,22 @@ def cmd_train_policy(args) -> int:
     except (CheckpointError, FileExistsError, NonFiniteLossError, RuntimeError, ValueError, KeyError) as err:
         print(f"error: {err}", file=sys.stderr)
         return 1
-    print(f"[train policy] done: {final}")
+    finally:
+        shutdown()  # leave the torchrun process group, if any
+    if is_main_process():
+        print(f"[train policy] done: {final}")
     return 0
 
 
 def cmd_train_baseline_dp(args) -> int:
+    if should_relaunch(args.nproc):  # --nproc N: the same command in N torchrun processes
+        return relaunch(args.nproc, command_words(args, ["train", "baseline-dp"], ("recipe", "out"), ("resume", "no_progress")))
     from pathlib import Path
 
     from motif_rl.baselines.diffusion_policy import DiffusionPolicyConfig, cpu_dp_config
     from motif_rl.baselines.train import train_diffusion_policy
     from motif_rl.config import ConfigError, apply_overrides, load_recipe
+    from motif_rl.distributed import shutdown
     from motif_rl.train.checkpoint import CheckpointError
     from motif_rl.train.tokenizer import NonFiniteLossError
 
@@ -62,7 +79,10 @@ def cmd_train_baseline_dp(args) -> int:
     except (CheckpointError, FileExistsError, NonFiniteLossError, RuntimeError, ValueError) as err:
         print(f"error: {err}", file=sys.stderr)
         return 1
-    print(f"[train baseline-dp] done: {final}")
+    finally:
+        shutdown()  # leave the torchrun process group, if any
+    if is_main_process():
+        print(f"[train baseline-dp] done: {final}")
     return 0
 
 
@@ -74,6 +94,7 @@ def add_train_parsers(train_subparsers) -> None:
     p.add_argument("--out", default=None, help="run folder (default: runs/<recipe>/policy[_<motif>])")
     p.add_argument("--resume", action="store_true", help="continue the run in --out from its latest checkpoint")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    add_nproc_option(p)
     p.add_argument("overrides", nargs="*", metavar="key=value", help="dotted overrides, e.g. policy.motif=none policy.train.epochs=2")
     p.set_defaults(func=cmd_train_policy)
     q = train_subparsers.add_parser("baseline-dp", help="the Diffusion Policy baseline on the same data and split")
@@ -81,5 +102,6 @@ def add_train_parsers(train_subparsers) -> None:
     q.add_argument("--out", default=None, help="run folder (default: runs/<recipe>/baseline_dp)")
     q.add_argument("--resume", action="store_true", help="continue the run in --out from its latest checkpoint")
     q.add_argument("--no-progress", action="store_true", help="no progress bar")
+    add_nproc_option(q)
     q.add_argument("overrides", nargs="*", metavar="key=value", help="dotted overrides, e.g. baseline_dp.ddim_steps=8")
     q.set_defaults(func=cmd_train_baseline_dp)

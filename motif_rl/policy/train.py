@@ -19,6 +19,8 @@ from tqdm import tqdm
 
 from motif_rl.config.overrides import to_dict
 from motif_rl.config.schema import RecipeConfig
+from motif_rl.distributed.context import DistContext
+from motif_rl.distributed.ddp import wrap_ddp
 from motif_rl.policy.conditioning import Conditioning, condition
 from motif_rl.policy.config import PolicyStageConfig
 from motif_rl.policy.flow import FlowMatching
@@ -29,7 +31,6 @@ from motif_rl.train.checkpoint import (
     CheckpointManager,
     load_state_checked,
 )
-from motif_rl.train.metrics import MetricsLogger
 from motif_rl.train.provenance import run_manifest
 from motif_rl.train.resume import load_resume_checkpoint, restore_train_state
 from motif_rl.train.rng import capture_rng, seed_everything
@@ -114,18 +115,22 @@ def train_policy(
     sources: tuple | None = None,
     progress: bool = True,
 ) -> Path:
-    """Train Stage III with ``pcfg`` on ``cfg.data``; the frozen ``conditioning`` gives context + motifs."""
+    """Train Stage III with ``pcfg`` on ``cfg.data``; the frozen ``conditioning`` gives context + motifs.
+
+    Under ``torchrun`` every rank calls this (DDP; rank 0 alone writes, see ``motif_rl.distributed``).
+    """
     tcfg = pcfg.train
     out_dir = Path(out_dir)
     if tcfg.num_threads:
         torch.set_num_threads(tcfg.num_threads)
-    device = resolve_device(cfg.device)
+    dist_ctx = DistContext.from_env(resolve_device(cfg.device), amp=tcfg.amp)  # one process, or this rank of a torchrun job
+    device = dist_ctx.device
     ckpts = CheckpointManager(out_dir, keep=tcfg.keep_checkpoints)
     if not resume and ckpts.latest() is not None:
         raise FileExistsError(f"{out_dir} already holds checkpoints ({ckpts.latest().name}): pass --resume to continue it, or --out a new folder")
 
     # 1. Data (same split as Stages I/II) and the frozen conditioning chain.
-    train_src, val_src = sources if sources is not None else make_stage3_sources(cfg, progress=progress)
+    train_src, val_src = sources if sources is not None else dist_ctx.main_first(lambda: make_stage3_sources(cfg, progress=progress and dist_ctx.is_main))
     generator = seed_everything(cfg.seed)
     conditioning.to(device)
     cond_module = conditioning.module(pcfg.motif)
@@ -138,7 +143,8 @@ def train_policy(
     loss_module = FlowPolicyLoss(policy, flow).to(device)
 
     # 3. Optimiser: AdamW over the policy only (Stage I/II frozen); warm-up + cosine.
-    steps_per_epoch = max(1, math.ceil(train_src.num_windows / tcfg.batch_size))
+    #    An epoch is num_windows / (batch_size x ranks) steps.
+    steps_per_epoch = max(1, math.ceil(train_src.num_windows / dist_ctx.effective_batch_size(tcfg.batch_size)))
     schedule_steps = tcfg.epochs * steps_per_epoch
     total_steps = min(schedule_steps, tcfg.max_steps) if tcfg.max_steps else schedule_steps
     params = [p for p in policy.parameters() if p.requires_grad]
@@ -146,12 +152,15 @@ def train_policy(
     scheduler = warmup_cosine_scheduler(optimizer, schedule_steps, tcfg.warmup_ratio)
     config = {**to_dict(cfg), "policy": to_dict(pcfg)}
 
-    def save(step: int) -> Path:
+    def save(step: int, rank_rng: list | None = None) -> Path:
         manifest = run_manifest(
             "policy", cfg, step=step, total_steps=total_steps, num_train_windows=train_src.num_windows, robots=stats.robots,
             motif=pcfg.motif, shapes=vars(shapes), conditioning=conditioning.fingerprint(),
+            **({"distributed": dist_ctx.describe(tcfg.batch_size, tcfg.lr)} if dist_ctx.distributed else {}),
         )
         train_state = {"step": step, "optimizer": optimizer.state_dict(), "scheduler": scheduler.state_dict(), "rng": capture_rng(generator)}
+        if rank_rng is not None:
+            train_state["rank_rng"] = rank_rng  # every rank's RNG states (a DDP resume continues each stream)
         return ckpts.save(step, config=config, model_state={f"policy.{k}": v for k, v in policy.state_dict().items()}, normalization=stats.state_dict(), manifest=manifest, train_state=train_state)
 
     def fingerprint_ok(ckpt) -> bool:
@@ -177,21 +186,26 @@ def train_policy(
         resume=resume,
         resume_check=fingerprint_ok,
         progress=progress,
+        dist_ctx=dist_ctx,
     )
 
 
-def fit(*, name, model, loss_module, prepare, sources, tcfg, config, seed, device, ckpts, generator, optimizer, scheduler, total_steps, save, resume, resume_check=None, progress=True, model_prefix="policy", loss_key="loss_flow", config_prefix="policy") -> Path:
+def fit(*, name, model, loss_module, prepare, sources, tcfg, config, seed, device, ckpts, generator, optimizer, scheduler, total_steps, save, resume, resume_check=None, progress=True, model_prefix="policy", loss_key="loss_flow", config_prefix="policy", dist_ctx: DistContext | None = None) -> Path:
     """The shared loop: resume, then sample -> prepare (frozen conditioning) -> loss -> step -> log / validate / checkpoint.
 
-    ``save(step)`` writes a checkpoint; ``resume_check(ckpt)`` may refuse a checkpoint made with
-    other frozen modules. Weights are stored under ``<model_prefix>.``.
+    ``save(step, rank_rng)`` writes a checkpoint (``rank_rng``: every rank's RNG states under DDP,
+    else None); ``resume_check(ckpt)`` may refuse a checkpoint made with other frozen modules.
+    Weights are stored under ``<model_prefix>.``. ``dist_ctx``: this rank of a torchrun job
+    (default: one process on ``device``); rank r > 0 draws its windows from ``seed + r``.
     """
+    dist_ctx = dist_ctx or DistContext(device=torch.device(device))
     train_src, val_src = sources
     params = [p for p in model.parameters() if p.requires_grad]
-    steps_per_epoch = max(1, math.ceil(train_src.num_windows / tcfg.batch_size))
+    steps_per_epoch = max(1, math.ceil(train_src.num_windows / dist_ctx.effective_batch_size(tcfg.batch_size)))
     val_every = tcfg.val_every or steps_per_epoch
     ckpt_every = tcfg.checkpoint_every or steps_per_epoch
-    resumable = tuple(f"{config_prefix}.train.{k}" for k in ("max_steps", "num_threads", "log_every")) + ("device",)
+    resumable = tuple(f"{config_prefix}.train.{k}" for k in ("max_steps", "num_threads", "log_every", "amp")) + ("device",)
+    generator = dist_ctx.seed_rank(seed, generator)
     start_step = 0
     if resume:
         latest, ckpt = load_resume_checkpoint(ckpts, config, resumable)
@@ -199,19 +213,25 @@ def fit(*, name, model, loss_module, prepare, sources, tcfg, config, seed, devic
             raise CheckpointError(f"--resume: {latest} was trained with another Stage I tokenizer / Stage II predictor than the one given")
         load_state_checked(model, ckpt.submodule_state(model_prefix), model_prefix, latest)
         start_step = restore_train_state(ckpt, optimizer, scheduler, generator)
-        print(f"[train {name}] resumed from {latest} at step {start_step}/{total_steps}")
+        dist_ctx.restore_rank_rng(ckpt.train_state, generator, seed, start_step)
+        if dist_ctx.is_main:
+            print(f"[train {name}] resumed from {latest} at step {start_step}/{total_steps}")
 
-    logger = MetricsLogger(ckpts.root.parent, start_step=start_step)
+    # DDP forward on several ranks; logged scalars are means over ranks; rank 0 validates, logs, saves.
+    train_loss = wrap_ddp(loss_module, dist_ctx)
+    dist_ctx.announce(name, tcfg.batch_size, tcfg.lr, tcfg.amp)
+    logger = dist_ctx.logger(ckpts.root.parent, start_step)
     last_good = None
     final = ckpts.latest() if start_step >= total_steps else None
     t0 = time.perf_counter()
-    bar = tqdm(range(start_step, total_steps), initial=start_step, total=total_steps, desc=name, disable=not progress, dynamic_ncols=True)
+    bar = tqdm(range(start_step, total_steps), initial=start_step, total=total_steps, desc=name, disable=not (progress and dist_ctx.is_main), dynamic_ncols=True)
     loss_module.train()
     try:
         for step in bar:
             batch = prepare(train_src.sample(tcfg.batch_size, generator).to(device))
-            loss_td = loss_module(batch)
-            loss = sum(v for k, v in loss_td.items() if k.startswith("loss_"))
+            with dist_ctx.autocast():
+                loss_td = train_loss(batch)
+                loss = sum(v for k, v in loss_td.items() if k.startswith("loss_"))
             values = _scalars(loss_td)
             if not torch.isfinite(loss):
                 where = ckpts.latest()
@@ -228,15 +248,17 @@ def fit(*, name, model, loss_module, prepare, sources, tcfg, config, seed, devic
             done = step + 1
             last_good = (step, values)
             if done % tcfg.log_every == 0 or done == total_steps:
-                row = {f"train/{k}": v for k, v in values.items()}
-                row.update({"train/grad_norm": float(grad_norm), "train/lr": scheduler.get_last_lr()[0], "train/windows_per_s": (done - start_step) * tcfg.batch_size / (time.perf_counter() - t0)})
+                means = dist_ctx.mean(values)
+                row = {f"train/{k}": v for k, v in means.items()}
+                row.update({"train/grad_norm": float(grad_norm), "train/lr": scheduler.get_last_lr()[0], "train/windows_per_s": (done - start_step) * dist_ctx.effective_batch_size(tcfg.batch_size) / (time.perf_counter() - t0)})
                 logger.log(done, row)
-                bar.set_postfix(loss=f"{float(loss.detach()):.4f}")
-            if done % val_every == 0 or done == total_steps:
+                bar.set_postfix(loss=f"{sum(v for k, v in means.items() if k.startswith('loss_')):.4f}")
+            if dist_ctx.is_main and (done % val_every == 0 or done == total_steps):
                 logger.log(done, {f"val/{k}": v for k, v in validate(loss_module, prepare, val_src, seed + 2, tcfg.val_batches, tcfg.batch_size, device).items()})
             if done % ckpt_every == 0 or done == total_steps:
-                final = save(done)
+                final = dist_ctx.save_on_main(save, done, generator)
     finally:
         bar.close()
         logger.close()
+    dist_ctx.barrier()
     return final

@@ -9,11 +9,22 @@ from __future__ import annotations
 
 import sys
 
+from motif_rl.distributed.launch import (
+    add_nproc_option,
+    command_words,
+    is_main_process,
+    relaunch,
+    should_relaunch,
+)
+
 
 def cmd_train_predictor(args) -> int:
+    if should_relaunch(args.nproc):  # --nproc N: the same command in N torchrun processes
+        return relaunch(args.nproc, command_words(args, ["train", "predictor"], ("recipe", "tokenizer", "out"), ("resume", "no_progress")))
     from pathlib import Path
 
     from motif_rl.config import ConfigError
+    from motif_rl.distributed import shutdown
     from motif_rl.predictor.recipe import load_predictor_recipe
     from motif_rl.predictor.train import FrozenModuleChangedError, train_predictor
     from motif_rl.train.checkpoint import CheckpointError
@@ -31,7 +42,10 @@ def cmd_train_predictor(args) -> int:
     except (CheckpointError, FileExistsError, FileNotFoundError, NonFiniteLossError, FrozenModuleChangedError, KeyError, RuntimeError, ValueError) as err:
         print(f"error: {err}", file=sys.stderr)
         return 1
-    print(f"[train predictor] done: {final} (held-out metrics: {out / 'eval.json'})")
+    finally:
+        shutdown()  # leave the torchrun process group, if any
+    if is_main_process():
+        print(f"[train predictor] done: {final} (held-out metrics: {out / 'eval.json'})")
     return 0
 
 
@@ -43,6 +57,7 @@ def add_train_predictor_parser(train_subparsers) -> None:
     p.add_argument("--out", default=None, help="run folder (default: runs/<recipe>/predictor)")
     p.add_argument("--resume", action="store_true", help="continue the run in --out from its latest checkpoint")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    add_nproc_option(p)
     p.add_argument("overrides", nargs="*", metavar="key=value", help="dotted config overrides, e.g. predictor.train.epochs=1 predictor.encoders.language=minilm")
     p.set_defaults(func=cmd_train_predictor)
 

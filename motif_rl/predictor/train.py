@@ -24,6 +24,8 @@ from tqdm import tqdm
 
 from motif_rl.config.overrides import to_dict
 from motif_rl.config.schema import RecipeConfig
+from motif_rl.distributed.context import DistContext
+from motif_rl.distributed.ddp import wrap_ddp
 from motif_rl.encoders.factory import build_context_encoder
 from motif_rl.encoders.frozen import state_sha256
 from motif_rl.predictor.config import PredictorStageConfig
@@ -36,7 +38,6 @@ from motif_rl.train.checkpoint import (
     CheckpointManager,
     load_state_checked,
 )
-from motif_rl.train.metrics import MetricsLogger
 from motif_rl.train.provenance import run_manifest
 from motif_rl.train.resume import load_resume_checkpoint, restore_train_state
 from motif_rl.train.rng import capture_rng, seed_everything
@@ -44,7 +45,7 @@ from motif_rl.train.schedule import warmup_cosine_scheduler
 from motif_rl.train.tokenizer import NonFiniteLossError, resolve_device
 
 # Fields that may change between an interrupted run and its resume (they do not alter the math).
-RESUMABLE_CHANGES = ("predictor.train.max_steps", "predictor.train.num_threads", "predictor.train.log_every", "predictor.tokenizer_checkpoint", "predictor.eval_windows", "device")
+RESUMABLE_CHANGES = ("predictor.train.max_steps", "predictor.train.num_threads", "predictor.train.log_every", "predictor.tokenizer_checkpoint", "predictor.eval_windows", "predictor.train.amp", "device")
 
 
 class FrozenModuleChangedError(RuntimeError):
@@ -108,12 +109,14 @@ def train_predictor(
 
     sources: (train, held-out) window sources (default: from ``cfg.data``).
     context_kwargs: extra arguments of ``build_context_encoder`` (e.g. an already-built model).
+    Under ``torchrun`` every rank calls this (DDP; rank 0 alone writes, see ``motif_rl.distributed``).
     """
     tcfg = pcfg.train
     out_dir = Path(out_dir)
     if tcfg.num_threads:
         torch.set_num_threads(tcfg.num_threads)
-    device = resolve_device(cfg.device)
+    dist_ctx = DistContext.from_env(resolve_device(cfg.device), amp=tcfg.amp)  # one process, or this rank of a torchrun job
+    device = dist_ctx.device
     ckpts = CheckpointManager(out_dir, keep=tcfg.keep_checkpoints)
     if not resume and ckpts.latest() is not None:
         raise FileExistsError(f"{out_dir} already holds checkpoints ({ckpts.latest().name}): pass --resume to continue it, or --out a new folder")
@@ -124,7 +127,7 @@ def train_predictor(
 
     # 2. Data: observation at t + pose window from t; held-out windows for validation and metrics.
     enc = pcfg.encoders
-    train_src, val_src = sources if sources is not None else make_stage2_sources(cfg.data, enc.cameras if enc.vision != "none" else None, progress=progress)
+    train_src, val_src = sources if sources is not None else dist_ctx.main_first(lambda: make_stage2_sources(cfg.data, enc.cameras if enc.vision != "none" else None, progress=progress and dist_ctx.is_main))
     generator = seed_everything(cfg.seed)
 
     # 3. Context encoders, resampler, loss. Stage I and pretrained backbones are fingerprinted.
@@ -134,7 +137,8 @@ def train_predictor(
     fingerprints = frozen_fingerprints(tokenizer, context)
 
     # 4. Optimiser over what Stage II trains (xi: resampler, projections, state/CNN encoders).
-    steps_per_epoch = max(1, math.ceil(train_src.num_windows / tcfg.batch_size))
+    #    An epoch is num_windows / (batch_size x ranks) steps.
+    steps_per_epoch = max(1, math.ceil(train_src.num_windows / dist_ctx.effective_batch_size(tcfg.batch_size)))
     schedule_steps = tcfg.epochs * steps_per_epoch
     total_steps = min(schedule_steps, tcfg.max_steps) if tcfg.max_steps else schedule_steps
     params = [p for p in loss_module.parameters() if p.requires_grad]
@@ -144,7 +148,7 @@ def train_predictor(
     ckpt_every = tcfg.checkpoint_every or steps_per_epoch
     config = run_config(cfg, pcfg, tokenizer)
 
-    def save(step: int) -> Path:
+    def save(step: int, rank_rng: list | None = None) -> Path:
         check_frozen(fingerprints, tokenizer, context)
         state = {f"context.{k}": v for k, v in context.checkpoint_state().items()}
         state.update({f"predictor.{k}": v for k, v in predictor.state_dict().items()})
@@ -154,11 +158,16 @@ def train_predictor(
             encoders=context.identity(),
             tokenizer={"checkpoint": str(tok_ckpt.path), "params_sha256": fingerprints["tokenizer"], "step": tok_ckpt.manifest.get("step")},
             frozen_sha256=fingerprints,
+            **({"distributed": dist_ctx.describe(tcfg.batch_size, tcfg.lr)} if dist_ctx.distributed else {}),
         )
         train_state = {"step": step, "optimizer": optimizer.state_dict(), "scheduler": scheduler.state_dict(), "rng": capture_rng(generator)}
+        if rank_rng is not None:
+            train_state["rank_rng"] = rank_rng  # every rank's RNG states (a DDP resume continues each stream)
         return ckpts.save(step, config=config, model_state=state, normalization={"pose_mean": tokenizer.pose_mean, "pose_std": tokenizer.pose_std}, manifest=manifest, train_state=train_state)
 
     # 5. Resume: weights, optimiser, scheduler, step and RNGs; same config and same tokenizer weights.
+    #    Rank r > 0 draws from seed + r (its own windows), and resumes its own streams.
+    generator = dist_ctx.seed_rank(cfg.seed, generator)
     start_step = 0
     if resume:
         latest, ckpt = load_resume_checkpoint(ckpts, config, RESUMABLE_CHANGES)
@@ -167,20 +176,25 @@ def train_predictor(
         context.load_checkpoint_state(ckpt.submodule_state("context"), str(latest))
         load_state_checked(predictor, ckpt.submodule_state("predictor"), "predictor", latest)
         start_step = restore_train_state(ckpt, optimizer, scheduler, generator)
-        print(f"[train predictor] resumed from {latest} at step {start_step}/{total_steps}")
+        dist_ctx.restore_rank_rng(ckpt.train_state, generator, cfg.seed, start_step)
+        if dist_ctx.is_main:
+            print(f"[train predictor] resumed from {latest} at step {start_step}/{total_steps}")
 
-    # 6. The loop.
-    logger = MetricsLogger(out_dir, start_step=start_step)
+    # 6. The loop (DDP forward on several ranks; logged scalars are means over ranks; rank 0 validates, logs, saves).
+    train_loss = wrap_ddp(loss_module, dist_ctx)
+    dist_ctx.announce("predictor", tcfg.batch_size, tcfg.lr, tcfg.amp)
+    logger = dist_ctx.logger(out_dir, start_step)
     last_good = None
     final = ckpts.latest() if start_step >= total_steps else None
     t0 = time.perf_counter()
-    bar = tqdm(range(start_step, total_steps), initial=start_step, total=total_steps, desc="predictor", disable=not progress, dynamic_ncols=True)
+    bar = tqdm(range(start_step, total_steps), initial=start_step, total=total_steps, desc="predictor", disable=not (progress and dist_ctx.is_main), dynamic_ncols=True)
     loss_module.train()
     try:
         for step in bar:
             batch = train_src.sample(tcfg.batch_size, generator).to(device)
-            loss_td = loss_module(batch)
-            loss = loss_td["loss_pred"]
+            with dist_ctx.autocast():
+                loss_td = train_loss(batch)
+                loss = loss_td["loss_pred"]
             values = {k: float(v.detach()) for k, v in loss_td.items()}
             if not torch.isfinite(loss):
                 where = ckpts.latest()
@@ -197,21 +211,25 @@ def train_predictor(
             done = step + 1
             last_good = (step, values)
             if done % tcfg.log_every == 0 or done == total_steps:
-                row = {f"train/{k}": v for k, v in values.items()}
-                row.update({"train/grad_norm": float(grad_norm), "train/lr": scheduler.get_last_lr()[0], "train/windows_per_s": (done - start_step) * tcfg.batch_size / (time.perf_counter() - t0)})
+                means = dist_ctx.mean(values)
+                row = {f"train/{k}": v for k, v in means.items()}
+                row.update({"train/grad_norm": float(grad_norm), "train/lr": scheduler.get_last_lr()[0], "train/windows_per_s": (done - start_step) * dist_ctx.effective_batch_size(tcfg.batch_size) / (time.perf_counter() - t0)})
                 logger.log(done, row)
-                bar.set_postfix(loss=f"{values['loss_pred']:.4f}")
-            if done % val_every == 0 or done == total_steps:
+                bar.set_postfix(loss=f"{means['loss_pred']:.4f}")
+            if dist_ctx.is_main and (done % val_every == 0 or done == total_steps):
                 val = evaluate_predictor(loss_module, val_src, cfg.data.allocation, num_windows=tcfg.val_batches * tcfg.batch_size, batch_size=tcfg.batch_size, seed=cfg.seed + 2, device=device)
                 logger.log(done, {f"val/{g}/{k}": v for g, m in val.items() for k, v in m.items() if k != "windows"})
             if done % ckpt_every == 0 or done == total_steps:
-                final = save(done)
+                final = dist_ctx.save_on_main(save, done, generator)
     finally:
         bar.close()
         logger.close()
 
-    # 7. Held-out metrics of the final model, Full vs Few pairs.
+    # 7. Held-out metrics of the final model, Full vs Few pairs (rank 0; the others wait).
     check_frozen(fingerprints, tokenizer, context)
+    if not dist_ctx.is_main:
+        dist_ctx.barrier()
+        return final
     metrics = evaluate_predictor(loss_module, val_src, cfg.data.allocation, num_windows=pcfg.eval_windows, batch_size=min(256, max(2, pcfg.eval_windows)), seed=cfg.seed + 5, device=device, progress=progress)
     report = {"checkpoint": str(final), "held_out": val_src is not train_src, "train_seconds": time.perf_counter() - t0, "steps": total_steps, "metrics": metrics}
     tmp = out_dir / f".eval.json.tmp-{os.getpid()}"
@@ -219,4 +237,5 @@ def train_predictor(
     os.replace(tmp, out_dir / "eval.json")
     if progress:
         print(format_metrics(metrics))
+    dist_ctx.barrier()
     return final

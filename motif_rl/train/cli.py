@@ -8,11 +8,22 @@ from __future__ import annotations
 import argparse
 import sys
 
+from motif_rl.distributed.launch import (
+    add_nproc_option,
+    command_words,
+    is_main_process,
+    relaunch,
+    should_relaunch,
+)
+
 
 def cmd_train_tokenizer(args) -> int:
+    if should_relaunch(args.nproc):  # --nproc N: the same command in N torchrun processes
+        return relaunch(args.nproc, command_words(args, ["train", "tokenizer"], ("recipe", "out"), ("resume", "no_progress")))
     from pathlib import Path
 
     from motif_rl.config import ConfigError, load_recipe
+    from motif_rl.distributed import shutdown
     from motif_rl.train.checkpoint import CheckpointError
     from motif_rl.train.tokenizer import NonFiniteLossError, train_tokenizer
 
@@ -27,7 +38,10 @@ def cmd_train_tokenizer(args) -> int:
     except (CheckpointError, FileExistsError, NonFiniteLossError, RuntimeError, ValueError) as err:
         print(f"error: {err}", file=sys.stderr)
         return 1
-    print(f"[train tokenizer] done: {final}")
+    finally:
+        shutdown()  # leave the torchrun process group, if any
+    if is_main_process():
+        print(f"[train tokenizer] done: {final}")
     return 0
 
 
@@ -54,6 +68,7 @@ def register(subparsers) -> None:
     p.add_argument("--out", default=None, help="run folder (default: runs/<recipe>/tokenizer)")
     p.add_argument("--resume", action="store_true", help="continue the run in --out from its latest checkpoint")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    add_nproc_option(p)
     p.add_argument("overrides", nargs="*", metavar="key=value", help="dotted config overrides, e.g. tokenizer.train.epochs=2")
     p.set_defaults(func=cmd_train_tokenizer)
     # Stages II and III (and the DP baseline) register their own subcommands.
