@@ -3,15 +3,21 @@
 Times, at batch 1, one re-plan of the whole actor (PROPRIO normalisation -> context encoders ->
 predictor -> codebook -> flow policy with 4 Euler steps -> de-normalisation) for the ``cpu``
 and ``paper`` presets, the flow policy alone, and the Diffusion Policy baseline with 100-step
-DDPM and 10-step DDIM; then the amortised cost per env step (one plan every n_action_steps=8
-steps) against the step time of ``make_env("panda", "PushCube")`` (state obs, random actions).
-Weights are random (latency does not depend on them). The paper preset's context uses the
-state + fixed-instruction encoders at the paper's widths (no DINOv2/T5 on a CPU).
+DDPM and 10-step DDIM; then the amortised cost per env step, measured as one cycle of
+n_action_steps=8 actor calls (1 plan + 7 steps from the chunk) / 8, against the step time of
+``make_env("panda", "PushCube")`` (state obs, random actions). Every MOTIF row is timed twice,
+interleaved call by call: the deployed path ("fast": ``MotifFlowPolicy.sample_fast``) and the
+plain one ("plain": ``MotifFlowPolicy.sample``, the path before the fast one existed), so
+before/after share the machine's load.
+Medians of wall time, and of this thread's CPU time (``time.thread_time``: less sensitive to
+other jobs on a shared machine). Weights are random (latency does not depend on them; the
+adaLN weights are perturbed so the blocks are not the identity). The paper preset's context
+uses the state + fixed-instruction encoders at the paper's widths (no DINOv2/T5 on a CPU).
 
     .venv/bin/python bench/policy_latency.py [--threads 1] [--repeats 30] [--env-steps 200]
 
-Ends with ``RESULT chunk_ms=<cpu preset, batch 1>`` (target <= 15) and
-``RESULT policy_step_fraction=<amortised policy time / env step time>`` (target <= 0.25).
+Ends with ``RESULT chunk_ms=<cpu preset, batch 1, fast>`` (target <= 15) and
+``RESULT policy_step_fraction=<amortised policy time / env step time, fast>`` (target <= 0.25).
 """
 
 from __future__ import annotations
@@ -71,6 +77,10 @@ def motif_actor(preset: str):
     m, d_e = cond.motif_shape
     shapes = PolicyShapes(list_embodiments(), 16, a_max, p_max, cond.context_dim, d_e, m)
     policy = MotifFlowPolicy(pcfg.model, shapes, pcfg.flow.num_buckets)
+    with torch.no_grad():  # adaLN-Zero starts as the identity; give the blocks something to do
+        for name, p in policy.named_parameters():
+            if ".ada" in name:
+                p.normal_(0.0, 0.02)
     return make_actor(policy, FlowMatching.from_config(pcfg.flow), cond, _stats(), "panda", "predicted", pcfg.actor.n_action_steps), policy
 
 
@@ -93,31 +103,67 @@ def observation() -> TensorDict:
     }, batch_size=[1])
 
 
-def time_ms(fn, repeats: int, warmup: int = 3) -> float:
-    for _ in range(warmup):
-        fn()
-    times = []
+def time_interleaved(fns: dict, repeats: int, warmup: int = 3) -> dict[str, tuple[float, float]]:
+    """name -> (median wall ms, median thread-CPU ms); the candidates alternate call by call."""
+    for fn in fns.values():
+        for _ in range(warmup):
+            fn()
+    wall: dict[str, list[float]] = {k: [] for k in fns}
+    cpu: dict[str, list[float]] = {k: [] for k in fns}
     for _ in range(repeats):
-        t0 = time.perf_counter()
-        fn()
-        times.append((time.perf_counter() - t0) * 1e3)
-    return statistics.median(times)
+        for name, fn in fns.items():
+            t0, c0 = time.perf_counter(), time.thread_time()
+            fn()
+            wall[name].append((time.perf_counter() - t0) * 1e3)
+            cpu[name].append((time.thread_time() - c0) * 1e3)
+    return {k: (statistics.median(wall[k]), statistics.median(cpu[k])) for k in fns}
 
 
-def env_step_ms(steps: int) -> float:
+def set_plain(actor, plain: bool) -> None:
+    """Switch the flow sampler between ``sample_fast`` (deployed) and the plain ``sample``."""
+    actor.actor.module[2].module.fast = not plain  # ProprioInput, conditioning, FlowSampler, ActionOutput
+
+
+def chunk_fn(actor, plain: bool):
+    """One re-plan of the whole chain (a fresh observation)."""
+
+    def run():
+        set_plain(actor, plain)
+        actor.actor(observation())
+
+    return run
+
+
+def cycle_fn(actor, plain: bool, steps: int):
+    """One plan + ``steps - 1`` steps from the chunk (MultiStepActorWrapper), as an env sees them between two plans."""
+    td = observation()
+
+    def run():
+        set_plain(actor, plain)
+        td[keys.IS_INIT] = torch.ones(1, 1, dtype=torch.bool)
+        actor(td)
+        td[keys.IS_INIT] = torch.zeros(1, 1, dtype=torch.bool)
+        for _ in range(steps - 1):
+            actor(td)
+
+    return run
+
+
+def env_step_ms(steps: int) -> tuple[float, float]:
+    """(wall ms, thread-CPU ms) per ``step_and_maybe_reset`` of ``make_env("panda", "PushCube")``, random actions."""
     from motif_rl.envs import make_env
 
     env = make_env("panda", "PushCube", seed=0)
     td = env.reset()
     for _ in range(10):
         td = env.rand_step(td)
-    t0 = time.perf_counter()
+    t0, c0 = time.perf_counter(), time.thread_time()
     for _ in range(steps):
         td = env.rand_action(td)
         _, td = env.step_and_maybe_reset(td)
-    ms = (time.perf_counter() - t0) * 1e3 / steps
+    wall, cpu = (time.perf_counter() - t0) * 1e3 / steps, (time.thread_time() - c0) * 1e3 / steps
     env.close()
-    return ms
+    return wall, cpu
 
 
 def main() -> None:
@@ -131,38 +177,48 @@ def main() -> None:
     torch.set_num_threads(args.threads)
     torch.manual_seed(0)
     n_action_steps = 8
-    rows: dict[str, float] = {}
-    with torch.inference_mode(), set_exploration_type(ExplorationType.RANDOM):
-        for preset in ("cpu", "paper"):
-            actor, policy = motif_actor(preset)
-            inner = actor.actor  # one re-plan: the whole chain
-            rows[f"motif {preset}: actor chunk (chain + 4 Euler)"] = time_ms(lambda inner=inner: inner(observation()), args.repeats)
-            td = inner(observation())
+    rows: dict[str, tuple[float, float]] = {}
+    params: dict[str, float] = {}
+    for preset in ("cpu", "paper"):
+        actor, policy = motif_actor(preset)  # built as load_actor builds it (not under inference_mode)
+        reps = args.repeats if preset == "cpu" else max(5, args.repeats // 4)
+        with torch.inference_mode(), set_exploration_type(ExplorationType.RANDOM):
+            for mode, v in time_interleaved({m: chunk_fn(actor, m == "plain") for m in ("fast", "plain")}, reps).items():
+                rows[f"motif {preset}: actor chunk, {mode}"] = v
+            set_plain(actor, False)
+            td = actor.actor(observation())
+            a = (td[keys.POLICY_PROPRIO], td[keys.ROBOT_ID], td[keys.MOTIF_Z_Q], td[keys.CONTEXT_TOKENS], td[keys.CONTEXT_MASK])
+            sample = {"fast": policy.sample_fast, "plain": policy.sample}
             flow = FlowMatching(steps=4)
-            args_ = (td[keys.POLICY_PROPRIO], td[keys.ROBOT_ID], td[keys.MOTIF_Z_Q], td[keys.CONTEXT_TOKENS], td[keys.CONTEXT_MASK])
-            rows[f"motif {preset}: flow policy only (4 Euler)"] = time_ms(lambda p=policy, a=args_, f=flow: p.sample(f, *a), args.repeats)
-            rows[f"motif {preset}: params (M)"] = sum(p.numel() for p in policy.parameters()) / 1e6
+            for mode, v in time_interleaved({m: (lambda f=f, a=a, flow=flow: f(flow, *a)) for m, f in sample.items()}, reps).items():
+                rows[f"motif {preset}: flow policy only, {mode}"] = v
+            if preset == "cpu":
+                cycles = {m: cycle_fn(actor, m == "plain", n_action_steps) for m in ("fast", "plain")}
+                for mode, (wall, cpu) in time_interleaved(cycles, max(5, reps // 2)).items():
+                    rows[f"motif cpu: {n_action_steps}-step cycle / {n_action_steps}, {mode}"] = (wall / n_action_steps, cpu / n_action_steps)
+            set_plain(actor, False)
+        params[preset] = sum(p.numel() for p in policy.parameters()) / 1e6
+    with torch.inference_mode(), set_exploration_type(ExplorationType.RANDOM):
         obs = observation()
         o = (torch.zeros(1, 24), obs[keys.ROBOT_ID], obs[keys.TCP_POSE], obs[keys.TASK_STATE], obs[keys.TASK_STATE_MASK])
         for sampler in ("ddpm", "ddim"):
             dp = dp_actor(sampler)
-            rows[f"DP cpu: {sampler} ({'100' if sampler == 'ddpm' else '10'} steps)"] = time_ms(lambda dp=dp: dp(*o), max(5, args.repeats // 5 if sampler == "ddpm" else args.repeats))
-    env_ms = env_step_ms(args.env_steps)
-    chunk = rows["motif cpu: actor chunk (chain + 4 Euler)"]
-    print(f"threads={args.threads}  batch=1  n_action_steps={n_action_steps}")
-    print(f"{'what':48s} {'ms':>9s} {'x motif cpu chunk':>18s}")
-    for name, v in rows.items():
-        if name.endswith("(M)"):
-            print(f"{name:48s} {v:9.2f}")
-        else:
-            print(f"{name:48s} {v:9.2f} {v / chunk:18.2f}")
-    print(f"{'env step (panda PushCube, state)':48s} {env_ms:9.2f}")
-    amortised = chunk / n_action_steps
-    print(f"amortised motif cpu policy per env step: {amortised:.2f} ms = {amortised / env_ms:.3f} of an env step")
-    for name in ("motif paper: actor chunk (chain + 4 Euler)", "DP cpu: ddpm (100 steps)", "DP cpu: ddim (10 steps)"):
-        print(f"  {name}: {rows[name] / n_action_steps / env_ms:.3f} of an env step")
+            rows[f"DP cpu: {sampler} ({'100' if sampler == 'ddpm' else '10'} steps)"] = time_interleaved({"x": lambda dp=dp: dp(*o)}, max(5, args.repeats // 5 if sampler == "ddpm" else args.repeats))["x"]
+    env_ms, env_cpu = env_step_ms(args.env_steps)
+    chunk = rows["motif cpu: actor chunk, fast"][0]
+    print(f"threads={args.threads}  batch=1  n_action_steps={n_action_steps}  params: cpu {params['cpu']:.2f} M, paper {params['paper']:.2f} M")
+    print(f"{'what':48s} {'wall ms':>9s} {'cpu ms':>9s} {'x motif cpu chunk':>18s}")
+    for name, (wall, cpu) in rows.items():
+        print(f"{name:48s} {wall:9.2f} {cpu:9.2f} {wall / chunk:18.2f}")
+    print(f"{'env step (panda PushCube, state)':48s} {env_ms:9.2f} {env_cpu:9.2f}")
+    step = {m: rows[f"motif cpu: {n_action_steps}-step cycle / {n_action_steps}, {m}"] for m in ("fast", "plain")}
+    for m in ("fast", "plain"):
+        print(f"amortised motif cpu policy per env step, {m}: {step[m][0]:.2f} ms = {step[m][0] / env_ms:.3f} of an env step (CPU time: {step[m][1] / env_cpu:.3f})")
+    for name in ("motif paper: actor chunk, fast", "DP cpu: ddpm (100 steps)", "DP cpu: ddim (10 steps)"):
+        print(f"  {name}: {rows[name][0] / n_action_steps / env_ms:.3f} of an env step (chunk / {n_action_steps})")
+    print(f"speed-up fast vs plain (wall): chunk {rows['motif cpu: actor chunk, plain'][0] / chunk:.2f}x, per env step {step['plain'][0] / step['fast'][0]:.2f}x")
     print(f"RESULT chunk_ms={chunk:.2f}")
-    print(f"RESULT policy_step_fraction={amortised / env_ms:.3f}")
+    print(f"RESULT policy_step_fraction={step['fast'][0] / env_ms:.3f}")
 
 
 if __name__ == "__main__":

@@ -12,13 +12,39 @@ One block (Peebles & Xie's adaLN-Zero, plus a cross-attention sub-layer)::
 Attention is written here (not ``nn.MultiheadAttention``) so that the context's key/value
 projections can be computed once per action chunk and reused by every integration step
 (:meth:`DiT.context_cache`), which is most of the CPU cost of a cross-attention layer.
+
+Inference fast path (``DiT.time_modulation`` + ``DiT.infer``; no autograd, eval semantics,
+the same parameters; ``forward`` is untouched and is what training runs)::
+
+    flow times of one chunk (S,) --time embedding--> cond (S, D) --every ada Linear, once-->
+        per step s, per block: shift/(1 + scale)/gate (9, D)          cached by the policy across chunks
+    block: layer_norm(x, weight=1 + scale, bias=shift) -> attention/MLP -> addcmul(x, gate, .)
+    last block: queries, cross-attention and MLP for the last ``n_out`` tokens only (the
+        action tokens the decoder reads; keys/values still see every token)
+    modules called through their functional form (no nn.Module call overhead, no hooks)
 """
 
 from __future__ import annotations
 
+import math
+
 import torch
 import torch.nn.functional as F
 from torch import nn
+
+_SQRT_2_OVER_PI = math.sqrt(2.0 / math.pi)
+
+
+def _linear(layer: nn.Linear, x: torch.Tensor) -> torch.Tensor:
+    return F.linear(x, layer.weight, layer.bias)
+
+
+def gelu_tanh_(x: torch.Tensor) -> torch.Tensor:
+    """In place, ``F.gelu(x, approximate="tanh")`` written as x * sigmoid(2 sqrt(2/pi) (x + 0.044715 x^3))
+    (0.5 (1 + tanh z) = sigmoid(2z)): equal up to float rounding, ~1.3x faster than torch's kernel on this CPU."""
+    u = x * x
+    u.mul_(0.044715 * 2 * _SQRT_2_OVER_PI).add_(2 * _SQRT_2_OVER_PI).mul_(x).sigmoid_()
+    return x.mul_(u)
 
 
 def _modulate(x: torch.Tensor, shift: torch.Tensor, scale: torch.Tensor) -> torch.Tensor:
@@ -61,6 +87,18 @@ class Attention(nn.Module):
         B, _, N, _ = h.shape
         return self.out(h.transpose(1, 2).reshape(B, N, -1))
 
+    # -- inference fast path ---------------------------------------------------------------------
+    def infer_keys_values(self, source: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+        """:meth:`keys_values` (inference)."""
+        k, v = _linear(self.kv, source).chunk(2, dim=-1)
+        return self._heads(k), self._heads(v)
+
+    def infer(self, x: torch.Tensor, kv: tuple[torch.Tensor, torch.Tensor], mask: torch.Tensor | None = None) -> torch.Tensor:
+        """:meth:`forward` without dropout: queries ``x`` (B, N_q, D), ``kv`` from :meth:`infer_keys_values` or the context cache."""
+        h = F.scaled_dot_product_attention(self._heads(_linear(self.q, x)), *kv, attn_mask=mask)
+        B, _, N, _ = h.shape
+        return _linear(self.out, h.transpose(1, 2).reshape(B, N, -1))
+
 
 class DiTBlock(nn.Module):
     """adaLN-Zero block: self-attention, cross-attention to the context, MLP (see module doc)."""
@@ -86,6 +124,26 @@ class DiTBlock(nn.Module):
             cross = cross * context_any[:, None, None]  # samples without any real context token get none
         x = x + g2[:, None] * cross
         return x + g3[:, None] * self.mlp(_modulate(self.norm3(x), s3, c3))
+
+    def infer(self, x: torch.Tensor, mod: tuple[torch.Tensor, ...], context_kv: tuple[torch.Tensor, torch.Tensor], context_mask: torch.Tensor | None, context_any: torch.Tensor | None, n_out: int | None = None) -> torch.Tensor:
+        """:meth:`forward` for inference: ``mod`` = this flow step's (shift1, 1 + scale1, gate1, ...)
+        9 x (D,) from :meth:`DiT.time_modulation`; ``n_out``: compute only the last ``n_out``
+        tokens' outputs (B, n_out, D) (their keys/values still come from all N tokens)."""
+        s1, c1, g1, s2, c2, g2, s3, c3, g3 = mod
+        D = (x.shape[-1],)
+        h = F.layer_norm(x, D, c1, s1, self.norm1.eps)  # LN(x) * (1 + scale) + shift in one kernel
+        kv = self.self_attn.infer_keys_values(h)
+        if n_out is not None:
+            x, h = x[:, -n_out:], h[:, -n_out:]
+        x = torch.addcmul(x, g1, self.self_attn.infer(h, kv))
+        cross = self.cross_attn.infer(F.layer_norm(x, D, c2, s2, self.norm2.eps), context_kv, context_mask)
+        if context_any is not None:
+            cross = cross * context_any[:, None, None]
+        x = torch.addcmul(x, g2, cross)
+        fc1, act, fc2 = self.mlp[0], self.mlp[1], self.mlp[3]  # Linear, GELU(tanh), (Dropout), Linear, (Dropout)
+        h = _linear(fc1, F.layer_norm(x, D, c3, s3, self.norm3.eps))
+        h = gelu_tanh_(h) if isinstance(act, nn.GELU) and act.approximate == "tanh" else act(h)
+        return torch.addcmul(x, g3, _linear(fc2, h))
 
 
 class DiT(nn.Module):
@@ -117,3 +175,41 @@ class DiT(nn.Module):
             x = blk(x, cond, kv, attn_mask, context_any)
         shift, scale = self.ada_out(cond).chunk(2, dim=-1)
         return _modulate(self.norm_out(x), shift, scale)
+
+    # -- inference fast path ---------------------------------------------------------------------
+    def time_modulation(self, cond: torch.Tensor) -> list[tuple[list[tuple[torch.Tensor, ...]], tuple[torch.Tensor, torch.Tensor]]]:
+        """cond (S, D), one row per flow step -> per step: (per block its 9 adaLN terms (D,) with the
+        scales as 1 + scale, the final layer's (shift, 1 + scale)). One ada Linear per block for
+        all S steps; for a batch whose samples share the flow time (sampling)."""
+        S, D = cond.shape
+        c = F.silu(cond)
+        per_block = []
+        for blk in self.blocks:
+            t = F.linear(c, blk.ada[1].weight, blk.ada[1].bias).view(S, 9, D)
+            t[:, 1::3] += 1  # scale1, scale2, scale3 -> 1 + scale
+            per_block.append(t)
+        out = F.linear(c, self.ada_out[1].weight, self.ada_out[1].bias).view(S, 2, D)
+        out[:, 1] += 1
+        return [([tuple(t[s].unbind(0)) for t in per_block], (out[s, 0], out[s, 1])) for s in range(S)]
+
+    @staticmethod
+    def inference_masks(context_mask: torch.Tensor | None, dtype: torch.dtype) -> tuple[torch.Tensor | None, torch.Tensor | None]:
+        """context_mask (B, N_c) -> (key mask (B, 1, 1, N_c), context_any (B,)) for :meth:`infer`;
+        (None, None) when every context token is real (the masks would change nothing)."""
+        if context_mask is None:
+            return None, None
+        mask = context_mask.bool()
+        if bool(mask.all()):
+            return None, None
+        any_ = mask.any(-1)
+        return (mask | ~any_[:, None])[:, None, None, :], any_.to(dtype)
+
+    def infer(self, x: torch.Tensor, step: tuple, cache: list[tuple[torch.Tensor, torch.Tensor]], context_mask: torch.Tensor | None = None, context_any: torch.Tensor | None = None, n_out: int | None = None) -> torch.Tensor:
+        """:meth:`forward` for inference: x (B, N, D), ``step`` one entry of :meth:`time_modulation`,
+        ``cache`` from :meth:`context_cache`, masks from :meth:`inference_masks` ->
+        (B, n_out or N, D): with ``n_out`` only the last ``n_out`` tokens are produced."""
+        blocks, (shift, scale) = step
+        last = len(self.blocks) - 1
+        for i, (blk, kv, mod) in enumerate(zip(self.blocks, cache, blocks)):
+            x = blk.infer(x, mod, kv, context_mask, context_any, n_out if i == last else None)
+        return F.layer_norm(x, (x.shape[-1],), scale, shift, self.norm_out.eps)

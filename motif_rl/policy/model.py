@@ -9,16 +9,23 @@
     DiT(q_in, cond, c) -> last H_a tokens --g^robot--> velocity (B, H_a, A_max)
 
 ``sample`` integrates the velocity from noise (tau=0) to an action chunk (tau=1) with the
-state/motif tokens and the context's key/values computed once per chunk.
+state/motif tokens and the context's key/values computed once per chunk. ``sample_fast`` is
+the deployed path (``FlowSampler``): the same chunk up to float rounding, with the flow-time
+conditioning of every integration step computed once per model and step schedule (cached
+across chunks), the trunk's inference path (``DiT.infer``: fused adaLN, action tokens only
+in the last block) and no per-step shape checks or module-call overhead.
 """
 
 from __future__ import annotations
 
+import weakref
 from dataclasses import dataclass
 
 import torch
+import torch.nn.functional as F
 from torch import nn
 
+from motif_rl.embodiment import get_embodiment, list_embodiments
 from motif_rl.nn.dit import DiT
 from motif_rl.nn.time_embedding import FlowTimeEmbedding
 from motif_rl.policy.config import PolicyModelConfig
@@ -26,6 +33,7 @@ from motif_rl.policy.flow import FlowMatching
 from motif_rl.policy.projectors import EmbodimentProjectors
 
 STATE, MOTIF, ACTION = 0, 1, 2  # token types
+_STEP_MODULATION: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()  # policy -> (key, weight versions, steps); kept off the module (not copied, pickled or saved)
 
 
 @dataclass
@@ -107,3 +115,88 @@ class MotifFlowPolicy(nn.Module):
         if action_dim_mask is not None:
             x0 = x0 * action_dim_mask[:, None, :].to(x0.dtype)
         return flow.integrate(lambda x, t: self.velocity(x, t, prepared), x0)
+
+    # -- deployment fast path --------------------------------------------------------------------
+    def _time_conditioning_params(self) -> list[torch.Tensor]:
+        """The parameters the per-step adaLN terms depend on (time embedding MLP, every ada Linear)."""
+        ada = [blk.ada[1] for blk in self.dit.blocks] + [self.dit.ada_out[1]]
+        return [*self.time_embedding.parameters(), *(p for m in ada for p in (m.weight, m.bias))]
+
+    def _step_modulation(self, flow: FlowMatching, dtype: torch.dtype, device) -> list:
+        """``DiT.time_modulation`` of every velocity evaluation of ``flow.integrate``, in call order
+        (called under inference mode by :meth:`sample_fast`).
+
+        The flow times are recorded from a dry run of ``flow.integrate`` itself (so they are
+        exactly the tensors the integrator builds; fixed-step integrators only, whose times do
+        not depend on x). Cached until the time-conditioning weights change (version counters, storage)."""
+        params = self._time_conditioning_params()
+        key = (flow.steps, flow.integrator, flow.num_buckets, dtype, str(device))
+        if any(torch.is_inference(p) for p in params):
+            versions = None  # inference-mode weights track no versions: recompute every chunk
+        else:
+            versions = tuple((id(p), p._version, p.data_ptr()) for p in params)
+        cached = _STEP_MODULATION.get(self)
+        if versions is not None and cached is not None and cached[0] == key and cached[1] == versions:
+            return cached[2]
+        taus: list[torch.Tensor] = []
+        flow.integrate(lambda x, t: (taus.append(t), torch.zeros_like(x))[1], torch.zeros(1, 1, dtype=dtype, device=device))
+        steps = self.dit.time_modulation(self.time_embedding(torch.cat(taus)))
+        if versions is not None:
+            _STEP_MODULATION[self] = (key, versions, steps)
+        return steps
+
+    @torch.no_grad()
+    def sample_fast(self, flow: FlowMatching, proprio, robot_id, motif, context, context_mask=None, noise: torch.Tensor | None = None, action_dim_mask: torch.Tensor | None = None) -> torch.Tensor:
+        """:meth:`sample` for deployment (same arguments, same chunk (B, H_a, A_max) up to float rounding).
+
+        Every sample of the batch shares the flow time (as in :meth:`sample`). Runs under
+        ``torch.inference_mode`` and returns an ordinary tensor (a clone), so callers may still
+        modify it in place. In train mode (dropout active) this is :meth:`sample`."""
+        if self.training:
+            return self.sample(flow, proprio, robot_id, motif, context, context_mask, noise, action_dim_mask)
+        with torch.inference_mode():
+            chunk = self._sample_fast(flow, proprio, robot_id, motif, context, context_mask, noise, action_dim_mask)
+        return chunk.clone()
+
+    def _sample_fast(self, flow, proprio, robot_id, motif, context, context_mask, noise, action_dim_mask) -> torch.Tensor:
+        s = self.shapes
+        B, H = proprio.shape[0], s.action_horizon
+        prefix, cache, context_mask, robot_id = self.prepare(proprio, robot_id, motif, context, context_mask)
+        x0 = noise if noise is not None else torch.randn(B, H, s.action_dim_max, device=proprio.device, dtype=proprio.dtype)
+        if x0.shape != (B, H, s.action_dim_max):
+            raise ValueError(f"noise has shape {tuple(x0.shape)}, this policy expects ({B}, {H}, {s.action_dim_max}) (B x H_a x A_max)")
+        if action_dim_mask is not None:
+            x0 = x0 * action_dim_mask[:, None, :].to(x0.dtype)
+        attn_mask, context_any = self.dit.inference_masks(context_mask, x0.dtype)
+        steps = iter(self._step_modulation(flow, x0.dtype, x0.device))
+        action_bias = self.type_embedding[ACTION] + self.action_position  # (H_a, D), once per chunk
+        encode, decode = self._fast_projectors(robot_id)
+
+        def velocity(x_tau, tau):
+            step = next(steps, None)
+            if step is None:
+                raise RuntimeError("flow.integrate evaluated the velocity more often than its dry run did: sample_fast needs a fixed-step integrator")
+            h = self.dit.infer(torch.cat([prefix, encode(x_tau) + action_bias], dim=1), step, cache, attn_mask, context_any, n_out=H)
+            return decode(h)
+
+        return flow.integrate(velocity, x0)
+
+    def _fast_projectors(self, robot_id: torch.Tensor):
+        """(encode x_tau (B, H_a, A_max) -> (B, H_a, D), decode (B, H_a, D) -> (B, H_a, A_max)):
+        for a one-robot batch (the deployed actor) that robot's MLPs directly,
+        else the routing ``EmbodimentProjectors`` methods."""
+        rid = robot_id.reshape(-1)
+        a_max = self.shapes.action_dim_max
+        if rid.numel() == 0 or not bool((rid == rid[0]).all()):
+            return (lambda x: self.projectors.encode_actions(x, robot_id)), (lambda h: self.projectors.decode_actions(h, robot_id, a_max))
+        name = list_embodiments()[int(rid[0])]  # a known robot: prepare() checked
+        a = get_embodiment(name).action_dim
+        enc, dec = self.projectors.action_encoders[name], self.projectors.action_decoders[name]
+        return (lambda x: _run_fast(enc, x[..., :a])), (lambda h: F.pad(_run_fast(dec, h), (0, a_max - a)))
+
+
+def _run_fast(seq: nn.Module, x: torch.Tensor) -> torch.Tensor:
+    """A Sequential (torchrl ``MLP``) with its Linear layers called functionally (no module-call overhead)."""
+    for layer in seq:
+        x = F.linear(x, layer.weight, layer.bias) if isinstance(layer, nn.Linear) else layer(x)
+    return x

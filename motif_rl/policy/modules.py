@@ -48,6 +48,8 @@ class FlowSampler(nn.Module):
 
     Under ``ExplorationType.DETERMINISTIC`` the initial noise is one fixed draw (seeded by
     ``noise_seed``), so a rollout repeats exactly; otherwise fresh N(0, I) noise per chunk.
+    ``fast`` (default True): ``MotifFlowPolicy.sample_fast``, else the plain ``sample`` (the
+    same chunk up to float rounding; kept for comparisons and the latency benchmark).
     """
 
     def __init__(self, policy: MotifFlowPolicy, flow: FlowMatching, robot: str, noise_seed: int = 0):
@@ -58,6 +60,7 @@ class FlowSampler(nn.Module):
         gen = torch.Generator().manual_seed(noise_seed)
         self.register_buffer("fixed_noise", torch.randn(s.action_horizon, s.action_dim_max, generator=gen))
         self.register_buffer("dim_mask", torch.arange(s.action_dim_max) < self.a)
+        self.fast = True  # a plain attribute, not state
 
     @torch.no_grad()
     def forward(self, proprio, robot_id, motif, context, context_mask):
@@ -67,7 +70,8 @@ class FlowSampler(nn.Module):
         else:
             noise = torch.randn(B, *self.fixed_noise.shape, device=proprio.device)
         mask = self.dim_mask.expand(B, -1)
-        return self.policy.sample(self.flow, proprio, robot_id.reshape(-1), motif, context, context_mask, noise=noise, action_dim_mask=mask)
+        sample = self.policy.sample_fast if self.fast else self.policy.sample
+        return sample(self.flow, proprio, robot_id.reshape(-1), motif, context, context_mask, noise=noise, action_dim_mask=mask)
 
 
 class ActionOutput(nn.Module):
