@@ -50,6 +50,8 @@ class GenerateConfig:
     max_attempts: int | None = None
     # Rewrite a pair's files after this many new successes (resume granularity).
     commit_every: int = 10
+    # Draw one progress bar per pair (off: no bars, e.g. `motif-rl run --no-progress`).
+    progress: bool = True
     # The command line that made the dataset (for the manifest).
     command: str = field(default_factory=lambda: shlex.join(["motif-rl", *sys.argv[1:]]))
 
@@ -107,7 +109,7 @@ def generate(cfg: GenerateConfig) -> dict[tuple[str, str], str]:
     cfg.out.mkdir(parents=True, exist_ok=True)
     pairs = [(r, t) for r in cfg.robots for t in cfg.tasks]
     bars = {
-        p: tqdm(total=cfg.num, desc=f"{p[0]}/{p[1]}", position=i, leave=True, dynamic_ncols=True, unit="demo")
+        p: tqdm(total=cfg.num, desc=f"{p[0]}/{p[1]}", position=i, leave=True, dynamic_ncols=True, unit="demo", disable=not cfg.progress)
         for i, p in enumerate(pairs)
     }
 

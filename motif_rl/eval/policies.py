@@ -22,6 +22,7 @@ ACTOR_LOADERS: dict[str, str] = {
     "policy": "motif_rl.policy:load_actor",
     "diffusion_policy": "motif_rl.baselines:load_actor",
     "residual": "motif_rl.rl:load_actor",
+    "gt_motif_oracle": "motif_rl.recipes.oracle:load_actor",
 }
 
 
