@@ -3,7 +3,8 @@
 - ``config``: ``ResidualConfig`` (+ SAC/PPO sections), the residual-rl recipe's defaults;
 - ``spaces``: the flat observation layout and the alpha-scaled residual action;
 - ``base``: the frozen base actor stepped with the env (chunk queue, phase);
-- ``env``: ``ResidualEnv``, the gymnasium env SB3 trains in;
+- ``env``: ``ResidualEnv``, the gymnasium env SB3 trains in (one env, the CPU path);
+- ``vec_env``: ``BatchedResidualVecEnv``, the SB3 VecEnv over one batched GPU-sim env (``num_envs > 1``);
 - ``network``: ``ResidualMLP``, the deterministic residual as a plain module (exported from SB3);
 - ``algorithms``: SB3 SAC/PPO with zero init and progressive exploration;
 - ``actor``: ``ResidualActor`` (base + residual as one TorchRL actor), ``load_actor``, checkpoints;
@@ -16,6 +17,7 @@ See docs/residual.md.
 _LAZY = {
     "ResidualConfig": "motif_rl.rl.config",
     "ResidualEnv": "motif_rl.rl.env",
+    "BatchedResidualVecEnv": "motif_rl.rl.vec_env",
     "ResidualActor": "motif_rl.rl.actor",
     "load_actor": "motif_rl.rl.actor",
     "save_residual": "motif_rl.rl.actor",

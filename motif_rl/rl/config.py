@@ -12,6 +12,19 @@ ALGORITHMS = ("sac", "ppo")
 REWARD_MODES = ("normalized_dense", "sparse")
 
 
+def require_gpu_sim(num_envs: int, name: str = "num_envs", cpu_hint: str = "") -> None:
+    """Refuse ``num_envs > 1`` (ManiSkill's GPU-parallel sim) on a machine without CUDA, naming the fix."""
+    if num_envs <= 1:
+        return
+    import torch
+
+    if not torch.cuda.is_available():
+        raise ValueError(
+            f"{name}={num_envs} runs ManiSkill's GPU-parallel sim (physx_cuda), which needs CUDA, and none is available "
+            f"here; on a CPU use {name}=1{' ' + cpu_hint if cpu_hint else ''}"
+        )
+
+
 @dataclass
 class SACSection:
     """stable-baselines3 SAC hyper-parameters (ManiSkill's SAC baseline values where it has them)."""
@@ -110,8 +123,11 @@ class ResidualConfig:
     # Run every training episode to the time limit (success does not terminate, as ManiSkill's SAC baseline);
     # False: success terminates the episode (terminated=True, no bootstrap).
     ignore_terminations: bool = True
-    # Env worker processes (SB3 SubprocVecEnv when > 1; each runs one simulator and one base actor).
+    # Env worker processes (SB3 SubprocVecEnv when > 1; each runs one simulator and one base actor): the CPU path.
     workers: int = 1
+    # Training envs stepped together in ONE process: > 1 is ManiSkill's GPU-parallel sim (physx_cuda, needs CUDA),
+    # one SB3 VecEnv over one batched env with the base actor run batched (motif_rl.rl.vec_env); 1 = the CPU path.
+    num_envs: int = 1
     # Seed of the algorithm and of the training episode seeds (drawn below motif_rl.seeds.EVAL_SEED_OFFSET).
     seed: int = 0
     # Env steps between checkpoints (the refined policy as safetensors + SB3's files for resuming).
@@ -122,6 +138,8 @@ class ResidualConfig:
     eval_seed: int = 0
     # Evaluation pairs run in parallel processes (only one pair here, so 1 is enough).
     eval_workers: int = 1
+    # Evaluation episodes stepped together (motif-rl eval --num-envs): > 1 is ManiSkill's GPU sim (needs CUDA).
+    eval_num_envs: int = 1
     # Torch device of the networks ("cpu"; "cuda" if there is one).
     device: str = "cpu"
     # Torch CPU threads of the training process.
@@ -148,6 +166,15 @@ class ResidualConfig:
             raise ValueError(f"steps must be >= 1, got {self.steps}")
         if self.workers < 1 or self.eval_workers < 1 or self.torch_threads < 1:
             raise ValueError("workers, eval_workers and torch_threads must be >= 1")
+        if self.num_envs < 1 or self.eval_num_envs < 1:
+            raise ValueError(f"num_envs and eval_num_envs must be >= 1, got {self.num_envs} and {self.eval_num_envs}")
+        if self.num_envs > 1 and self.workers > 1:
+            raise ValueError(
+                f"num_envs={self.num_envs} steps all training envs in one process on the GPU sim; workers={self.workers} "
+                "is the CPU path (one simulator per process): use one of them (workers=1 with num_envs > 1)"
+            )
+        require_gpu_sim(self.num_envs, "num_envs", "and workers=N for N SubprocVecEnv processes")
+        require_gpu_sim(self.eval_num_envs, "eval_num_envs")
         if self.checkpoint_every < 1:
             raise ValueError(f"checkpoint_every must be >= 1 env steps, got {self.checkpoint_every}")
         if self.eval_episodes < 0 or self.eval_seed < 0 or self.seed < 0:
@@ -178,5 +205,5 @@ class ResidualConfig:
         return list(self.alpha_per_dim)
 
     def pair_identity(self) -> dict:
-        """What a resumed run must share with the run it resumes."""
-        return {"policy": self.policy, "robot": self.robot, "task": self.task, "algo": self.algo}
+        """What a resumed run must share with the run it resumes (num_envs: GPU vs CPU physics, and SB3's buffers are per env)."""
+        return {"policy": self.policy, "robot": self.robot, "task": self.task, "algo": self.algo, "num_envs": self.num_envs}

@@ -80,7 +80,7 @@ def prepare_run_dir(cfg: ResidualConfig, out: str | Path, resume: bool) -> tuple
             raise ResumeError(f"{paths.root} already holds a residual run ({have['robot']}/{have['task']}, {have['algo']}): pass --resume to continue it, or choose another --out")
         if have != wanted:
             diffs = ", ".join(f"{k}: {have[k]!r} in the run, {wanted[k]!r} asked" for k in have if have[k] != wanted[k])
-            raise ResumeError(f"cannot resume {paths.root} with a different pair/base/algorithm ({diffs}); resume with the run's own settings or choose another --out")
+            raise ResumeError(f"cannot resume {paths.root} with a different pair/base/algorithm/num_envs ({diffs}); resume with the run's own settings or choose another --out")
     elif resume:
         raise ResumeError(f"nothing to resume in {paths.root} (no {RUN_FILE}); drop --resume to start a new run there")
     paths.root.mkdir(parents=True, exist_ok=True)
@@ -109,12 +109,21 @@ def _make_residual_env(robot: str, task: str, policy: str, alpha: list[float], r
 
 
 def make_vec_env(cfg: ResidualConfig):
-    """DummyVecEnv (1 worker) or SubprocVecEnv (workers > 1) of ResidualEnvs."""
+    """The training VecEnv: one batched GPU-sim env (num_envs > 1), else a DummyVecEnv (1 worker) or SubprocVecEnv (workers > 1) of ResidualEnvs."""
     from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv
 
     from motif_rl.embodiment import get_embodiment
 
     alpha = cfg.alpha_vector(get_embodiment(cfg.robot).action_dim)
+    if cfg.num_envs > 1:
+        from stable_baselines3.common.vec_env import VecMonitor
+
+        from motif_rl.rl.vec_env import BatchedResidualVecEnv
+
+        return VecMonitor(BatchedResidualVecEnv(
+            cfg.robot, cfg.task, base_policy_spec(cfg.policy), num_envs=cfg.num_envs, alpha=alpha, reward=cfg.reward,
+            ignore_terminations=cfg.ignore_terminations,
+        ))
     fns = [partial(_make_residual_env, cfg.robot, cfg.task, base_policy_spec(cfg.policy), alpha, cfg.reward, cfg.ignore_terminations) for _ in range(cfg.workers)]
     return SubprocVecEnv(fns, start_method="spawn") if cfg.workers > 1 else DummyVecEnv(fns)
 
@@ -131,7 +140,7 @@ def evaluate(cfg: ResidualConfig, policy: str, out: Path, method: str) -> dict:
 
     request = EvalRequest(
         policy=policy, pairs=[(cfg.robot, cfg.task)], out=str(out), episodes=cfg.eval_episodes, workers=cfg.eval_workers,
-        seed=cfg.eval_seed, metadata={"method": method}, overwrite=True,
+        num_envs=cfg.eval_num_envs, seed=cfg.eval_seed, metadata={"method": method}, overwrite=True,
     )
     try:
         return run_evaluation(request, progress=cfg.progress_bar)

@@ -44,3 +44,24 @@ def test_dotted_overrides_reach_sections_and_are_validated():
         apply_overrides(ResidualConfig(), ["alpha=0"])
     with pytest.raises(ConfigError, match="unknown config key 'sac.lr'"):
         apply_overrides(ResidualConfig(), ["sac.lr=1"])
+
+
+def test_num_envs_is_the_gpu_sim_and_is_refused_without_cuda(monkeypatch):
+    import torch
+
+    assert ResidualConfig().num_envs == 1 and ResidualConfig().eval_num_envs == 1
+    monkeypatch.setattr(torch.cuda, "is_available", lambda: False)
+    with pytest.raises(ValueError, match=r"num_envs=256 runs ManiSkill's GPU-parallel sim \(physx_cuda\), which needs CUDA.*use num_envs=1 and workers=N"):
+        ResidualConfig(num_envs=256)
+    with pytest.raises(ValueError, match=r"eval_num_envs=50 runs ManiSkill's GPU-parallel sim.*use eval_num_envs=1"):
+        ResidualConfig(eval_num_envs=50)
+    with pytest.raises(ConfigError, match="needs CUDA"):
+        apply_overrides(ResidualConfig(), ["num_envs=256"])
+    for bad in ({"num_envs": 0}, {"eval_num_envs": 0}):
+        with pytest.raises(ValueError, match="must be >= 1"):
+            ResidualConfig(**bad)
+    monkeypatch.setattr(torch.cuda, "is_available", lambda: True)
+    cfg = apply_overrides(ResidualConfig(), ["num_envs=256", "eval_num_envs=50"])
+    assert (cfg.num_envs, cfg.eval_num_envs) == (256, 50) and cfg.pair_identity()["num_envs"] == 256
+    with pytest.raises(ValueError, match="workers=2 is the CPU path"):
+        ResidualConfig(num_envs=4, workers=2)
