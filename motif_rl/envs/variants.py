@@ -146,6 +146,46 @@ class MotifTaskMixin:
         return obs
 
 
+class StackCubeRewardMixin:
+    """StackCube's dense reward with the gripper-opening term made embodiment-agnostic.
+
+    Upstream's "ungrasp" term divides the last two joints' positions by twice the last
+    joint's upper limit ("hard-coded with panda"). On the xArm6 that limit is 0 (its inner
+    finger joints range over [-0.876, 0], open at 0), so the reward became -inf / nan
+    whenever cube A sat on cube B while grasped. Here openness = (q - low) / (high - low) of
+    those joints, which equals upstream's term on the Panda (low = 0) and is open = 1 on all
+    three robots. Everything else is upstream's reward, unchanged.
+    """
+
+    def _gripper_openness(self) -> torch.Tensor:
+        """(B,) mean opening of the last two joints in [0, 1] (1 = at their upper limits)."""
+        limits = self.agent.robot.get_qlimits()[0, -2:].to(self.device)  # (2, [low, high])
+        q = self.agent.robot.get_qpos()[:, -2:]
+        return ((q - limits[:, 0]) / (limits[:, 1] - limits[:, 0])).mean(dim=1)
+
+    def compute_dense_reward(self, obs, action, info: dict):
+        tcp_pose = self.agent.tcp.pose.p
+        cubeA_pos, cubeB_pos = self.cubeA.pose.p, self.cubeB.pose.p
+        reward = 2 * (1 - torch.tanh(5 * torch.linalg.norm(tcp_pose - cubeA_pos, axis=1)))  # reach
+        goal_xyz = torch.hstack([cubeB_pos[:, 0:2], (cubeB_pos[:, 2] + self.cube_half_size[2] * 2)[:, None]])
+        place_reward = 1 - torch.tanh(5.0 * torch.linalg.norm(goal_xyz - cubeA_pos, axis=1))
+        grasped = info["is_cubeA_grasped"]
+        reward[grasped] = (4 + place_reward)[grasped]
+        ungrasp_reward = self._gripper_openness()
+        ungrasp_reward[~grasped] = 1.0
+        v = torch.linalg.norm(self.cubeA.linear_velocity, axis=1)
+        av = torch.linalg.norm(self.cubeA.angular_velocity, axis=1)
+        static_reward = 1 - torch.tanh(v * 10 + av)
+        on_b = info["is_cubeA_on_cubeB"]
+        reward[on_b] = (6 + (ungrasp_reward + static_reward) / 2.0)[on_b]
+        reward[info["success"]] = 8
+        return reward
+
+
+# Upstream tasks whose reward needs an embodiment-agnostic fix, and the mixin that fixes it.
+REWARD_FIXES = {"StackCube-v1": StackCubeRewardMixin}
+
+
 @cache
 def variant_class(robot: str, task: str) -> type[BaseEnv]:
     """The ManiSkill env class of one pair, registered with gymnasium as ``spec.gym_id``."""
@@ -156,7 +196,7 @@ def variant_class(robot: str, task: str) -> type[BaseEnv]:
         raise KeyError(f"envs/tasks/{task}.yaml names unknown ManiSkill env {spec.upstream_env_id!r}")
     cls = type(
         f"Motif{task}_{robot}",
-        (MotifTaskMixin, upstream.cls),
+        (MotifTaskMixin, *([REWARD_FIXES[spec.upstream_env_id]] if spec.upstream_env_id in REWARD_FIXES else []), upstream.cls),
         {"pair_spec": spec, "embodiment": embodiment, "SUPPORTED_ROBOTS": [embodiment.robot_uid], "__doc__": f"{task} for {embodiment.display_name} (motif-rl variant of {spec.upstream_env_id})."},
     )
     if spec.gym_id not in REGISTERED_ENVS:

@@ -1,0 +1,40 @@
+"""Upstream rewards made embodiment-agnostic (motif_rl.envs.variants.REWARD_FIXES)."""
+
+import pytest
+import torch
+
+from motif_rl.envs import make_maniskill_env
+
+pytestmark = pytest.mark.sim
+
+
+@pytest.mark.parametrize("robot", ["panda", "xarm6", "widowxai"])
+def test_stack_cube_reward_is_finite_when_cube_a_sits_on_b_grasped(robot):
+    # Upstream divides by the last joint's upper limit, 0 on the xArm6: -inf / nan there.
+    env = make_maniskill_env(robot, "StackCube")
+    try:
+        env.reset(seed=0)
+        u = env.unwrapped
+        info = u.evaluate()
+        info["is_cubeA_grasped"][:] = True
+        info["is_cubeA_on_cubeB"][:] = True
+        info["success"][:] = False
+        reward = u.compute_dense_reward(None, None, info)
+        assert torch.isfinite(reward).all(), reward
+        # 6 + (openness + static) / 2 with both terms in [0, 1]; the gripper is open at rest.
+        assert ((reward >= 6.0) & (reward <= 7.0)).all(), reward
+        openness = u._gripper_openness()
+        assert ((openness > 0.5) & (openness <= 1.0 + 1e-6)).all(), openness
+    finally:
+        env.close()
+
+
+def test_stack_cube_openness_matches_upstream_on_panda():
+    env = make_maniskill_env("panda", "StackCube")
+    try:
+        env.reset(seed=1)
+        u = env.unwrapped
+        upstream = torch.sum(u.agent.robot.get_qpos()[:, -2:], axis=1) / (u.agent.robot.get_qlimits()[0, -1, 1] * 2)
+        torch.testing.assert_close(u._gripper_openness(), upstream)
+    finally:
+        env.close()
