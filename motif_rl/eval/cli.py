@@ -11,7 +11,7 @@ import sys
 def cmd_eval(args) -> int:
     from motif_rl.distributed.context import launched_by_torchrun
     from motif_rl.distributed.eval import run_distributed_evaluation
-    from motif_rl.eval.policies import PolicyError, policy_allocation
+    from motif_rl.eval.policies import PolicyError, policy_allocation, policy_metadata
     from motif_rl.eval.protocol import select_pairs
     from motif_rl.eval.results import ResultsError
     from motif_rl.eval.resume import OutputDirInUse, pair_errors
@@ -23,7 +23,7 @@ def cmd_eval(args) -> int:
         request = EvalRequest(
             policy=args.policy, pairs=select_pairs(args.pairs, allocation), out=args.out, episodes=args.episodes,
             workers=args.workers, num_envs=args.num_envs, seed=args.seed, video=args.video, obs=args.obs, overwrite=args.overwrite,
-            pair_timeout_s=args.pair_timeout, allocation=allocation, metadata={"method": args.method} if args.method else {},
+            pair_timeout_s=args.pair_timeout, allocation=allocation, metadata={**policy_metadata(args.policy), **({"method": args.method} if args.method else {})},
         )
         # Under torchrun the pairs are spread over the ranks; rank 0 writes the reports.
         results = run_distributed_evaluation(request) if launched_by_torchrun() else run_evaluation(request)

@@ -51,6 +51,14 @@ def policy_allocation(spec: str) -> dict | None:
     return allocation_from_manifest(_manifest(Path(spec).expanduser().resolve()))
 
 
+def policy_metadata(spec: str) -> dict:
+    """What a report needs to label the policy's run: ``shots`` (K of its training split) when its manifest records it."""
+    if spec in BUILTIN_POLICIES:
+        return {}
+    dataset = _manifest(Path(spec).expanduser().resolve()).get("dataset") or {}
+    return {"shots": int(dataset["shots"])} if isinstance(dataset, dict) and dataset.get("shots") is not None else {}
+
+
 def load_policy(spec: str, robot: str, env):
     """A TorchRL actor for ``robot`` acting in ``env`` (used for its action spec)."""
     if spec == "random":
