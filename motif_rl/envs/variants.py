@@ -154,7 +154,7 @@ class StackCubeRewardMixin:
     finger joints range over [-0.876, 0], open at 0), so the reward became -inf / nan
     whenever cube A sat on cube B while grasped. Here openness = (q - low) / (high - low) of
     those joints, which equals upstream's term on the Panda (low = 0) and is open = 1 on all
-    three robots. Everything else is upstream's reward, unchanged.
+    three robots. Everything else is upstream's reward (called, not copied).
     """
 
     def _gripper_openness(self) -> torch.Tensor:
@@ -164,21 +164,16 @@ class StackCubeRewardMixin:
         return ((q - limits[:, 0]) / (limits[:, 1] - limits[:, 0])).mean(dim=1)
 
     def compute_dense_reward(self, obs, action, info: dict):
-        tcp_pose = self.agent.tcp.pose.p
-        cubeA_pos, cubeB_pos = self.cubeA.pose.p, self.cubeB.pose.p
-        reward = 2 * (1 - torch.tanh(5 * torch.linalg.norm(tcp_pose - cubeA_pos, axis=1)))  # reach
-        goal_xyz = torch.hstack([cubeB_pos[:, 0:2], (cubeB_pos[:, 2] + self.cube_half_size[2] * 2)[:, None]])
-        place_reward = 1 - torch.tanh(5.0 * torch.linalg.norm(goal_xyz - cubeA_pos, axis=1))
-        grasped = info["is_cubeA_grasped"]
-        reward[grasped] = (4 + place_reward)[grasped]
+        # Upstream's reward, with only the rows its ungrasp term reaches recomputed (cube A on
+        # cube B, not yet a success: success rows stay at upstream's 8).
+        reward = super().compute_dense_reward(obs, action, info)
+        rows = info["is_cubeA_on_cubeB"] & ~info["success"]
         ungrasp_reward = self._gripper_openness()
-        ungrasp_reward[~grasped] = 1.0
+        ungrasp_reward[~info["is_cubeA_grasped"]] = 1.0
         v = torch.linalg.norm(self.cubeA.linear_velocity, axis=1)
         av = torch.linalg.norm(self.cubeA.angular_velocity, axis=1)
         static_reward = 1 - torch.tanh(v * 10 + av)
-        on_b = info["is_cubeA_on_cubeB"]
-        reward[on_b] = (6 + (ungrasp_reward + static_reward) / 2.0)[on_b]
-        reward[info["success"]] = 8
+        reward[rows] = (6 + (ungrasp_reward + static_reward) / 2.0)[rows]
         return reward
 
 
