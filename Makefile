@@ -33,9 +33,7 @@ test: setup lint
 	$(BIN)/python -m pytest -q
 
 demo: setup
-	@if [ -f recipes/quickstart.yaml ]; then $(BIN)/motif-rl run --recipe quickstart; \
-	else echo "[demo] the quickstart recipe is not yet available; checking all 18 (robot, task) environments instead"; \
-	  $(BIN)/motif-rl envs check; fi
+	$(BIN)/motif-rl run --recipe quickstart
 
 bench: setup
 	@for b in bench/*.py; do echo "== $$b"; $(BIN)/python $$b || exit 1; done

@@ -10,7 +10,7 @@ base: cpu
 name: sim-interleaved-cpu
 data:
   source: demos
-  dataset_dir: data/demos   # 18 x 55 demos are generated here when missing (~13 min on 2 cores)
+  dataset_dir: data/demos   # 18 x 55 demos are generated here when missing (18 x 50 took 11 min 48 s on 2 cores)
   shots: 5                  # K
   full_demos: 50
   val_fraction: 0.1         # 5 held-out episodes per Full pair (the demo_extra below), K/10 per Few pair
