@@ -7,7 +7,6 @@ checkpoints as MOTIF's Stage III) and load it as the same chunk-executing TorchR
 
 from __future__ import annotations
 
-import math
 from pathlib import Path
 
 import torch
@@ -30,17 +29,17 @@ from motif_rl.embodiment import get_embodiment, list_embodiments
 from motif_rl.policy.actor import ChunkedActor
 from motif_rl.policy.modules import ActionOutput, ProprioInput
 from motif_rl.policy.projectors import UnknownRobotError
-from motif_rl.policy.train import fit, make_stage3_sources
+from motif_rl.policy.train import make_stage3_sources, validate
 from motif_rl.train.checkpoint import (
     CheckpointError,
     CheckpointManager,
     load_checkpoint,
     load_state_checked,
 )
+from motif_rl.train.loop import fit, resolve_device, steps_per_epoch
 from motif_rl.train.provenance import run_manifest
 from motif_rl.train.rng import capture_rng, seed_everything
 from motif_rl.train.schedule import warmup_cosine_scheduler
-from motif_rl.train.tokenizer import resolve_device
 
 
 def _build(dcfg: DiffusionPolicyConfig, shapes: dict) -> DiffusionPolicy:
@@ -67,8 +66,7 @@ def train_diffusion_policy(cfg: RecipeConfig, dcfg: DiffusionPolicyConfig, out_d
     shapes = {"robots": robots, "action_horizon": cfg.data.action_horizon, "action_dim_max": a_max, "proprio_dim_max": p_max, "num_robots": len(list_embodiments())}
     policy = _build(dcfg, shapes)
     loss_module = DiffusionLoss(policy).to(device)
-    steps_per_epoch = max(1, math.ceil(train_src.num_windows / dist_ctx.effective_batch_size(tcfg.batch_size)))  # batch x ranks per step
-    schedule_steps = tcfg.epochs * steps_per_epoch
+    schedule_steps = tcfg.epochs * steps_per_epoch(train_src.num_windows, tcfg.batch_size, dist_ctx)
     total_steps = min(schedule_steps, tcfg.max_steps) if tcfg.max_steps else schedule_steps
     optimizer = torch.optim.AdamW([p for p in policy.parameters() if p.requires_grad], lr=tcfg.lr, betas=tuple(tcfg.betas), weight_decay=tcfg.weight_decay)
     scheduler = warmup_cosine_scheduler(optimizer, schedule_steps, tcfg.warmup_ratio)
@@ -84,8 +82,14 @@ def train_diffusion_policy(cfg: RecipeConfig, dcfg: DiffusionPolicyConfig, out_d
             train_state["rank_rng"] = rank_rng  # every rank's RNG states (a DDP resume continues each stream)
         return ckpts.save(step, config=config, model_state={f"dp.{k}": v for k, v in policy.state_dict().items()}, normalization=stats.state_dict(), manifest=manifest, train_state=train_state)
 
-    return fit(name="baseline_dp", model=policy, loss_module=loss_module, prepare=lambda b: b, sources=(train_src, val_src), tcfg=tcfg, config=config, seed=cfg.seed, device=device, ckpts=ckpts, generator=generator,
-               optimizer=optimizer, scheduler=scheduler, total_steps=total_steps, save=save, resume=resume, progress=progress, model_prefix="dp", loss_key="loss_diffusion", config_prefix="baseline_dp", dist_ctx=dist_ctx)
+    def load_weights(ckpt, path) -> None:
+        load_state_checked(policy, ckpt.submodule_state("dp"), "dp", path)
+
+    def val() -> dict[str, float]:
+        return {f"val/{k}": v for k, v in validate(loss_module, lambda b: b, val_src, cfg.seed + 2, tcfg.val_batches, tcfg.batch_size, device).items()}
+
+    return fit(name="baseline_dp", loss_module=loss_module, sources=(train_src, val_src), tcfg=tcfg, config=config, config_prefix="baseline_dp", seed=cfg.seed, ckpts=ckpts, generator=generator,
+               optimizer=optimizer, scheduler=scheduler, total_steps=total_steps, save=save, load_weights=load_weights, validate=val, resume=resume, dist_ctx=dist_ctx, progress=progress)
 
 
 class DPSampler(nn.Module):

@@ -1,8 +1,8 @@
 """Stage II training loop: the multimodal motif predictor (paper Algorithm 1, Stage II).
 
 Readable top to bottom: frozen Stage I tokenizer -> data -> context encoders + resampler +
-loss -> optimiser + schedule -> (resume) -> loop (sample, L2, backward, clip, step, log,
-validate, checkpoint) -> held-out metrics (Full vs Few) -> ``eval.json``.
+loss -> optimiser + schedule -> the shared loop (``motif_rl.train.loop.fit``: resume, sample,
+L2, backward, clip, step, log, validate, checkpoint) -> held-out metrics (Full vs Few) -> ``eval.json``.
 
     motif-rl train predictor --recipe cpu --tokenizer runs/cpu/tokenizer predictor.train.epochs=1
 
@@ -14,18 +14,15 @@ before training and checked at every checkpoint: Stage II never changes them.
 from __future__ import annotations
 
 import json
-import math
 import os
 import time
 from pathlib import Path
 
 import torch
-from tqdm import tqdm
 
 from motif_rl.config.overrides import to_dict
 from motif_rl.config.schema import RecipeConfig
 from motif_rl.distributed.context import DistContext
-from motif_rl.distributed.ddp import wrap_ddp
 from motif_rl.encoders.factory import build_context_encoder
 from motif_rl.encoders.frozen import state_sha256
 from motif_rl.predictor.config import PredictorStageConfig
@@ -38,14 +35,10 @@ from motif_rl.train.checkpoint import (
     CheckpointManager,
     load_state_checked,
 )
+from motif_rl.train.loop import fit, resolve_device, steps_per_epoch
 from motif_rl.train.provenance import run_manifest
-from motif_rl.train.resume import load_resume_checkpoint, restore_train_state
 from motif_rl.train.rng import capture_rng, seed_everything
 from motif_rl.train.schedule import warmup_cosine_scheduler
-from motif_rl.train.tokenizer import NonFiniteLossError, resolve_device
-
-# Fields that may change between an interrupted run and its resume (they do not alter the math).
-RESUMABLE_CHANGES = ("predictor.train.max_steps", "predictor.train.num_threads", "predictor.train.log_every", "predictor.tokenizer_checkpoint", "predictor.eval_windows", "predictor.train.amp", "device")
 
 
 class FrozenModuleChangedError(RuntimeError):
@@ -138,14 +131,11 @@ def train_predictor(
 
     # 4. Optimiser over what Stage II trains (xi: resampler, projections, state/CNN encoders).
     #    An epoch is num_windows / (batch_size x ranks) steps.
-    steps_per_epoch = max(1, math.ceil(train_src.num_windows / dist_ctx.effective_batch_size(tcfg.batch_size)))
-    schedule_steps = tcfg.epochs * steps_per_epoch
+    schedule_steps = tcfg.epochs * steps_per_epoch(train_src.num_windows, tcfg.batch_size, dist_ctx)
     total_steps = min(schedule_steps, tcfg.max_steps) if tcfg.max_steps else schedule_steps
     params = [p for p in loss_module.parameters() if p.requires_grad]
     optimizer = torch.optim.AdamW(params, lr=tcfg.lr, betas=tuple(tcfg.betas), weight_decay=tcfg.weight_decay)
     scheduler = warmup_cosine_scheduler(optimizer, schedule_steps, tcfg.warmup_ratio)
-    val_every = tcfg.val_every or steps_per_epoch
-    ckpt_every = tcfg.checkpoint_every or steps_per_epoch
     config = run_config(cfg, pcfg, tokenizer)
 
     def save(step: int, rank_rng: list | None = None) -> Path:
@@ -165,65 +155,40 @@ def train_predictor(
             train_state["rank_rng"] = rank_rng  # every rank's RNG states (a DDP resume continues each stream)
         return ckpts.save(step, config=config, model_state=state, normalization={"pose_mean": tokenizer.pose_mean, "pose_std": tokenizer.pose_std}, manifest=manifest, train_state=train_state)
 
-    # 5. Resume: weights, optimiser, scheduler, step and RNGs; same config and same tokenizer weights.
-    #    Rank r > 0 draws from seed + r (its own windows), and resumes its own streams.
-    generator = dist_ctx.seed_rank(cfg.seed, generator)
-    start_step = 0
-    if resume:
-        latest, ckpt = load_resume_checkpoint(ckpts, config, RESUMABLE_CHANGES)
+    def load_weights(ckpt, path) -> None:
         if ckpt.manifest["tokenizer"]["params_sha256"] != fingerprints["tokenizer"]:
-            raise CheckpointError(f"--resume: {latest} was trained against another tokenizer (weights hash differs from {tok_ckpt.path}); resume with the same --tokenizer")
-        context.load_checkpoint_state(ckpt.submodule_state("context"), str(latest))
-        load_state_checked(predictor, ckpt.submodule_state("predictor"), "predictor", latest)
-        start_step = restore_train_state(ckpt, optimizer, scheduler, generator)
-        dist_ctx.restore_rank_rng(ckpt.train_state, generator, cfg.seed, start_step)
-        if dist_ctx.is_main:
-            print(f"[train predictor] resumed from {latest} at step {start_step}/{total_steps}")
+            raise CheckpointError(f"--resume: {path} was trained against another tokenizer (weights hash differs from {tok_ckpt.path}); resume with the same --tokenizer")
+        context.load_checkpoint_state(ckpt.submodule_state("context"), str(path))
+        load_state_checked(predictor, ckpt.submodule_state("predictor"), "predictor", path)
 
-    # 6. The loop (DDP forward on several ranks; logged scalars are means over ranks; rank 0 validates, logs, saves).
-    train_loss = wrap_ddp(loss_module, dist_ctx)
-    dist_ctx.announce("predictor", tcfg.batch_size, tcfg.lr, tcfg.amp)
-    logger = dist_ctx.logger(out_dir, start_step)
-    last_good = None
-    final = ckpts.latest() if start_step >= total_steps else None
+    def validate() -> dict[str, float]:
+        val = evaluate_predictor(loss_module, val_src, cfg.data.allocation, num_windows=tcfg.val_batches * tcfg.batch_size, batch_size=tcfg.batch_size, seed=cfg.seed + 2, device=device)
+        return {f"val/{g}/{k}": v for g, m in val.items() for k, v in m.items() if k != "windows"}
+
+    # 5-6. Resume (weights, optimiser, scheduler, step, RNGs; same config and same tokenizer
+    #      weights) and the shared loop.
     t0 = time.perf_counter()
-    bar = tqdm(range(start_step, total_steps), initial=start_step, total=total_steps, desc="predictor", disable=not (progress and dist_ctx.is_main), dynamic_ncols=True)
-    loss_module.train()
-    try:
-        for step in bar:
-            batch = train_src.sample(tcfg.batch_size, generator).to(device)
-            with dist_ctx.autocast():
-                loss_td = train_loss(batch)
-                loss = loss_td["loss_pred"]
-            values = {k: float(v.detach()) for k, v in loss_td.items()}
-            if not torch.isfinite(loss):
-                where = ckpts.latest()
-                raise NonFiniteLossError(
-                    f"loss_pred became non-finite at step {step}. "
-                    + (f"Last finite values (step {last_good[0]}): " + ", ".join(f"{k}={v:.6g}" for k, v in last_good[1].items()) if last_good else "No step had finished yet.")
-                    + f" Last good checkpoint: {where if where else 'none yet'} (not overwritten). Check the data for NaNs, or lower predictor.train.lr, then --resume."
-                )
-            optimizer.zero_grad(set_to_none=True)
-            loss.backward()
-            grad_norm = torch.nn.utils.clip_grad_norm_(params, tcfg.grad_clip if tcfg.grad_clip > 0 else float("inf"))
-            optimizer.step()
-            scheduler.step()
-            done = step + 1
-            last_good = (step, values)
-            if done % tcfg.log_every == 0 or done == total_steps:
-                means = dist_ctx.mean(values)
-                row = {f"train/{k}": v for k, v in means.items()}
-                row.update({"train/grad_norm": float(grad_norm), "train/lr": scheduler.get_last_lr()[0], "train/windows_per_s": (done - start_step) * dist_ctx.effective_batch_size(tcfg.batch_size) / (time.perf_counter() - t0)})
-                logger.log(done, row)
-                bar.set_postfix(loss=f"{means['loss_pred']:.4f}")
-            if dist_ctx.is_main and (done % val_every == 0 or done == total_steps):
-                val = evaluate_predictor(loss_module, val_src, cfg.data.allocation, num_windows=tcfg.val_batches * tcfg.batch_size, batch_size=tcfg.batch_size, seed=cfg.seed + 2, device=device)
-                logger.log(done, {f"val/{g}/{k}": v for g, m in val.items() for k, v in m.items() if k != "windows"})
-            if done % ckpt_every == 0 or done == total_steps:
-                final = dist_ctx.save_on_main(save, done, generator)
-    finally:
-        bar.close()
-        logger.close()
+    final = fit(
+        name="predictor",
+        loss_module=loss_module,
+        sources=(train_src, val_src),
+        tcfg=tcfg,
+        config=config,
+        config_prefix="predictor",
+        seed=cfg.seed,
+        ckpts=ckpts,
+        generator=generator,
+        optimizer=optimizer,
+        scheduler=scheduler,
+        total_steps=total_steps,
+        save=save,
+        load_weights=load_weights,
+        validate=validate,
+        resume=resume,
+        dist_ctx=dist_ctx,
+        extra_resumable=("predictor.tokenizer_checkpoint", "predictor.eval_windows"),
+        progress=progress,
+    )
 
     # 7. Held-out metrics of the final model, Full vs Few pairs (rank 0; the others wait).
     check_frozen(fingerprints, tokenizer, context)

@@ -8,41 +8,23 @@ from __future__ import annotations
 import argparse
 import sys
 
-from motif_rl.distributed.launch import (
-    add_nproc_option,
-    command_words,
-    is_main_process,
-    relaunch,
-    should_relaunch,
-)
+from motif_rl.train.command import add_stage_arguments, run_stage_command
 
 
 def cmd_train_tokenizer(args) -> int:
-    if should_relaunch(args.nproc):  # --nproc N: the same command in N torchrun processes
-        return relaunch(args.nproc, command_words(args, ["train", "tokenizer"], ("recipe", "out"), ("resume", "no_progress")))
     from pathlib import Path
 
-    from motif_rl.config import ConfigError, load_recipe
-    from motif_rl.distributed import shutdown
-    from motif_rl.train.checkpoint import CheckpointError
-    from motif_rl.train.tokenizer import NonFiniteLossError, train_tokenizer
+    def load():
+        from motif_rl.config import load_recipe
 
-    try:
-        cfg = load_recipe(args.recipe, args.overrides)
-    except ConfigError as err:
-        print(f"error: {err}", file=sys.stderr)
-        return 2
-    out = Path(args.out) if args.out else Path("runs") / cfg.name / "tokenizer"
-    try:
-        final = train_tokenizer(cfg, out, resume=args.resume, progress=not args.no_progress)
-    except (CheckpointError, FileExistsError, NonFiniteLossError, RuntimeError, ValueError) as err:
-        print(f"error: {err}", file=sys.stderr)
-        return 1
-    finally:
-        shutdown()  # leave the torchrun process group, if any
-    if is_main_process():
-        print(f"[train tokenizer] done: {final}")
-    return 0
+        return load_recipe(args.recipe, args.overrides)
+
+    def train(cfg):
+        from motif_rl.train.tokenizer import train_tokenizer
+
+        return train_tokenizer(cfg, Path(args.out) if args.out else Path("runs") / cfg.name / "tokenizer", resume=args.resume, progress=not args.no_progress)
+
+    return run_stage_command(args, "tokenizer", load, train)
 
 
 def cmd_analyze_tokenizer(args) -> int:
@@ -64,12 +46,7 @@ def register(subparsers) -> None:
     """Add the ``train`` and ``analyze`` command groups."""
     train = subparsers.add_parser("train", help="train one MOTIF stage").add_subparsers(dest="train_command", required=True)
     p = train.add_parser("tokenizer", help="Stage I: the action-motif tokenizer (VQ-VAE)")
-    p.add_argument("--recipe", required=True, help="recipe name under recipes/ (e.g. cpu, paper) or a .yaml path")
-    p.add_argument("--out", default=None, help="run folder (default: runs/<recipe>/tokenizer)")
-    p.add_argument("--resume", action="store_true", help="continue the run in --out from its latest checkpoint")
-    p.add_argument("--no-progress", action="store_true", help="no progress bar")
-    add_nproc_option(p)
-    p.add_argument("overrides", nargs="*", metavar="key=value", help="dotted config overrides, e.g. tokenizer.train.epochs=2")
+    add_stage_arguments(p, "runs/<recipe>/tokenizer", "tokenizer.train.epochs=2")
     p.set_defaults(func=cmd_train_tokenizer)
     # Stages II and III (and the DP baseline) register their own subcommands.
     from motif_rl.policy.cli import add_train_parsers

@@ -62,11 +62,11 @@ def test_resume_is_bit_exact_and_checks_the_tokenizer(tmp_path, synthetic_source
 
 
 def test_nan_loss_stops_with_a_clear_error(tmp_path, synthetic_sources):
-    from motif_rl.train.tokenizer import NonFiniteLossError
+    from motif_rl.train.loop import NonFiniteLossError
 
     cond = tiny_conditioning()
     with torch.no_grad():
         next(cond.context.parameters()).fill_(float("nan"))
     cfg, pcfg = _recipe("policy.train.max_steps=2")
-    with pytest.raises(NonFiniteLossError, match="loss_flow became non-finite at step 0"):
+    with pytest.raises(NonFiniteLossError, match=r"non-finite at step 0 \(non-finite: loss_flow"):
         train_policy(cfg, pcfg, Conditioning(cond.context, cond.predictor, cond.tokenizer), tmp_path, sources=synthetic_sources, progress=False)

@@ -8,7 +8,8 @@ from safetensors.torch import load_file
 
 from motif_rl.config import load_recipe
 from motif_rl.train.checkpoint import load_checkpoint
-from motif_rl.train.tokenizer import NonFiniteLossError, train_tokenizer
+from motif_rl.train.loop import NonFiniteLossError
+from motif_rl.train.tokenizer import train_tokenizer
 
 sys.path.insert(0, str(Path(__file__).parent))
 from toy_windows import ToyWindowSource  # noqa: E402

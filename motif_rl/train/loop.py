@@ -1,0 +1,172 @@
+"""The training loop every stage runs (Stage I tokenizer, Stage II predictor, Stage III policy, DP baseline).
+
+Each stage's ``train_*`` builds its data, model, loss, optimiser, schedule and ``save`` and
+then calls :func:`fit`, which owns what they share::
+
+    resume (latest checkpoint: weights via load_weights, optimiser, scheduler, step, every RNG)
+    for step in [start, total):
+        batch = prepare(train_source.sample(B, generator))    # prepare: e.g. frozen Stage II conditioning
+        loss  = sum of the loss module's loss_* terms          # TorchRL convention
+        NaN guard -> backward -> clip -> optimiser -> after_step -> scheduler
+        every log_every: train/* scalars (means over ranks)   every val_every: validate() (rank 0)
+        every checkpoint_every and at the end: save (rank 0)
+
+Under ``torchrun`` the forward runs through DDP (``motif_rl.distributed``); rank r > 0 draws
+its windows from ``seed + r``.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Callable
+from pathlib import Path
+
+import torch
+from tensordict import TensorDictBase
+from tqdm import tqdm
+
+from motif_rl.distributed.context import DistContext
+from motif_rl.distributed.ddp import wrap_ddp
+from motif_rl.train.checkpoint import Checkpoint, CheckpointManager
+from motif_rl.train.resume import load_resume_checkpoint, restore_train_state
+
+
+class NonFiniteLossError(RuntimeError):
+    """The loss became NaN/inf; the message names the step, the last finite values and the last good checkpoint."""
+
+
+def resolve_device(name: str) -> torch.device:
+    """``auto`` -> cuda if available else cpu; a CUDA device without CUDA is an error."""
+    if name == "auto":
+        return torch.device("cuda" if torch.cuda.is_available() else "cpu")
+    if name.startswith("cuda") and not torch.cuda.is_available():
+        raise RuntimeError(f"device={name!r} but torch sees no CUDA device: use device=cpu")
+    return torch.device(name)
+
+
+def scalars(loss_td: TensorDictBase) -> dict[str, float]:
+    """A loss module's output TensorDict as plain floats."""
+    return {name: float(value.detach()) for name, value in loss_td.items()}
+
+
+def loss_sum(loss_td: TensorDictBase) -> torch.Tensor:
+    """Sum of the ``loss_*`` entries (TorchRL convention): what the loop back-propagates."""
+    return sum(v for name, v in loss_td.items() if name.startswith("loss_"))
+
+
+def steps_per_epoch(num_windows: int, batch_size: int, dist_ctx: DistContext) -> int:
+    """Optimiser steps per epoch: num_windows / (batch_size x ranks), at least 1."""
+    return max(1, math.ceil(num_windows / dist_ctx.effective_batch_size(batch_size)))
+
+
+def fit(
+    *,
+    name: str,
+    loss_module: torch.nn.Module,
+    sources: tuple,
+    tcfg,
+    config: dict,
+    config_prefix: str,
+    seed: int,
+    ckpts: CheckpointManager,
+    generator: torch.Generator,
+    optimizer: torch.optim.Optimizer,
+    scheduler,
+    total_steps: int,
+    save: Callable[[int, list | None], Path],
+    load_weights: Callable[[Checkpoint, Path], None],
+    validate: Callable[[], dict[str, float]],
+    resume: bool,
+    dist_ctx: DistContext,
+    prepare: Callable[[TensorDictBase], TensorDictBase] | None = None,
+    after_step: Callable[[], None] | None = None,
+    postfix: Callable[[dict[str, float]], dict[str, str]] | None = None,
+    find_unused_parameters: bool = True,
+    extra_resumable: tuple[str, ...] = (),
+    progress: bool = True,
+) -> Path:
+    """Resume, then train ``loss_module``'s trainable parameters to ``total_steps``; returns the final checkpoint.
+
+    sources: (train, validation) window sources with ``sample(B, generator)`` and ``num_windows``.
+    tcfg: the stage's ``TrainConfig`` (batch_size, grad_clip, log/val/checkpoint intervals, amp).
+    config / config_prefix: the checkpoint's config.json and the stage's section in it
+        (``<prefix>.train.max_steps`` etc. may change on resume, nothing else may).
+    save(step, rank_rng): write a checkpoint (rank_rng: every rank's RNG states under DDP, else None).
+    load_weights(ckpt, path): load the stage's modules from a resumed checkpoint (and refuse one
+        made with other frozen modules).
+    validate(): rank 0's validation scalars, already named (``val/...``).
+    prepare(batch): per-batch work outside the trained modules (frozen conditioning); default identity.
+    after_step(): after each optimiser step (e.g. re-sync buffers changed outside autograd).
+    postfix(means): extra progress-bar fields.
+    extra_resumable: further config keys a resume may change (they do not alter the math).
+    """
+    train_src = sources[0]
+    params = [p for p in loss_module.parameters() if p.requires_grad]
+    per_epoch = steps_per_epoch(train_src.num_windows, tcfg.batch_size, dist_ctx)
+    val_every = tcfg.val_every or per_epoch
+    ckpt_every = tcfg.checkpoint_every or per_epoch
+    resumable = tuple(f"{config_prefix}.train.{k}" for k in ("max_steps", "num_threads", "log_every", "amp")) + ("device", *extra_resumable)
+    generator = dist_ctx.seed_rank(seed, generator)
+    start_step = 0
+    if resume:
+        latest, ckpt = load_resume_checkpoint(ckpts, config, resumable)
+        load_weights(ckpt, latest)
+        start_step = restore_train_state(ckpt, optimizer, scheduler, generator)
+        dist_ctx.restore_rank_rng(ckpt.train_state, generator, seed, start_step)
+        if dist_ctx.is_main:
+            print(f"[train {name}] resumed from {latest} at step {start_step}/{total_steps}")
+
+    train_loss = wrap_ddp(loss_module, dist_ctx, find_unused_parameters)
+    dist_ctx.announce(name, tcfg.batch_size, tcfg.lr, tcfg.amp)
+    logger = dist_ctx.logger(ckpts.root.parent, start_step)
+    device = dist_ctx.device
+    last_good: tuple[int, dict[str, float]] | None = None
+    final = ckpts.latest() if start_step >= total_steps else None
+    t0 = time.perf_counter()
+    bar = tqdm(range(start_step, total_steps), initial=start_step, total=total_steps, desc=name, disable=not (progress and dist_ctx.is_main), dynamic_ncols=True)
+    loss_module.train()
+    try:
+        for step in bar:
+            batch = train_src.sample(tcfg.batch_size, generator).to(device)
+            if prepare is not None:
+                batch = prepare(batch)
+            with dist_ctx.autocast():
+                loss_td = train_loss(batch)
+                loss = loss_sum(loss_td)
+            values = scalars(loss_td)
+            if not torch.isfinite(loss):
+                bad = [k for k, v in values.items() if not math.isfinite(v)]
+                where = ckpts.latest()
+                raise NonFiniteLossError(
+                    f"loss became non-finite at step {step} (non-finite: {', '.join(bad) or 'total'}). "
+                    + (f"Last finite values (step {last_good[0]}): " + ", ".join(f"{k}={v:.6g}" for k, v in last_good[1].items()) if last_good else "No step had finished yet.")
+                    + f" Last good checkpoint: {where if where else 'none yet'} (not overwritten). "
+                    f"Check the data for NaNs, or lower {config_prefix}.train.lr, then --resume."
+                )
+            optimizer.zero_grad(set_to_none=True)
+            loss.backward()
+            grad_norm = torch.nn.utils.clip_grad_norm_(params, tcfg.grad_clip if tcfg.grad_clip > 0 else float("inf"))
+            optimizer.step()
+            if after_step is not None:
+                after_step()
+            scheduler.step()
+            done = step + 1
+            last_good = (step, values)
+            if done % tcfg.log_every == 0 or done == total_steps:
+                terms = [k for k in values if k.startswith("loss_")]
+                means = dist_ctx.mean({**values, "loss_total": float(loss.detach())} if len(terms) > 1 else values)
+                row = {f"train/{k}": v for k, v in means.items()}
+                row.update({"train/grad_norm": float(grad_norm), "train/lr": scheduler.get_last_lr()[0], "train/windows_per_s": (done - start_step) * dist_ctx.effective_batch_size(tcfg.batch_size) / (time.perf_counter() - t0)})
+                logger.log(done, row)
+                bar.set_postfix(loss=f"{sum(means[k] for k in terms):.4f}", **(postfix(means) if postfix else {}))
+            if dist_ctx.is_main and (done % val_every == 0 or done == total_steps):
+                logger.log(done, validate())
+            if done % ckpt_every == 0 or done == total_steps:
+                final = dist_ctx.save_on_main(save, done, generator)
+    finally:
+        bar.close()
+        logger.close()
+    dist_ctx.barrier()
+    return final
+
