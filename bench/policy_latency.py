@@ -16,8 +16,15 @@ uses the state + fixed-instruction encoders at the paper's widths (no DINOv2/T5 
 
     .venv/bin/python bench/policy_latency.py [--threads 1] [--repeats 30] [--env-steps 200]
 
-Ends with ``RESULT chunk_ms=<cpu preset, batch 1, fast>`` (target <= 15) and
-``RESULT policy_step_fraction=<amortised policy time / env step time, fast>`` (target <= 0.25).
+A compute floor is measured too: every ``F.linear`` call of one fast chunk is recorded (its
+input shape and the layer's weights) and replayed back to back, so ``gemm floor`` is the time
+of the chunk's matrix multiplies alone, with no attention, normalisation, activation or Python.
+Its per-env-step fraction is what any implementation of this model would still pay at batch 1
+in fp32 with 8-step re-planning.
+
+Ends with ``RESULT chunk_ms=<cpu preset, batch 1, fast>`` (target <= 15),
+``RESULT policy_step_fraction=<amortised policy time / env step time, fast>`` (target <= 0.25)
+and ``RESULT gemm_floor_step_fraction=<the chunk's GEMMs alone / 8 / env step time>``.
 """
 
 from __future__ import annotations
@@ -27,6 +34,7 @@ import statistics
 import time
 
 import torch
+import torch.nn.functional as F
 from tensordict import TensorDict
 from torchrl.envs.utils import ExplorationType, set_exploration_type
 
@@ -149,6 +157,36 @@ def cycle_fn(actor, plain: bool, steps: int):
     return run
 
 
+class _RecordLinear(torch.overrides.TorchFunctionMode):
+    """Records (input shape, weight, bias) of every ``F.linear`` called inside it."""
+
+    def __init__(self):
+        super().__init__()
+        self.calls: list[tuple[torch.Size, torch.Tensor, torch.Tensor | None]] = []
+
+    def __torch_function__(self, func, types, args=(), kwargs=None):
+        kwargs = kwargs or {}
+        if func is F.linear:
+            x, w = args[0], args[1]
+            b = args[2] if len(args) > 2 else kwargs.get("bias")
+            self.calls.append((x.shape, w, b))
+        return func(*args, **kwargs)
+
+
+def gemm_floor_fn(actor):
+    """The recorded ``F.linear`` calls of one re-plan, replayed back to back on fresh inputs."""
+    rec = _RecordLinear()
+    with rec:
+        actor.actor(observation())
+    calls = [(torch.randn(shape), w, b) for shape, w, b in rec.calls]
+
+    def run():
+        for x, w, b in calls:
+            F.linear(x, w, b)
+
+    return run, len(calls), sum(2 * x.numel() * w.shape[0] for x, w, _ in calls)
+
+
 def env_step_ms(steps: int) -> tuple[float, float]:
     """(wall ms, thread-CPU ms) per ``step_and_maybe_reset`` of ``make_env("panda", "PushCube")``, random actions."""
     from motif_rl.envs import make_env
@@ -193,6 +231,8 @@ def main() -> None:
             for mode, v in time_interleaved({m: (lambda f=f, a=a, flow=flow: f(flow, *a)) for m, f in sample.items()}, reps).items():
                 rows[f"motif {preset}: flow policy only, {mode}"] = v
             if preset == "cpu":
+                floor, n_gemm, flops = gemm_floor_fn(actor)
+                rows[f"motif cpu: gemm floor ({n_gemm} F.linear, {flops / 1e6:.0f} MFLOP)"] = time_interleaved({"x": floor}, reps)["x"]
                 cycles = {m: cycle_fn(actor, m == "plain", n_action_steps) for m in ("fast", "plain")}
                 for mode, (wall, cpu) in time_interleaved(cycles, max(5, reps // 2)).items():
                     rows[f"motif cpu: {n_action_steps}-step cycle / {n_action_steps}, {mode}"] = (wall / n_action_steps, cpu / n_action_steps)
@@ -216,9 +256,13 @@ def main() -> None:
         print(f"amortised motif cpu policy per env step, {m}: {step[m][0]:.2f} ms = {step[m][0] / env_ms:.3f} of an env step (CPU time: {step[m][1] / env_cpu:.3f})")
     for name in ("motif paper: actor chunk, fast", "DP cpu: ddpm (100 steps)", "DP cpu: ddim (10 steps)"):
         print(f"  {name}: {rows[name][0] / n_action_steps / env_ms:.3f} of an env step (chunk / {n_action_steps})")
+    floor_ms = next(v for k, v in rows.items() if k.startswith("motif cpu: gemm floor"))[0]
+    floor_fraction = floor_ms / n_action_steps / env_ms
+    print(f"gemm floor per env step: {floor_ms / n_action_steps:.2f} ms = {floor_fraction:.3f} of an env step (the chunk's GEMMs alone, fp32, batch 1)")
     print(f"speed-up fast vs plain (wall): chunk {rows['motif cpu: actor chunk, plain'][0] / chunk:.2f}x, per env step {step['plain'][0] / step['fast'][0]:.2f}x")
     print(f"RESULT chunk_ms={chunk:.2f}")
     print(f"RESULT policy_step_fraction={step['fast'][0] / env_ms:.3f}")
+    print(f"RESULT gemm_floor_step_fraction={floor_fraction:.3f}")
 
 
 if __name__ == "__main__":
