@@ -1,0 +1,116 @@
+"""Held-out action-chunk error of trained policies: an offline check before (or instead of) rollouts.
+
+For ``--windows`` held-out Stage III windows of a recipe's split, each policy samples its
+action chunk from the window's observation (fixed initial noise, the same for every policy)
+and the masked MSE to the demonstrated chunk is reported in normalised action units, for all
+windows and for the Full / Few pairs (paper Table 2a allocation). Two references frame the
+numbers: the all-zero chunk (the middle of the action range) and the chunk that repeats the
+demonstrated first action (what a policy that stops moving would score).
+
+    .venv/bin/python scripts/chunk_error.py --recipe sim-interleaved-cpu \\
+        --policy runs/sim-interleaved-cpu/99a852b8cf/policy/checkpoints/step_00004700 \\
+        --dp runs/_stages/baseline_dp/6b2fa80bb4b2/checkpoints/step_00004700 data.dataset_dir=/tmp/demos_clean
+
+MOTIF policies are sampled as deployed (4 Euler steps, predicted motifs from the Stage II
+checkpoint they were trained with); the DP baseline with DDIM (its configured steps) and with
+DDPM (all training steps, posterior means).
+"""
+
+from __future__ import annotations
+
+import argparse
+
+import torch
+
+from motif_rl import keys
+
+
+def masked_mse_by_group(pred: torch.Tensor, batch, group: torch.Tensor) -> dict[str, float]:
+    """Masked MSE over real chunk steps and action dims: {"all", "full", "few"} (group 0 = full, 1 = few)."""
+    x1, step_mask, dim_mask = batch[keys.ACTION_CHUNK], batch[keys.ACTION_CHUNK_MASK], batch[keys.ACTION_DIM_MASK]
+    w = (step_mask.bool()[:, :, None] & dim_mask.bool()[:, None, :]).float()
+    err = ((pred - x1) ** 2 * w).sum((1, 2))
+    n = w.sum((1, 2))
+    out = {"all": float(err.sum() / n.sum())}
+    for g, name in ((0, "full"), (1, "few")):
+        sel = group == g
+        out[name] = float(err[sel].sum() / n[sel].sum()) if bool(sel.any()) else float("nan")
+    return out
+
+
+def motif_chunks(ckpt_dir: str, batch, noise: torch.Tensor) -> torch.Tensor:
+    from motif_rl.config.overrides import from_dict
+    from motif_rl.policy.conditioning import load_conditioning
+    from motif_rl.policy.config import PolicyStageConfig
+    from motif_rl.policy.flow import FlowMatching
+    from motif_rl.policy.model import MotifFlowPolicy, PolicyShapes
+    from motif_rl.train.checkpoint import load_checkpoint, load_state_checked
+
+    ckpt = load_checkpoint(ckpt_dir)
+    pcfg = from_dict(PolicyStageConfig, ckpt.config["policy"], prefix="policy.")
+    policy = MotifFlowPolicy(pcfg.model, PolicyShapes(**ckpt.manifest["shapes"]), pcfg.flow.num_buckets)
+    load_state_checked(policy, ckpt.submodule_state("policy"), "policy", ckpt.path)
+    policy.eval()
+    td = load_conditioning(ckpt.manifest["conditioning"]["predictor_checkpoint"]).module(pcfg.motif)(batch.clone())
+    dim_mask = batch[keys.ACTION_DIM_MASK]
+    motif = td[keys.MOTIF_Z_Q] if policy.uses_motifs else None
+    chunk = policy.sample(FlowMatching.from_config(pcfg.flow), td[keys.PROPRIO], td[keys.ROBOT_ID].reshape(-1), motif, td[keys.CONTEXT_TOKENS], td[keys.CONTEXT_MASK], noise=noise, action_dim_mask=dim_mask)
+    return chunk * dim_mask[:, None, :]
+
+
+def dp_chunks(ckpt_dir: str, batch, noise: torch.Tensor) -> dict[str, torch.Tensor]:
+    from motif_rl.baselines.diffusion_policy import DiffusionPolicyConfig
+    from motif_rl.baselines.train import _build
+    from motif_rl.config.overrides import from_dict
+    from motif_rl.train.checkpoint import load_checkpoint, load_state_checked
+
+    ckpt = load_checkpoint(ckpt_dir)
+    dcfg = from_dict(DiffusionPolicyConfig, ckpt.config["baseline_dp"], prefix="baseline_dp.")
+    dp = _build(dcfg, ckpt.manifest["shapes"])
+    load_state_checked(dp, ckpt.submodule_state("dp"), "dp", ckpt.path)
+    dp.eval()
+    obs = (batch[keys.PROPRIO], batch[keys.ROBOT_ID], batch[keys.TCP_POSE], batch[keys.TASK_STATE], batch[keys.TASK_STATE_MASK])
+    dim_mask = batch[keys.ACTION_DIM_MASK][:, None, :]
+    return {
+        f"DP, DDIM {dcfg.ddim_steps} steps": dp.sample(*obs, noise, sampler="ddim") * dim_mask,
+        f"DP, DDPM {dcfg.num_train_steps} steps": dp.sample(*obs, noise, sampler="ddpm", stochastic=False) * dim_mask,
+    }
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--recipe", required=True, help="the recipe whose data split the policies were trained on")
+    ap.add_argument("--policy", action="append", default=[], help="a MOTIF / no-motif Stage III checkpoint (repeatable)")
+    ap.add_argument("--dp", action="append", default=[], help="a Diffusion Policy baseline checkpoint (repeatable)")
+    ap.add_argument("--windows", type=int, default=256, help="held-out windows")
+    ap.add_argument("--seed", type=int, default=1, help="seed of the window draw and of the shared initial noise")
+    ap.add_argument("overrides", nargs="*", metavar="key=value", help="recipe overrides, e.g. data.dataset_dir=/tmp/demos")
+    args = ap.parse_args()
+    from motif_rl.config import load_recipe
+    from motif_rl.policy.train import make_stage3_sources
+    from motif_rl.predictor.metrics import pair_kind_table
+
+    torch.set_num_threads(1)
+    torch.manual_seed(args.seed)
+    cfg = load_recipe(args.recipe, args.overrides)
+    _, val = make_stage3_sources(cfg, progress=False)
+    batch = val.sample(args.windows, torch.Generator().manual_seed(args.seed))
+    table, _ = pair_kind_table(cfg.data.allocation)
+    group = table[batch[keys.ROBOT_ID].reshape(-1).long(), batch[keys.TASK_ID].reshape(-1).long()]
+    x1 = batch[keys.ACTION_CHUNK]
+    noise = torch.randn_like(x1) * batch[keys.ACTION_DIM_MASK][:, None, :]
+    rows = {"reference: all-zero chunk": torch.zeros_like(x1), "reference: repeat the first demonstrated action": x1[:, :1].expand_as(x1)}
+    with torch.no_grad():
+        for path in args.policy:
+            rows[f"MOTIF-family policy {path}"] = motif_chunks(path, batch, noise)
+        for path in args.dp:
+            rows.update({f"{k} {path}": v for k, v in dp_chunks(path, batch, noise).items()})
+    print(f"held-out chunk MSE (normalised actions), {args.windows} windows of {args.recipe} ({int((group == 0).sum())} Full, {int((group == 1).sum())} Few)")
+    print(f"{'all':>8s} {'full':>8s} {'few':>8s}  what")
+    for name, pred in rows.items():
+        m = masked_mse_by_group(pred, batch, group)
+        print(f"{m['all']:8.4f} {m['full']:8.4f} {m['few']:8.4f}  {name}")
+
+
+if __name__ == "__main__":
+    main()
