@@ -230,6 +230,12 @@ def main() -> None:
             flow = FlowMatching(steps=4)
             for mode, v in time_interleaved({m: (lambda f=f, a=a, flow=flow: f(flow, *a)) for m, f in sample.items()}, reps).items():
                 rows[f"motif {preset}: flow policy only, {mode}"] = v
+            if preset == "cpu":  # bf16 autocast of the fast path (AMX/AVX512-BF16 CPUs run bf16 GEMMs natively)
+                def bf16(a=a, flow=flow, policy=policy):
+                    with torch.autocast("cpu", dtype=torch.bfloat16):
+                        policy.sample_fast(flow, *a)
+
+                rows["motif cpu: flow policy only, fast, bf16 autocast"] = time_interleaved({"x": bf16}, reps)["x"]
             if preset == "cpu":
                 floor, n_gemm, flops = gemm_floor_fn(actor)
                 rows[f"motif cpu: gemm floor ({n_gemm} F.linear, {flops / 1e6:.0f} MFLOP)"] = time_interleaved({"x": floor}, reps)["x"]
