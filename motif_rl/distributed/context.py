@@ -91,9 +91,12 @@ class DistContext:
         """Windows per optimiser step over all ranks (``batch_size`` is per rank)."""
         return batch_size * self.world_size
 
-    def describe(self, batch_size: int, lr: float) -> dict:
-        """What a checkpoint manifest records about the run's parallelism."""
-        return {"world_size": self.world_size, "backend": self.backend, "batch_size_per_rank": batch_size, "effective_batch_size": self.effective_batch_size(batch_size), "lr": lr, "amp_bf16": self.amp}
+    def manifest_fields(self, batch_size: int, lr: float) -> dict:
+        """What a checkpoint manifest records about the run's parallelism: ``{"distributed": {...}}``
+        under torchrun, nothing for one process."""
+        if not self.distributed:
+            return {}
+        return {"distributed": {"world_size": self.world_size, "backend": self.backend, "batch_size_per_rank": batch_size, "effective_batch_size": self.effective_batch_size(batch_size), "lr": lr, "amp_bf16": self.amp}}
 
     def announce(self, name: str, batch_size: int, lr: float, amp_asked: bool = False) -> None:
         """Print (rank 0) the effective batch size and the learning rate the run trains with."""

@@ -29,7 +29,7 @@ from motif_rl.train.checkpoint import (
 )
 from motif_rl.train.loop import fit, resolve_device, scalars, steps_per_epoch
 from motif_rl.train.provenance import run_manifest
-from motif_rl.train.rng import capture_rng, seed_everything
+from motif_rl.train.rng import seed_everything
 from motif_rl.train.schedule import warmup_cosine_scheduler
 
 
@@ -142,15 +142,12 @@ def train_policy(
     scheduler = warmup_cosine_scheduler(optimizer, schedule_steps, tcfg.warmup_ratio)
     config = {**to_dict(cfg), "policy": to_dict(pcfg)}
 
-    def save(step: int, rank_rng: list | None = None) -> Path:
+    def save(step: int, train_state: dict) -> Path:
         manifest = run_manifest(
             "policy", cfg, step=step, total_steps=total_steps, num_train_windows=train_src.num_windows, robots=stats.robots,
             motif=pcfg.motif, shapes=vars(shapes), conditioning=conditioning.fingerprint(),
-            **({"distributed": dist_ctx.describe(tcfg.batch_size, tcfg.lr)} if dist_ctx.distributed else {}),
+            **dist_ctx.manifest_fields(tcfg.batch_size, tcfg.lr),
         )
-        train_state = {"step": step, "optimizer": optimizer.state_dict(), "scheduler": scheduler.state_dict(), "rng": capture_rng(generator)}
-        if rank_rng is not None:
-            train_state["rank_rng"] = rank_rng  # every rank's RNG states (a DDP resume continues each stream)
         return ckpts.save(step, config=config, model_state={f"policy.{k}": v for k, v in policy.state_dict().items()}, normalization=stats.state_dict(), manifest=manifest, train_state=train_state)
 
     def load_weights(ckpt, path) -> None:

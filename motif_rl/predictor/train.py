@@ -37,7 +37,7 @@ from motif_rl.train.checkpoint import (
 )
 from motif_rl.train.loop import fit, resolve_device, steps_per_epoch
 from motif_rl.train.provenance import run_manifest
-from motif_rl.train.rng import capture_rng, seed_everything
+from motif_rl.train.rng import seed_everything
 from motif_rl.train.schedule import warmup_cosine_scheduler
 
 
@@ -138,7 +138,7 @@ def train_predictor(
     scheduler = warmup_cosine_scheduler(optimizer, schedule_steps, tcfg.warmup_ratio)
     config = run_config(cfg, pcfg, tokenizer)
 
-    def save(step: int, rank_rng: list | None = None) -> Path:
+    def save(step: int, train_state: dict) -> Path:
         check_frozen(fingerprints, tokenizer, context)
         state = {f"context.{k}": v for k, v in context.checkpoint_state().items()}
         state.update({f"predictor.{k}": v for k, v in predictor.state_dict().items()})
@@ -148,11 +148,8 @@ def train_predictor(
             encoders=context.identity(),
             tokenizer={"checkpoint": str(tok_ckpt.path), "params_sha256": fingerprints["tokenizer"], "step": tok_ckpt.manifest.get("step")},
             frozen_sha256=fingerprints,
-            **({"distributed": dist_ctx.describe(tcfg.batch_size, tcfg.lr)} if dist_ctx.distributed else {}),
+            **dist_ctx.manifest_fields(tcfg.batch_size, tcfg.lr),
         )
-        train_state = {"step": step, "optimizer": optimizer.state_dict(), "scheduler": scheduler.state_dict(), "rng": capture_rng(generator)}
-        if rank_rng is not None:
-            train_state["rank_rng"] = rank_rng  # every rank's RNG states (a DDP resume continues each stream)
         return ckpts.save(step, config=config, model_state=state, normalization={"pose_mean": tokenizer.pose_mean, "pose_std": tokenizer.pose_std}, manifest=manifest, train_state=train_state)
 
     def load_weights(ckpt, path) -> None:

@@ -30,6 +30,7 @@ from motif_rl.distributed.context import DistContext
 from motif_rl.distributed.ddp import wrap_ddp
 from motif_rl.train.checkpoint import Checkpoint, CheckpointManager
 from motif_rl.train.resume import load_resume_checkpoint, restore_train_state
+from motif_rl.train.rng import capture_rng
 
 
 class NonFiniteLossError(RuntimeError):
@@ -74,7 +75,7 @@ def fit(
     optimizer: torch.optim.Optimizer,
     scheduler,
     total_steps: int,
-    save: Callable[[int, list | None], Path],
+    save: Callable[[int, dict], Path],
     load_weights: Callable[[Checkpoint, Path], None],
     validate: Callable[[], dict[str, float]],
     resume: bool,
@@ -92,7 +93,8 @@ def fit(
     tcfg: the stage's ``TrainConfig`` (batch_size, grad_clip, log/val/checkpoint intervals, amp).
     config / config_prefix: the checkpoint's config.json and the stage's section in it
         (``<prefix>.train.max_steps`` etc. may change on resume, nothing else may).
-    save(step, rank_rng): write a checkpoint (rank_rng: every rank's RNG states under DDP, else None).
+    save(step, train_state): write a checkpoint with ``train_state`` (step, optimiser, scheduler,
+        RNGs; built here) as its resume state.
     load_weights(ckpt, path): load the stage's modules from a resumed checkpoint (and refuse one
         made with other frozen modules).
     validate(): rank 0's validation scalars, already named (``val/...``).
@@ -116,6 +118,12 @@ def fit(
         dist_ctx.restore_rank_rng(ckpt.train_state, generator, seed, start_step)
         if dist_ctx.is_main:
             print(f"[train {name}] resumed from {latest} at step {start_step}/{total_steps}")
+
+    def write_checkpoint(step: int, rank_rng: list | None) -> Path:
+        train_state = {"step": step, "optimizer": optimizer.state_dict(), "scheduler": scheduler.state_dict(), "rng": capture_rng(generator)}
+        if rank_rng is not None:
+            train_state["rank_rng"] = rank_rng  # every rank's RNG states (a DDP resume continues each stream)
+        return save(step, train_state)
 
     train_loss = wrap_ddp(loss_module, dist_ctx, find_unused_parameters)
     dist_ctx.announce(name, tcfg.batch_size, tcfg.lr, tcfg.amp)
@@ -163,7 +171,7 @@ def fit(
             if dist_ctx.is_main and (done % val_every == 0 or done == total_steps):
                 logger.log(done, validate())
             if done % ckpt_every == 0 or done == total_steps:
-                final = dist_ctx.save_on_main(save, done, generator)
+                final = dist_ctx.save_on_main(write_checkpoint, done, generator)
     finally:
         bar.close()
         logger.close()

@@ -26,7 +26,7 @@ from motif_rl.train.checkpoint import (
 )
 from motif_rl.train.loop import fit, resolve_device, scalars, steps_per_epoch
 from motif_rl.train.provenance import run_manifest
-from motif_rl.train.rng import capture_rng, seed_everything
+from motif_rl.train.rng import seed_everything
 from motif_rl.train.schedule import warmup_cosine_scheduler
 from motif_rl.train.windows import WindowSource, make_window_sources, pose_statistics
 
@@ -94,12 +94,8 @@ def train_tokenizer(
             state.update({f"discriminator.{k}": v for k, v in discriminator.state_dict().items()})
         return state
 
-    def save(step: int, rank_rng: list | None = None) -> Path:
-        extra = {"distributed": dist_ctx.describe(tcfg.batch_size, tcfg.lr)} if dist_ctx.distributed else {}
-        manifest = run_manifest("tokenizer", cfg, step=step, total_steps=total_steps, num_train_windows=train_src.num_windows, **extra)
-        train_state = {"step": step, "optimizer": optimizer.state_dict(), "scheduler": scheduler.state_dict(), "rng": capture_rng(generator)}
-        if rank_rng is not None:
-            train_state["rank_rng"] = rank_rng  # every rank's RNG states (a DDP resume continues each stream)
+    def save(step: int, train_state: dict) -> Path:
+        manifest = run_manifest("tokenizer", cfg, step=step, total_steps=total_steps, num_train_windows=train_src.num_windows, **dist_ctx.manifest_fields(tcfg.batch_size, tcfg.lr))
         return ckpts.save(
             step,
             config=to_dict(cfg),

@@ -11,7 +11,7 @@ from motif_rl.config.train import TrainConfig
 from motif_rl.distributed.context import DistContext
 from motif_rl.train.checkpoint import CheckpointManager, load_state_checked
 from motif_rl.train.loop import NonFiniteLossError, fit
-from motif_rl.train.rng import capture_rng, seed_everything
+from motif_rl.train.rng import seed_everything
 from motif_rl.train.schedule import warmup_cosine_scheduler
 
 
@@ -56,8 +56,7 @@ def run(out, steps, resume=False, nan_after=None, max_steps=0, hooks=None):
     config = {"toy": {"train": {"max_steps": max_steps}}, "device": "cpu"}
     src = Source(nan_after)
 
-    def save(step, rank_rng):
-        train_state = {"step": step, "optimizer": optimizer.state_dict(), "scheduler": scheduler.state_dict(), "rng": capture_rng(generator)}
+    def save(step, train_state):
         return ckpts.save(step, config=config, model_state={f"toy.{k}": v for k, v in model.state_dict().items()}, normalization={}, manifest={"stage": "toy"}, train_state=train_state)
 
     hooks = hooks or {}
