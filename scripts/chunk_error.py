@@ -39,18 +39,13 @@ def masked_mse_by_group(pred: torch.Tensor, batch, group: torch.Tensor) -> dict[
 
 
 def motif_chunks(ckpt_dir: str, batch, noise: torch.Tensor) -> torch.Tensor:
-    from motif_rl.config.overrides import from_dict
+    from motif_rl.policy.actor import policy_from_checkpoint
     from motif_rl.policy.conditioning import load_conditioning
-    from motif_rl.policy.config import PolicyStageConfig
     from motif_rl.policy.flow import FlowMatching
-    from motif_rl.policy.model import MotifFlowPolicy, PolicyShapes
-    from motif_rl.train.checkpoint import load_checkpoint, load_state_checked
+    from motif_rl.train.checkpoint import load_checkpoint
 
     ckpt = load_checkpoint(ckpt_dir)
-    pcfg = from_dict(PolicyStageConfig, ckpt.config["policy"], prefix="policy.")
-    policy = MotifFlowPolicy(pcfg.model, PolicyShapes(**ckpt.manifest["shapes"]), pcfg.flow.num_buckets)
-    load_state_checked(policy, ckpt.submodule_state("policy"), "policy", ckpt.path)
-    policy.eval()
+    policy, pcfg = policy_from_checkpoint(ckpt)
     td = load_conditioning(ckpt.manifest["conditioning"]["predictor_checkpoint"]).module(pcfg.motif)(batch.clone())
     dim_mask = batch[keys.ACTION_DIM_MASK]
     motif = td[keys.MOTIF_Z_Q] if policy.uses_motifs else None
@@ -59,16 +54,10 @@ def motif_chunks(ckpt_dir: str, batch, noise: torch.Tensor) -> torch.Tensor:
 
 
 def dp_chunks(ckpt_dir: str, batch, noise: torch.Tensor) -> dict[str, torch.Tensor]:
-    from motif_rl.baselines.diffusion_policy import DiffusionPolicyConfig
-    from motif_rl.baselines.train import _build
-    from motif_rl.config.overrides import from_dict
-    from motif_rl.train.checkpoint import load_checkpoint, load_state_checked
+    from motif_rl.baselines.train import dp_from_checkpoint
+    from motif_rl.train.checkpoint import load_checkpoint
 
-    ckpt = load_checkpoint(ckpt_dir)
-    dcfg = from_dict(DiffusionPolicyConfig, ckpt.config["baseline_dp"], prefix="baseline_dp.")
-    dp = _build(dcfg, ckpt.manifest["shapes"])
-    load_state_checked(dp, ckpt.submodule_state("dp"), "dp", ckpt.path)
-    dp.eval()
+    dp, dcfg = dp_from_checkpoint(load_checkpoint(ckpt_dir))
     obs = (batch[keys.PROPRIO], batch[keys.ROBOT_ID], batch[keys.TCP_POSE], batch[keys.TASK_STATE], batch[keys.TASK_STATE_MASK])
     dim_mask = batch[keys.ACTION_DIM_MASK][:, None, :]
     return {

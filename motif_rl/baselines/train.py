@@ -109,21 +109,26 @@ class DPSampler(nn.Module):
         return out * self.dim_mask
 
 
-def load_dp_actor(ckpt_dir: str | Path, robot: str, *, sampler: str | None = None, env=None, n_action_steps: int | None = None, device: str | torch.device = "cpu") -> ChunkedActor:
-    """The DP baseline as the same chunk-executing actor as ``motif_rl.policy.load_actor``."""
-    ckpt = load_checkpoint(ckpt_dir)
+def dp_from_checkpoint(ckpt) -> tuple[DiffusionPolicy, DiffusionPolicyConfig]:
+    """The DP baseline model of a loaded checkpoint (its weights, eval mode) and its ``baseline_dp`` config."""
     if ckpt.manifest.get("stage") != "diffusion_policy":
         raise CheckpointError(f"{ckpt.path} is a {ckpt.manifest.get('stage')!r} checkpoint, not a Diffusion Policy baseline checkpoint")
     dcfg = from_dict(DiffusionPolicyConfig, ckpt.config["baseline_dp"], prefix="baseline_dp.")
+    policy = _build(dcfg, ckpt.manifest["shapes"])
+    load_state_checked(policy, ckpt.submodule_state("dp"), "dp", ckpt.path)
+    return policy.eval(), dcfg
+
+
+def load_dp_actor(ckpt_dir: str | Path, robot: str, *, sampler: str | None = None, env=None, n_action_steps: int | None = None, device: str | torch.device = "cpu") -> ChunkedActor:
+    """The DP baseline as the same chunk-executing actor as ``motif_rl.policy.load_actor``."""
+    ckpt = load_checkpoint(ckpt_dir)
+    policy, dcfg = dp_from_checkpoint(ckpt)
     shapes = ckpt.manifest["shapes"]
     if robot not in shapes["robots"]:
         raise UnknownRobotError(f"the DP baseline {ckpt.path} was trained without robot {robot!r}; it knows {', '.join(shapes['robots'])}")
     spec = get_embodiment(robot)
     if env is not None and env.action_spec.shape[-1] != spec.action_dim:
         raise ValueError(f"the env's actions are {env.action_spec.shape[-1]}-D but {robot}'s action space is {spec.action_dim}-D: pass the env of {robot}")
-    policy = _build(dcfg, shapes)
-    load_state_checked(policy, ckpt.submodule_state("dp"), "dp", ckpt.path)
-    policy.eval()
     stats = NormalizationStats.from_state_dict(ckpt.manifest["dataset"]["robots"], ckpt.normalization)
     H = shapes["action_horizon"]
     seq = TensorDictSequential(

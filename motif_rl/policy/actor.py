@@ -100,6 +100,16 @@ def make_actor(policy: MotifFlowPolicy, flow: FlowMatching, conditioning: Condit
     return ChunkedActor(MultiStepActorWrapper(seq, n_steps=H, action_keys=[keys.ACTION], chunk_keys=[keys.POLICY_ACTION_CHUNK], replan_interval=n_action_steps))
 
 
+def policy_from_checkpoint(ckpt) -> tuple[MotifFlowPolicy, PolicyStageConfig]:
+    """The Stage III model of a loaded checkpoint (its weights, eval mode) and its ``policy`` config."""
+    if ckpt.manifest.get("stage") != "policy" or "policy" not in ckpt.config:
+        raise CheckpointError(f"{ckpt.path} is a {ckpt.manifest.get('stage')!r} checkpoint, not a Stage III policy checkpoint")
+    pcfg = from_dict(PolicyStageConfig, ckpt.config["policy"], prefix="policy.")
+    policy = MotifFlowPolicy(pcfg.model, PolicyShapes(**ckpt.manifest["shapes"]), pcfg.flow.num_buckets)
+    load_state_checked(policy, ckpt.submodule_state("policy"), "policy", ckpt.path)
+    return policy.eval(), pcfg
+
+
 def load_actor(ckpt_dir: str | Path, robot: str, *, conditioning: Conditioning | None = None, env=None, n_action_steps: int | None = None, device: str | torch.device = "cpu") -> ChunkedActor:
     """The deployed actor of a Stage III checkpoint for ``robot``.
 
@@ -109,10 +119,8 @@ def load_actor(ckpt_dir: str | Path, robot: str, *, conditioning: Conditioning |
     n_action_steps: actions executed per chunk (default: the checkpoint's policy.actor.n_action_steps).
     """
     ckpt = load_checkpoint(ckpt_dir)
-    if ckpt.manifest.get("stage") != "policy" or "policy" not in ckpt.config:
-        raise CheckpointError(f"{ckpt.path} is a {ckpt.manifest.get('stage')!r} checkpoint, not a Stage III policy checkpoint")
-    pcfg = from_dict(PolicyStageConfig, ckpt.config["policy"], prefix="policy.")
-    shapes = PolicyShapes(**ckpt.manifest["shapes"])
+    policy, pcfg = policy_from_checkpoint(ckpt)
+    shapes = policy.shapes
     if robot not in shapes.robots:
         raise UnknownRobotError(f"the policy {ckpt.path} has no projector for robot {robot!r}; it knows {', '.join(shapes.robots)}")
     spec = get_embodiment(robot)
@@ -126,8 +134,6 @@ def load_actor(ckpt_dir: str | Path, robot: str, *, conditioning: Conditioning |
             raise CheckpointError(f"the policy {ckpt.path} records the predictor checkpoint {path!r}, which is not there: pass conditioning=... (or the Stage II checkpoint it was trained with)")
         conditioning = load_conditioning(path)
     check_conditioning(ckpt.manifest.get("conditioning", {}), conditioning, ckpt.path)
-    policy = MotifFlowPolicy(pcfg.model, shapes, pcfg.flow.num_buckets)
-    load_state_checked(policy, ckpt.submodule_state("policy"), "policy", ckpt.path)
     stats = NormalizationStats.from_state_dict(ckpt.manifest["dataset"]["robots"], ckpt.normalization)
     actor = make_actor(policy, FlowMatching.from_config(pcfg.flow), conditioning, stats, robot, pcfg.motif, n_action_steps or pcfg.actor.n_action_steps, pcfg.actor.noise_seed)
     conditioning.to(device)

@@ -218,20 +218,16 @@ def load_actor(ckpt_dir: str | Path, robot: str, *, reference=None, device: str 
     from tensordict.nn import TensorDictSequential
     from torchrl.modules.tensordict_module.actors import MultiStepActorWrapper
 
-    from motif_rl.config.overrides import from_dict
     from motif_rl.data.normalization import NormalizationStats
-    from motif_rl.policy.actor import ChunkedActor, check_conditioning
+    from motif_rl.policy.actor import ChunkedActor, check_conditioning, policy_from_checkpoint
     from motif_rl.policy.conditioning import load_conditioning
-    from motif_rl.policy.config import PolicyStageConfig
     from motif_rl.policy.flow import FlowMatching
-    from motif_rl.policy.model import MotifFlowPolicy, PolicyShapes
     from motif_rl.policy.modules import make_policy_modules
     from motif_rl.policy.projectors import UnknownRobotError
     from motif_rl.train.checkpoint import (
         MANIFEST_FILE,
         CheckpointError,
         load_checkpoint,
-        load_state_checked,
         resolve_checkpoint,
     )
 
@@ -239,17 +235,14 @@ def load_actor(ckpt_dir: str | Path, robot: str, *, reference=None, device: str 
     if manifest.get("stage") != ORACLE_STAGE:
         raise CheckpointError(f"{ckpt_dir} is a {manifest.get('stage')!r} checkpoint, not a {ORACLE_STAGE} folder (write_oracle_checkpoint)")
     ckpt = load_checkpoint(manifest["oracle"]["policy_checkpoint"])
-    pcfg = from_dict(PolicyStageConfig, ckpt.config["policy"], prefix="policy.")
+    policy, pcfg = policy_from_checkpoint(ckpt)
     if pcfg.motif != "ground_truth":
         raise CheckpointError(f"{ckpt.path} was trained with policy.motif={pcfg.motif}, the oracle needs a ground_truth policy")
-    shapes = PolicyShapes(**ckpt.manifest["shapes"])
+    shapes = policy.shapes
     if robot not in shapes.robots:
         raise UnknownRobotError(f"the policy {ckpt.path} has no projector for robot {robot!r}; it knows {', '.join(shapes.robots)}")
     conditioning = load_conditioning(ckpt.manifest["conditioning"]["predictor_checkpoint"])
     check_conditioning(ckpt.manifest.get("conditioning", {}), conditioning, ckpt.path)
-    policy = MotifFlowPolicy(pcfg.model, shapes, pcfg.flow.num_buckets)
-    load_state_checked(policy, ckpt.submodule_state("policy"), "policy", ckpt.path)
-    policy.eval()
     stats = NormalizationStats.from_state_dict(ckpt.manifest["dataset"]["robots"], ckpt.normalization)
     flow = FlowMatching.from_config(pcfg.flow)
     proprio_in, sampler, action_out = make_policy_modules(policy, flow, robot, stats.action_normalizer(), stats.proprio_normalizer(), pcfg.actor.noise_seed)
