@@ -39,7 +39,9 @@ def main() -> None:
     with tempfile.TemporaryDirectory() as tmp:
         tmp = Path(tmp)
         print(f"[bench] writing a synthetic dataset ({args.episodes} demos x 18 pairs)", flush=True)
-        write_synthetic_dataset(tmp / "demos", episodes_per_pair=args.episodes, min_steps=60, max_steps=140, seed=0)
+        write_synthetic_dataset(
+            tmp / "demos", episodes_per_pair=args.episodes, min_steps=60, max_steps=140, seed=0
+        )
         split = SplitSpec(shots=10, full_demos=args.episodes)
         t0 = time.perf_counter()
         ds = load_demonstrations(tmp / "demos", split, cache_root=tmp / "cache", progress=False)
@@ -48,7 +50,9 @@ def main() -> None:
         ds2 = load_demonstrations(tmp / "demos", split, cache_root=tmp / "cache", progress=False)
         second = time.perf_counter() - t0
         assert not ds.from_cache and ds2.from_cache
-        print(f"[bench] {ds2.num_episodes} episodes, {len(ds2)} rows; first load {first:.2f} s (parse h5), second {second * 1e3:.1f} ms (memmap cache)")
+        print(
+            f"[bench] {ds2.num_episodes} episodes, {len(ds2)} rows; first load {first:.2f} s (parse h5), second {second * 1e3:.1f} ms (memmap cache)"
+        )
 
         s1 = StageIWindows(ds2, batch_size=128, window=32, seed=0)
         s3 = StageIIIWindows(ds2, batch_size=64, window=32, action_horizon=16, seed=0)

@@ -39,8 +39,16 @@ def worker(out: str, steps: int, batch: int) -> None:
     from motif_rl.distributed import shutdown
     from motif_rl.train.tokenizer import train_tokenizer
 
-    overrides = [f"tokenizer.train.batch_size={batch}", f"tokenizer.train.max_steps={steps}", f"tokenizer.train.log_every={steps}", "tokenizer.train.val_batches=1", "tokenizer.train.num_threads=1"]
-    train_tokenizer(load_recipe(str(Path(out) / "recipe.yaml"), overrides), Path(out) / "run", progress=False)
+    overrides = [
+        f"tokenizer.train.batch_size={batch}",
+        f"tokenizer.train.max_steps={steps}",
+        f"tokenizer.train.log_every={steps}",
+        "tokenizer.train.val_batches=1",
+        "tokenizer.train.num_threads=1",
+    ]
+    train_tokenizer(
+        load_recipe(str(Path(out) / "recipe.yaml"), overrides), Path(out) / "run", progress=False
+    )
     shutdown()
 
 
@@ -54,7 +62,9 @@ def main() -> None:
     parser.add_argument("--steps", type=int, default=40, help="optimiser steps per run")
     parser.add_argument("--batch", type=int, default=64, help="windows per rank per step")
     parser.add_argument("--ranks", default="1,2", help="rank counts to run, comma-separated")
-    parser.add_argument("--worker", nargs=3, metavar=("OUT", "STEPS", "BATCH"), help=argparse.SUPPRESS)
+    parser.add_argument(
+        "--worker", nargs=3, metavar=("OUT", "STEPS", "BATCH"), help=argparse.SUPPRESS
+    )
     args = parser.parse_args()
     if args.worker:
         worker(args.worker[0], int(args.worker[1]), int(args.worker[2]))
@@ -69,8 +79,22 @@ def main() -> None:
             out = Path(tmp) / f"n{n}"
             out.mkdir()
             (out / "recipe.yaml").write_text(RECIPE)
-            cmd = [sys.executable, "-m", "torch.distributed.run", "--standalone", f"--nproc-per-node={n}", __file__, "--worker", str(out), str(args.steps), str(args.batch)]
-            print(f"[bench] {n} rank(s): {args.steps} steps x {args.batch} windows per rank", flush=True)
+            cmd = [
+                sys.executable,
+                "-m",
+                "torch.distributed.run",
+                "--standalone",
+                f"--nproc-per-node={n}",
+                __file__,
+                "--worker",
+                str(out),
+                str(args.steps),
+                str(args.batch),
+            ]
+            print(
+                f"[bench] {n} rank(s): {args.steps} steps x {args.batch} windows per rank",
+                flush=True,
+            )
             subprocess.run(cmd, env=env, check=True, stdout=subprocess.DEVNULL)
             rates[n] = last_windows_per_s(out / "run")
             print(f"[bench] {n} rank(s): {rates[n]:,.0f} windows/s (all ranks)", flush=True)

@@ -47,7 +47,10 @@ def main() -> None:
                 rows.append((f"{robot}/{task}", s.episodes, s.success_rate, rate))
                 total_demos += s.episodes
                 total_s += wall
-                print(f"{robot + '/' + task:<26} demos={s.episodes:>3} expert_success={s.success_rate:6.1%} demos_per_min={rate:7.1f}", flush=True)
+                print(
+                    f"{robot + '/' + task:<26} demos={s.episodes:>3} expert_success={s.success_rate:6.1%} demos_per_min={rate:7.1f}",
+                    flush=True,
+                )
     overall = 60 * total_demos / total_s
     print(f"RESULT demos_per_min={overall:.1f}")
     print(f"RESULT slowest_pair_demos_per_min={min(r[3] for r in rows):.1f}")

@@ -76,13 +76,17 @@ def main() -> None:
         for _ in range(args.repeats):
             raw.append(raw_steps_per_s(raw_env, args.steps))
             wrapped.append(wrapped_steps_per_s(env, args.steps))
-            coll.append(collector_steps_per_s(lambda r=robot, t=task: make_env(r, t, seed=0), args.steps))
+            coll.append(
+                collector_steps_per_s(lambda r=robot, t=task: make_env(r, t, seed=0), args.steps)
+            )
         raw_env.close()
         env.close()
         r, w, c = (statistics.median(x) for x in (raw, wrapped, coll))
         wrapped_ratios.append(w / r)
         collector_ratios.append(c / r)
-        print(f"{robot}/{task:<12} raw {r:7.1f} steps/s | wrapped {w:7.1f} ({w / r:.2f}x) | collector {c:7.1f} ({c / r:.2f}x)")
+        print(
+            f"{robot}/{task:<12} raw {r:7.1f} steps/s | wrapped {w:7.1f} ({w / r:.2f}x) | collector {c:7.1f} ({c / r:.2f}x)"
+        )
     print(f"RESULT env_overhead_ratio={statistics.mean(wrapped_ratios):.3f}")
     print(f"RESULT collector_overhead_ratio={statistics.mean(collector_ratios):.3f}")
 

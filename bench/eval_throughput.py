@@ -45,12 +45,20 @@ def main() -> None:
 
     with tempfile.TemporaryDirectory() as out:
         # Warm-up: imports and torch's lazy set-up happen once per worker process, not per step.
-        rollout_pair(EvalRequest(policy=args.policy, pairs=[(args.robot, args.task)], out=out, episodes=1), args.robot, args.task)
-        request = EvalRequest(policy=args.policy, pairs=[(args.robot, args.task)], out=out, episodes=args.episodes)
+        rollout_pair(
+            EvalRequest(policy=args.policy, pairs=[(args.robot, args.task)], out=out, episodes=1),
+            args.robot,
+            args.task,
+        )
+        request = EvalRequest(
+            policy=args.policy, pairs=[(args.robot, args.task)], out=out, episodes=args.episodes
+        )
         t0 = time.perf_counter()
         records = rollout_pair(request, args.robot, args.task)
         eval_rate = sum(r.length for r in records) / (time.perf_counter() - t0)
-    print(f"[bench] {args.robot}/{args.task}, policy={args.policy}: raw {raw_rate:.1f} steps/s, eval path {eval_rate:.1f} steps/s")
+    print(
+        f"[bench] {args.robot}/{args.task}, policy={args.policy}: raw {raw_rate:.1f} steps/s, eval path {eval_rate:.1f} steps/s"
+    )
     print(f"RESULT eval_steps_per_s={eval_rate:.1f}")
     print(f"RESULT eval_overhead_ratio={eval_rate / raw_rate:.3f}")
 

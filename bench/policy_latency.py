@@ -48,7 +48,9 @@ def _stats():
 
     p, a = padded_dims()
     R = len(list_embodiments())
-    return NormalizationStats(list_embodiments(), -torch.ones(R, p), torch.ones(R, p), -torch.ones(R, a), torch.ones(R, a))
+    return NormalizationStats(
+        list_embodiments(), -torch.ones(R, p), torch.ones(R, p), -torch.ones(R, a), torch.ones(R, a)
+    )
 
 
 def _conditioning(preset: str):
@@ -60,12 +62,34 @@ def _conditioning(preset: str):
     from motif_rl.tokenizer.model import MotifTokenizer
 
     if preset == "cpu":
-        tok_cfg = TokenizerModelConfig(d_model=64, latent_dim=64, encoder_layers=2, decoder_layers=2, num_heads=4, discriminator_hidden=64, dropout=0.0)
-        enc = EncoderConfig(state=True, vision="none", language="fixed", fixed_dim=32, context_dim=64, state_hidden=64)
+        tok_cfg = TokenizerModelConfig(
+            d_model=64,
+            latent_dim=64,
+            encoder_layers=2,
+            decoder_layers=2,
+            num_heads=4,
+            discriminator_hidden=64,
+            dropout=0.0,
+        )
+        enc = EncoderConfig(
+            state=True,
+            vision="none",
+            language="fixed",
+            fixed_dim=32,
+            context_dim=64,
+            state_hidden=64,
+        )
         per = PerceiverConfig(dim=64, depth=2, heads=4, dim_head=16)
     else:
         tok_cfg = TokenizerModelConfig()
-        enc = EncoderConfig(state=True, vision="none", language="fixed", fixed_dim=64, context_dim=512, state_hidden=128)
+        enc = EncoderConfig(
+            state=True,
+            vision="none",
+            language="fixed",
+            fixed_dim=64,
+            context_dim=512,
+            state_hidden=128,
+        )
         per = PerceiverConfig()
     tok = MotifTokenizer(tok_cfg, 32)
     ctx = build_context_encoder(enc)
@@ -89,7 +113,15 @@ def motif_actor(preset: str):
         for name, p in policy.named_parameters():
             if ".ada" in name:
                 p.normal_(0.0, 0.02)
-    return make_actor(policy, FlowMatching.from_config(pcfg.flow), cond, _stats(), "panda", "predicted", pcfg.actor.n_action_steps), policy
+    return make_actor(
+        policy,
+        FlowMatching.from_config(pcfg.flow),
+        cond,
+        _stats(),
+        "panda",
+        "predicted",
+        pcfg.actor.n_action_steps,
+    ), policy
 
 
 def dp_actor(sampler: str):
@@ -98,17 +130,28 @@ def dp_actor(sampler: str):
     from motif_rl.data.buffer import padded_dims
 
     p_max, a_max = padded_dims()
-    return DPSampler(DiffusionPolicy(cpu_dp_config(), 16, a_max, p_max, len(list_embodiments())).eval(), "panda", sampler)
+    return DPSampler(
+        DiffusionPolicy(cpu_dp_config(), 16, a_max, p_max, len(list_embodiments())).eval(),
+        "panda",
+        sampler,
+    )
 
 
 def observation() -> TensorDict:
     spec = get_embodiment("panda")
-    return TensorDict({
-        keys.PROPRIO: torch.zeros(1, spec.proprio_dim), keys.TCP_POSE: torch.tensor([[0.3, 0, 0.2, 1, 0, 0, 0]]),
-        keys.TASK_STATE: torch.zeros(1, 3, 7), keys.TASK_STATE_MASK: torch.tensor([[True, True, False]]),
-        keys.ROBOT_ID: torch.full((1,), robot_index("panda")), keys.TASK_ID: torch.zeros(1, dtype=torch.long),
-        keys.INSTRUCTION_ID: torch.zeros(1, dtype=torch.long), keys.IS_INIT: torch.ones(1, 1, dtype=torch.bool),
-    }, batch_size=[1])
+    return TensorDict(
+        {
+            keys.PROPRIO: torch.zeros(1, spec.proprio_dim),
+            keys.TCP_POSE: torch.tensor([[0.3, 0, 0.2, 1, 0, 0, 0]]),
+            keys.TASK_STATE: torch.zeros(1, 3, 7),
+            keys.TASK_STATE_MASK: torch.tensor([[True, True, False]]),
+            keys.ROBOT_ID: torch.full((1,), robot_index("panda")),
+            keys.TASK_ID: torch.zeros(1, dtype=torch.long),
+            keys.INSTRUCTION_ID: torch.zeros(1, dtype=torch.long),
+            keys.IS_INIT: torch.ones(1, 1, dtype=torch.bool),
+        },
+        batch_size=[1],
+    )
 
 
 def time_interleaved(fns: dict, repeats: int, warmup: int = 3) -> dict[str, tuple[float, float]]:
@@ -129,7 +172,9 @@ def time_interleaved(fns: dict, repeats: int, warmup: int = 3) -> dict[str, tupl
 
 def set_plain(actor, plain: bool) -> None:
     """Switch the flow sampler between ``sample_fast`` (deployed) and the plain ``sample``."""
-    actor.actor.module[2].module.fast = not plain  # ProprioInput, conditioning, FlowSampler, ActionOutput
+    actor.actor.module[
+        2
+    ].module.fast = not plain  # ProprioInput, conditioning, FlowSampler, ActionOutput
 
 
 def chunk_fn(actor, plain: bool):
@@ -206,7 +251,12 @@ def env_step_ms(steps: int) -> tuple[float, float]:
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--threads", type=int, default=1, help="torch CPU threads (the target is stated for 2 cores)")
+    ap.add_argument(
+        "--threads",
+        type=int,
+        default=1,
+        help="torch CPU threads (the target is stated for 2 cores)",
+    )
     ap.add_argument("--repeats", type=int, default=30)
     ap.add_argument("--env-steps", type=int, default=200)
     args = ap.parse_args()
@@ -218,54 +268,106 @@ def main() -> None:
     rows: dict[str, tuple[float, float]] = {}
     params: dict[str, float] = {}
     for preset in ("cpu", "paper"):
-        actor, policy = motif_actor(preset)  # built as load_actor builds it (not under inference_mode)
+        actor, policy = motif_actor(
+            preset
+        )  # built as load_actor builds it (not under inference_mode)
         reps = args.repeats if preset == "cpu" else max(5, args.repeats // 4)
         with torch.inference_mode(), set_exploration_type(ExplorationType.RANDOM):
-            for mode, v in time_interleaved({m: chunk_fn(actor, m == "plain") for m in ("fast", "plain")}, reps).items():
+            for mode, v in time_interleaved(
+                {m: chunk_fn(actor, m == "plain") for m in ("fast", "plain")}, reps
+            ).items():
                 rows[f"motif {preset}: actor chunk, {mode}"] = v
             set_plain(actor, False)
             td = actor.actor(observation())
-            a = (td[keys.POLICY_PROPRIO], td[keys.ROBOT_ID], td[keys.MOTIF_Z_Q], td[keys.CONTEXT_TOKENS], td[keys.CONTEXT_MASK])
+            a = (
+                td[keys.POLICY_PROPRIO],
+                td[keys.ROBOT_ID],
+                td[keys.MOTIF_Z_Q],
+                td[keys.CONTEXT_TOKENS],
+                td[keys.CONTEXT_MASK],
+            )
             sample = {"fast": policy.sample_fast, "plain": policy.sample}
             flow = FlowMatching(steps=4)
-            for mode, v in time_interleaved({m: (lambda f=f, a=a, flow=flow: f(flow, *a)) for m, f in sample.items()}, reps).items():
+            for mode, v in time_interleaved(
+                {m: (lambda f=f, a=a, flow=flow: f(flow, *a)) for m, f in sample.items()}, reps
+            ).items():
                 rows[f"motif {preset}: flow policy only, {mode}"] = v
-            if preset == "cpu":  # bf16 autocast of the fast path (AMX/AVX512-BF16 CPUs run bf16 GEMMs natively)
+            if (
+                preset == "cpu"
+            ):  # bf16 autocast of the fast path (AMX/AVX512-BF16 CPUs run bf16 GEMMs natively)
+
                 def bf16(a=a, flow=flow, policy=policy):
                     with torch.autocast("cpu", dtype=torch.bfloat16):
                         policy.sample_fast(flow, *a)
 
-                rows["motif cpu: flow policy only, fast, bf16 autocast"] = time_interleaved({"x": bf16}, reps)["x"]
+                rows["motif cpu: flow policy only, fast, bf16 autocast"] = time_interleaved(
+                    {"x": bf16}, reps
+                )["x"]
             if preset == "cpu":
                 floor, n_gemm, flops = gemm_floor_fn(actor)
-                rows[f"motif cpu: gemm floor ({n_gemm} F.linear, {flops / 1e6:.0f} MFLOP)"] = time_interleaved({"x": floor}, reps)["x"]
-                cycles = {m: cycle_fn(actor, m == "plain", n_action_steps) for m in ("fast", "plain")}
+                rows[f"motif cpu: gemm floor ({n_gemm} F.linear, {flops / 1e6:.0f} MFLOP)"] = (
+                    time_interleaved({"x": floor}, reps)["x"]
+                )
+                cycles = {
+                    m: cycle_fn(actor, m == "plain", n_action_steps) for m in ("fast", "plain")
+                }
                 for mode, (wall, cpu) in time_interleaved(cycles, max(5, reps // 2)).items():
-                    rows[f"motif cpu: {n_action_steps}-step cycle / {n_action_steps}, {mode}"] = (wall / n_action_steps, cpu / n_action_steps)
+                    rows[f"motif cpu: {n_action_steps}-step cycle / {n_action_steps}, {mode}"] = (
+                        wall / n_action_steps,
+                        cpu / n_action_steps,
+                    )
             set_plain(actor, False)
         params[preset] = sum(p.numel() for p in policy.parameters()) / 1e6
     with torch.inference_mode(), set_exploration_type(ExplorationType.RANDOM):
         obs = observation()
-        o = (torch.zeros(1, 24), obs[keys.ROBOT_ID], obs[keys.TCP_POSE], obs[keys.TASK_STATE], obs[keys.TASK_STATE_MASK])
+        o = (
+            torch.zeros(1, 24),
+            obs[keys.ROBOT_ID],
+            obs[keys.TCP_POSE],
+            obs[keys.TASK_STATE],
+            obs[keys.TASK_STATE_MASK],
+        )
         for sampler in ("ddpm", "ddim"):
             dp = dp_actor(sampler)
-            rows[f"DP cpu: {sampler} ({'100' if sampler == 'ddpm' else '10'} steps)"] = time_interleaved({"x": lambda dp=dp: dp(*o)}, max(5, args.repeats // 5 if sampler == "ddpm" else args.repeats))["x"]
+            rows[f"DP cpu: {sampler} ({'100' if sampler == 'ddpm' else '10'} steps)"] = (
+                time_interleaved(
+                    {"x": lambda dp=dp: dp(*o)},
+                    max(5, args.repeats // 5 if sampler == "ddpm" else args.repeats),
+                )["x"]
+            )
     env_ms, env_cpu = env_step_ms(args.env_steps)
     chunk = rows["motif cpu: actor chunk, fast"][0]
-    print(f"threads={args.threads}  batch=1  n_action_steps={n_action_steps}  params: cpu {params['cpu']:.2f} M, paper {params['paper']:.2f} M")
+    print(
+        f"threads={args.threads}  batch=1  n_action_steps={n_action_steps}  params: cpu {params['cpu']:.2f} M, paper {params['paper']:.2f} M"
+    )
     print(f"{'what':48s} {'wall ms':>9s} {'cpu ms':>9s} {'x motif cpu chunk':>18s}")
     for name, (wall, cpu) in rows.items():
         print(f"{name:48s} {wall:9.2f} {cpu:9.2f} {wall / chunk:18.2f}")
     print(f"{'env step (panda PushCube, state)':48s} {env_ms:9.2f} {env_cpu:9.2f}")
-    step = {m: rows[f"motif cpu: {n_action_steps}-step cycle / {n_action_steps}, {m}"] for m in ("fast", "plain")}
+    step = {
+        m: rows[f"motif cpu: {n_action_steps}-step cycle / {n_action_steps}, {m}"]
+        for m in ("fast", "plain")
+    }
     for m in ("fast", "plain"):
-        print(f"amortised motif cpu policy per env step, {m}: {step[m][0]:.2f} ms = {step[m][0] / env_ms:.3f} of an env step (CPU time: {step[m][1] / env_cpu:.3f})")
-    for name in ("motif paper: actor chunk, fast", "DP cpu: ddpm (100 steps)", "DP cpu: ddim (10 steps)"):
-        print(f"  {name}: {rows[name][0] / n_action_steps / env_ms:.3f} of an env step (chunk / {n_action_steps})")
+        print(
+            f"amortised motif cpu policy per env step, {m}: {step[m][0]:.2f} ms = {step[m][0] / env_ms:.3f} of an env step (CPU time: {step[m][1] / env_cpu:.3f})"
+        )
+    for name in (
+        "motif paper: actor chunk, fast",
+        "DP cpu: ddpm (100 steps)",
+        "DP cpu: ddim (10 steps)",
+    ):
+        print(
+            f"  {name}: {rows[name][0] / n_action_steps / env_ms:.3f} of an env step (chunk / {n_action_steps})"
+        )
     floor_ms = next(v for k, v in rows.items() if k.startswith("motif cpu: gemm floor"))[0]
     floor_fraction = floor_ms / n_action_steps / env_ms
-    print(f"gemm floor per env step: {floor_ms / n_action_steps:.2f} ms = {floor_fraction:.3f} of an env step (the chunk's GEMMs alone, fp32, batch 1)")
-    print(f"speed-up fast vs plain (wall): chunk {rows['motif cpu: actor chunk, plain'][0] / chunk:.2f}x, per env step {step['plain'][0] / step['fast'][0]:.2f}x")
+    print(
+        f"gemm floor per env step: {floor_ms / n_action_steps:.2f} ms = {floor_fraction:.3f} of an env step (the chunk's GEMMs alone, fp32, batch 1)"
+    )
+    print(
+        f"speed-up fast vs plain (wall): chunk {rows['motif cpu: actor chunk, plain'][0] / chunk:.2f}x, per env step {step['plain'][0] / step['fast'][0]:.2f}x"
+    )
     print(f"RESULT chunk_ms={chunk:.2f}")
     print(f"RESULT policy_step_fraction={step['fast'][0] / env_ms:.3f}")
     print(f"RESULT gemm_floor_step_fraction={floor_fraction:.3f}")

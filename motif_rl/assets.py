@@ -78,7 +78,9 @@ def _download(spec: EmbodimentSpec) -> None:
     from mani_skill.utils import assets, download_asset
 
     try:
-        download_asset.download(assets.DATA_SOURCES[spec.asset_id], verbose=True, non_interactive=True)
+        download_asset.download(
+            assets.DATA_SOURCES[spec.asset_id], verbose=True, non_interactive=True
+        )
     except Exception as err:  # urllib raises several types offline; all mean the same here
         raise AssetError(
             f"robot {spec.name!r}: its description is not in {robot_asset_path(spec)} and "
@@ -88,7 +90,9 @@ def _download(spec: EmbodimentSpec) -> None:
             f"internet and run `motif-rl assets` so ManiSkill downloads '{spec.asset_id}'"
         ) from None
     if not robot_assets_present(spec):
-        raise AssetError(f"robot {spec.name!r}: download finished but {robot_asset_path(spec)} has no URDF")
+        raise AssetError(
+            f"robot {spec.name!r}: download finished but {robot_asset_path(spec)} has no URDF"
+        )
 
 
 def ensure_robot_assets(

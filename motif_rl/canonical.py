@@ -45,9 +45,15 @@ def quat_to_matrix(q: torch.Tensor) -> torch.Tensor:
     w, x, y, z = q.unbind(-1)
     return torch.stack(
         (
-            1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y),
-            2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x),
-            2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y),
+            1 - 2 * (y * y + z * z),
+            2 * (x * y - w * z),
+            2 * (x * z + w * y),
+            2 * (x * y + w * z),
+            1 - 2 * (x * x + z * z),
+            2 * (y * z - w * x),
+            2 * (x * z - w * y),
+            2 * (y * z + w * x),
+            1 - 2 * (x * x + y * y),
         ),
         dim=-1,
     ).reshape(*q.shape[:-1], 3, 3)
@@ -57,15 +63,53 @@ def matrix_to_quat(m: torch.Tensor) -> torch.Tensor:
     """Quaternions (..., 4) [qw, qx, qy, qz] with qw >= 0 of rotation matrices (..., 3, 3)."""
     m00, m11, m22 = m[..., 0, 0], m[..., 1, 1], m[..., 2, 2]
     # Four candidate magnitudes; pick the numerically largest per element (Shepperd's method).
-    cand = torch.stack((1 + m00 + m11 + m22, 1 + m00 - m11 - m22, 1 - m00 + m11 - m22, 1 - m00 - m11 + m22), -1)
+    cand = torch.stack(
+        (1 + m00 + m11 + m22, 1 + m00 - m11 - m22, 1 - m00 + m11 - m22, 1 - m00 - m11 + m22), -1
+    )
     best = cand.argmax(-1, keepdim=True)
     r = cand.gather(-1, best).clamp_min(1e-12).sqrt() * 2  # (..., 1) = 4 * |largest component|
     # Candidate quaternion k assumes component k is the largest (r = 4 * that component).
-    c0 = torch.stack((r[..., 0] / 4, (m[..., 2, 1] - m[..., 1, 2]) / r[..., 0], (m[..., 0, 2] - m[..., 2, 0]) / r[..., 0], (m[..., 1, 0] - m[..., 0, 1]) / r[..., 0]), -1)
-    c1 = torch.stack(((m[..., 2, 1] - m[..., 1, 2]) / r[..., 0], r[..., 0] / 4, (m[..., 0, 1] + m[..., 1, 0]) / r[..., 0], (m[..., 0, 2] + m[..., 2, 0]) / r[..., 0]), -1)
-    c2 = torch.stack(((m[..., 0, 2] - m[..., 2, 0]) / r[..., 0], (m[..., 0, 1] + m[..., 1, 0]) / r[..., 0], r[..., 0] / 4, (m[..., 1, 2] + m[..., 2, 1]) / r[..., 0]), -1)
-    c3 = torch.stack(((m[..., 1, 0] - m[..., 0, 1]) / r[..., 0], (m[..., 0, 2] + m[..., 2, 0]) / r[..., 0], (m[..., 1, 2] + m[..., 2, 1]) / r[..., 0], r[..., 0] / 4), -1)
-    q = torch.stack((c0, c1, c2, c3), -2).gather(-2, best[..., None].expand(*best.shape[:-1], 1, 4)).squeeze(-2)
+    c0 = torch.stack(
+        (
+            r[..., 0] / 4,
+            (m[..., 2, 1] - m[..., 1, 2]) / r[..., 0],
+            (m[..., 0, 2] - m[..., 2, 0]) / r[..., 0],
+            (m[..., 1, 0] - m[..., 0, 1]) / r[..., 0],
+        ),
+        -1,
+    )
+    c1 = torch.stack(
+        (
+            (m[..., 2, 1] - m[..., 1, 2]) / r[..., 0],
+            r[..., 0] / 4,
+            (m[..., 0, 1] + m[..., 1, 0]) / r[..., 0],
+            (m[..., 0, 2] + m[..., 2, 0]) / r[..., 0],
+        ),
+        -1,
+    )
+    c2 = torch.stack(
+        (
+            (m[..., 0, 2] - m[..., 2, 0]) / r[..., 0],
+            (m[..., 0, 1] + m[..., 1, 0]) / r[..., 0],
+            r[..., 0] / 4,
+            (m[..., 1, 2] + m[..., 2, 1]) / r[..., 0],
+        ),
+        -1,
+    )
+    c3 = torch.stack(
+        (
+            (m[..., 1, 0] - m[..., 0, 1]) / r[..., 0],
+            (m[..., 0, 2] + m[..., 2, 0]) / r[..., 0],
+            (m[..., 1, 2] + m[..., 2, 1]) / r[..., 0],
+            r[..., 0] / 4,
+        ),
+        -1,
+    )
+    q = (
+        torch.stack((c0, c1, c2, c3), -2)
+        .gather(-2, best[..., None].expand(*best.shape[:-1], 1, 4))
+        .squeeze(-2)
+    )
     q = q / q.norm(dim=-1, keepdim=True)
     return torch.where(q[..., :1] < 0, -q, q)
 
@@ -104,7 +148,12 @@ def quat_multiply(a: torch.Tensor, b: torch.Tensor) -> torch.Tensor:
     aw, ax, ay, az = a.unbind(-1)
     bw, bx, by, bz = b.unbind(-1)
     return torch.stack(
-        (aw * bw - ax * bx - ay * by - az * bz, aw * bx + ax * bw + ay * bz - az * by, aw * by - ax * bz + ay * bw + az * bx, aw * bz + ax * by - ay * bx + az * bw),
+        (
+            aw * bw - ax * bx - ay * by - az * bz,
+            aw * bx + ax * bw + ay * bz - az * by,
+            aw * by - ax * bz + ay * bw + az * bx,
+            aw * bz + ax * by - ay * bx + az * bw,
+        ),
         dim=-1,
     )
 
@@ -119,7 +168,17 @@ def quat_rotate(q: torch.Tensor, v: torch.Tensor) -> torch.Tensor:
 def quat_to_rot6d(q: torch.Tensor) -> torch.Tensor:
     """6D rotation (..., 6) = first two columns of the matrix of unit quaternions (..., 4)."""
     w, x, y, z = q.unbind(-1)
-    return torch.stack((1 - 2 * (y * y + z * z), 2 * (x * y + w * z), 2 * (x * z - w * y), 2 * (x * y - w * z), 1 - 2 * (x * x + z * z), 2 * (y * z + w * x)), dim=-1)
+    return torch.stack(
+        (
+            1 - 2 * (y * y + z * z),
+            2 * (x * y + w * z),
+            2 * (x * z - w * y),
+            2 * (x * y - w * z),
+            1 - 2 * (x * x + z * z),
+            2 * (y * z + w * x),
+        ),
+        dim=-1,
+    )
 
 
 def canonicalize_window(
@@ -142,12 +201,18 @@ def canonicalize_window(
         (..., H, 9): [position / scale (3), rot6d (6)].
     """
     if poses.shape[-1] != 7:
-        raise ValueError(f"poses must end in 7 values [x,y,z,qw,qx,qy,qz], got shape {tuple(poses.shape)}")
+        raise ValueError(
+            f"poses must end in 7 values [x,y,z,qw,qx,qy,qz], got shape {tuple(poses.shape)}"
+        )
     scale = torch.as_tensor(scale, dtype=poses.dtype, device=poses.device)
     if not poses.requires_grad and poses.device.type == "cpu":
         # Same arithmetic on numpy planes: ~5x less per-op overhead than torch on small CPU batches.
         planes = poses.detach().movedim(-1, 0).contiguous().numpy()
-        al = None if alignment is None else alignment.detach().movedim(-1, 0).contiguous().numpy()[..., None]
+        al = (
+            None
+            if alignment is None
+            else alignment.detach().movedim(-1, 0).contiguous().numpy()[..., None]
+        )
         inv_s = 1.0 / np.broadcast_to(scale.numpy(), poses.shape[:-2])[..., None]
         return torch.from_numpy(np.stack(_ktc_planes(planes, al, inv_s, relative, np.sqrt), -1))
     al = None if alignment is None else alignment.movedim(-1, 0).unsqueeze(-1)
@@ -162,18 +227,38 @@ def _ktc_planes(planes, al, inv_s, relative: bool, sqrt):
     w, x, y, z = w * inv_n, x * inv_n, y * inv_n, z * inv_n
     if al is not None:  # q <- q * a  (R_i A)
         aw, ax, ay, az = al
-        w, x, y, z = w * aw - x * ax - y * ay - z * az, w * ax + x * aw + y * az - z * ay, w * ay - x * az + y * aw + z * ax, w * az + x * ay - y * ax + z * aw
+        w, x, y, z = (
+            w * aw - x * ax - y * ay - z * az,
+            w * ax + x * aw + y * az - z * ay,
+            w * ay - x * az + y * aw + z * ax,
+            w * az + x * ay - y * ax + z * aw,
+        )
     if relative:
         # conj(q_0): rotates base-frame vectors into the first pose's frame (R_0^T).
         cw, cx, cy, cz = w[..., :1], -x[..., :1], -y[..., :1], -z[..., :1]
         vx, vy, vz = px - px[..., :1], py - py[..., :1], pz - pz[..., :1]
         tx, ty, tz = 2 * (cy * vz - cz * vy), 2 * (cz * vx - cx * vz), 2 * (cx * vy - cy * vx)
-        px, py, pz = vx + cw * tx + (cy * tz - cz * ty), vy + cw * ty + (cz * tx - cx * tz), vz + cw * tz + (cx * ty - cy * tx)
-        w, x, y, z = cw * w - cx * x - cy * y - cz * z, cw * x + cx * w + cy * z - cz * y, cw * y - cx * z + cy * w + cz * x, cw * z + cx * y - cy * x + cz * w
+        px, py, pz = (
+            vx + cw * tx + (cy * tz - cz * ty),
+            vy + cw * ty + (cz * tx - cx * tz),
+            vz + cw * tz + (cx * ty - cy * tx),
+        )
+        w, x, y, z = (
+            cw * w - cx * x - cy * y - cz * z,
+            cw * x + cx * w + cy * z - cz * y,
+            cw * y - cx * z + cy * w + cz * x,
+            cw * z + cx * y - cy * x + cz * w,
+        )
     return (
-        px * inv_s, py * inv_s, pz * inv_s,
-        1 - 2 * (y * y + z * z), 2 * (x * y + w * z), 2 * (x * z - w * y),  # column 0 of R
-        2 * (x * y - w * z), 1 - 2 * (x * x + z * z), 2 * (y * z + w * x),  # column 1 of R
+        px * inv_s,
+        py * inv_s,
+        pz * inv_s,
+        1 - 2 * (y * y + z * z),
+        2 * (x * y + w * z),
+        2 * (x * z - w * y),  # column 0 of R
+        2 * (x * y - w * z),
+        1 - 2 * (x * x + z * z),
+        2 * (y * z + w * x),  # column 1 of R
     )
 
 
@@ -210,7 +295,9 @@ def approach_alignment_quat(axis: str) -> torch.Tensor:
     return matrix_to_quat(approach_alignment(axis))
 
 
-def embodiment_tables(robots: list[str] | None = None, *, align_approach_axis: bool = True) -> tuple[torch.Tensor, torch.Tensor]:
+def embodiment_tables(
+    robots: list[str] | None = None, *, align_approach_axis: bool = True
+) -> tuple[torch.Tensor, torch.Tensor]:
     """Per-robot KTC constants indexed by ``robot_id``: scales (R,) and alignment quaternions (R, 4)."""
     from motif_rl.embodiment import get_embodiment, list_embodiments
 
@@ -254,11 +341,15 @@ class KTCTransform(Transform):
     def canonicalize(self, poses: torch.Tensor, robot_id: torch.Tensor) -> torch.Tensor:
         """(B, H, 7) poses + (B,) robot ids -> (B, H, 9)."""
         robot_id = robot_id.long()
-        return canonicalize_window(poses, self.scales[robot_id], alignment=self.alignments[robot_id], relative=self.enabled)
+        return canonicalize_window(
+            poses, self.scales[robot_id], alignment=self.alignments[robot_id], relative=self.enabled
+        )
 
     def forward(self, tensordict: TensorDictBase) -> TensorDictBase:
         in_key, id_key = self.in_keys
-        tensordict.set(self.out_keys[0], self.canonicalize(tensordict.get(in_key), tensordict.get(id_key)))
+        tensordict.set(
+            self.out_keys[0], self.canonicalize(tensordict.get(in_key), tensordict.get(id_key))
+        )
         return tensordict
 
     _call = forward

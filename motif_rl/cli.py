@@ -77,7 +77,10 @@ COMMAND_MODULES = {
 
 def _not_yet(name: str):
     def run(args) -> int:
-        print(f"motif-rl {name}: not yet available in this version (see the open issues)", file=sys.stderr)
+        print(
+            f"motif-rl {name}: not yet available in this version (see the open issues)",
+            file=sys.stderr,
+        )
         return 2
 
     return run
@@ -106,10 +109,14 @@ def build_parser() -> argparse.ArgumentParser:
 
     p = sub.add_parser("assets", help="provision robot descriptions into the ManiSkill asset dir")
     p.add_argument("--robots", default="all", help="comma-separated robot names, or 'all'")
-    p.add_argument("--source", default=None, help="local asset folder (default: $MOTIF_ASSET_SOURCE)")
+    p.add_argument(
+        "--source", default=None, help="local asset folder (default: $MOTIF_ASSET_SOURCE)"
+    )
     p.set_defaults(func=cmd_assets)
 
-    envs = sub.add_parser("envs", help="environment tools").add_subparsers(dest="envs_command", required=True)
+    envs = sub.add_parser("envs", help="environment tools").add_subparsers(
+        dest="envs_command", required=True
+    )
     p = envs.add_parser("check", help="build, reset and step each (robot, task) pair")
     p.add_argument("--robots", default="all", help="comma-separated robot names, or 'all'")
     p.add_argument("--tasks", default="all", help="comma-separated task names, or 'all'")

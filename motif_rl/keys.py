@@ -36,8 +36,12 @@ EPISODE_ID = "episode_id"  # () int64: episode index inside its dataset
 # Training samples (motif_rl.data builds them; Stage I/II/III read them)
 POSE_WINDOW = "pose_window"  # (H_s, 9) float: KTC-canonical TCP window [pos / scale (3), rot6d (6)]
 WINDOW_PROGRESS = "window_progress"  # (H_s,) float: progress t/T of each window step
-WINDOW_MASK = "window_mask"  # (H_s,) bool: True for real steps, False for padding past the episode end
-ACTION_CHUNK = "action_chunk"  # (H_a, A_max) float: next H_a actions (normalised), zero-padded to A_max
+WINDOW_MASK = (
+    "window_mask"  # (H_s,) bool: True for real steps, False for padding past the episode end
+)
+ACTION_CHUNK = (
+    "action_chunk"  # (H_a, A_max) float: next H_a actions (normalised), zero-padded to A_max
+)
 ACTION_CHUNK_MASK = "action_chunk_mask"  # (H_a,) bool: True for real steps of the chunk
 ACTION_DIM_MASK = "action_dim_mask"  # (A_max,) bool: which action dims this robot has
 PROPRIO_DIM_MASK = "proprio_dim_mask"  # (P_max,) bool: which proprio dims this robot has
@@ -46,8 +50,12 @@ PROPRIO_DIM_MASK = "proprio_dim_mask"  # (P_max,) bool: which proprio dims this 
 MOTIF_Z_E = "motif_z_e"  # (M, d_e) float: encoder tokens z_e of a pose window (Stage II regresses onto these)
 MOTIF_Z_Q = "motif_z_q"  # (M, d_e) float: quantised tokens z_q (the chosen codebook vectors)
 MOTIF_CODES = "motif_codes"  # (M,) int64: codebook index of each token
-POSE_WINDOW_RECON = "pose_window_recon"  # (H_s, 9) float: decoder reconstruction of POSE_WINDOW (canonical units)
-EMBODIMENT_LOGITS = "embodiment_logits"  # (M, R) float: embodiment discriminator logits per token (R robots)
+POSE_WINDOW_RECON = (
+    "pose_window_recon"  # (H_s, 9) float: decoder reconstruction of POSE_WINDOW (canonical units)
+)
+EMBODIMENT_LOGITS = (
+    "embodiment_logits"  # (M, R) float: embodiment discriminator logits per token (R robots)
+)
 
 # Stage II context and prediction (motif_rl.predictor); Stage III cross-attends to the context
 CONTEXT_TOKENS = "context_tokens"  # (N_c, D_c) float: frozen observation + language tokens

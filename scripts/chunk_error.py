@@ -27,7 +27,11 @@ from motif_rl import keys
 
 def masked_mse_by_group(pred: torch.Tensor, batch, group: torch.Tensor) -> dict[str, float]:
     """Masked MSE over real chunk steps and action dims: {"all", "full", "few"} (group 0 = full, 1 = few)."""
-    x1, step_mask, dim_mask = batch[keys.ACTION_CHUNK], batch[keys.ACTION_CHUNK_MASK], batch[keys.ACTION_DIM_MASK]
+    x1, step_mask, dim_mask = (
+        batch[keys.ACTION_CHUNK],
+        batch[keys.ACTION_CHUNK_MASK],
+        batch[keys.ACTION_DIM_MASK],
+    )
     w = (step_mask.bool()[:, :, None] & dim_mask.bool()[:, None, :]).float()
     err = ((pred - x1) ** 2 * w).sum((1, 2))
     n = w.sum((1, 2))
@@ -46,10 +50,21 @@ def motif_chunks(ckpt_dir: str, batch, noise: torch.Tensor) -> torch.Tensor:
 
     ckpt = load_checkpoint(ckpt_dir)
     policy, pcfg = policy_from_checkpoint(ckpt)
-    td = load_conditioning(ckpt.manifest["conditioning"]["predictor_checkpoint"]).module(pcfg.motif)(batch.clone())
+    td = load_conditioning(ckpt.manifest["conditioning"]["predictor_checkpoint"]).module(
+        pcfg.motif
+    )(batch.clone())
     dim_mask = batch[keys.ACTION_DIM_MASK]
     motif = td[keys.MOTIF_Z_Q] if policy.uses_motifs else None
-    chunk = policy.sample(FlowMatching.from_config(pcfg.flow), td[keys.PROPRIO], td[keys.ROBOT_ID].reshape(-1), motif, td[keys.CONTEXT_TOKENS], td[keys.CONTEXT_MASK], noise=noise, action_dim_mask=dim_mask)
+    chunk = policy.sample(
+        FlowMatching.from_config(pcfg.flow),
+        td[keys.PROPRIO],
+        td[keys.ROBOT_ID].reshape(-1),
+        motif,
+        td[keys.CONTEXT_TOKENS],
+        td[keys.CONTEXT_MASK],
+        noise=noise,
+        action_dim_mask=dim_mask,
+    )
     return chunk * dim_mask[:, None, :]
 
 
@@ -58,22 +73,53 @@ def dp_chunks(ckpt_dir: str, batch, noise: torch.Tensor) -> dict[str, torch.Tens
     from motif_rl.train.checkpoint import load_checkpoint
 
     dp, dcfg = dp_from_checkpoint(load_checkpoint(ckpt_dir))
-    obs = (batch[keys.PROPRIO], batch[keys.ROBOT_ID], batch[keys.TCP_POSE], batch[keys.TASK_STATE], batch[keys.TASK_STATE_MASK])
+    obs = (
+        batch[keys.PROPRIO],
+        batch[keys.ROBOT_ID],
+        batch[keys.TCP_POSE],
+        batch[keys.TASK_STATE],
+        batch[keys.TASK_STATE_MASK],
+    )
     dim_mask = batch[keys.ACTION_DIM_MASK][:, None, :]
     return {
         f"DP, DDIM {dcfg.ddim_steps} steps": dp.sample(*obs, noise, sampler="ddim") * dim_mask,
-        f"DP, DDPM {dcfg.num_train_steps} steps": dp.sample(*obs, noise, sampler="ddpm", stochastic=False) * dim_mask,
+        f"DP, DDPM {dcfg.num_train_steps} steps": dp.sample(
+            *obs, noise, sampler="ddpm", stochastic=False
+        )
+        * dim_mask,
     }
 
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--recipe", required=True, help="the recipe whose data split the policies were trained on")
-    ap.add_argument("--policy", action="append", default=[], help="a MOTIF / no-motif Stage III checkpoint (repeatable)")
-    ap.add_argument("--dp", action="append", default=[], help="a Diffusion Policy baseline checkpoint (repeatable)")
+    ap.add_argument(
+        "--recipe", required=True, help="the recipe whose data split the policies were trained on"
+    )
+    ap.add_argument(
+        "--policy",
+        action="append",
+        default=[],
+        help="a MOTIF / no-motif Stage III checkpoint (repeatable)",
+    )
+    ap.add_argument(
+        "--dp",
+        action="append",
+        default=[],
+        help="a Diffusion Policy baseline checkpoint (repeatable)",
+    )
     ap.add_argument("--windows", type=int, default=256, help="held-out windows")
-    ap.add_argument("--seed", type=int, default=1, help="seed of the window draw and of the shared initial noise")
-    ap.add_argument("overrides", nargs="*", metavar="key=value", help="recipe overrides, e.g. data.dataset_dir=/tmp/demos")
+    ap.add_argument(
+        "--seed",
+        type=int,
+        default=1,
+        help="seed of the window draw and of the shared initial noise",
+    )
+    ap.add_argument(
+        "overrides",
+        nargs="*",
+        metavar="key=value",
+        help="recipe overrides, e.g. data.dataset_dir=/tmp/demos",
+    )
     args = ap.parse_args()
     from motif_rl.config import load_recipe
     from motif_rl.policy.train import make_stage3_sources
@@ -88,13 +134,18 @@ def main() -> None:
     group = table[batch[keys.ROBOT_ID].reshape(-1).long(), batch[keys.TASK_ID].reshape(-1).long()]
     x1 = batch[keys.ACTION_CHUNK]
     noise = torch.randn_like(x1) * batch[keys.ACTION_DIM_MASK][:, None, :]
-    rows = {"reference: all-zero chunk": torch.zeros_like(x1), "reference: repeat the first demonstrated action": x1[:, :1].expand_as(x1)}
+    rows = {
+        "reference: all-zero chunk": torch.zeros_like(x1),
+        "reference: repeat the first demonstrated action": x1[:, :1].expand_as(x1),
+    }
     with torch.no_grad():
         for path in args.policy:
             rows[f"MOTIF-family policy {path}"] = motif_chunks(path, batch, noise)
         for path in args.dp:
             rows.update({f"{k} {path}": v for k, v in dp_chunks(path, batch, noise).items()})
-    print(f"held-out chunk MSE (normalised actions), {args.windows} windows of {args.recipe} ({int((group == 0).sum())} Full, {int((group == 1).sum())} Few)")
+    print(
+        f"held-out chunk MSE (normalised actions), {args.windows} windows of {args.recipe} ({int((group == 0).sum())} Full, {int((group == 1).sum())} Few)"
+    )
     print(f"{'all':>8s} {'full':>8s} {'few':>8s}  what")
     for name, pred in rows.items():
         m = masked_mse_by_group(pred, batch, group)

@@ -25,11 +25,19 @@ def asset_dir(tmp_path, monkeypatch) -> Path:
 
 def test_copies_from_local_source_then_is_idempotent(tmp_path, asset_dir):
     source = _fake_source(tmp_path / "src")
-    assert ensure_robot_assets(source=source) == {"panda": "bundled", "xarm6": "copied", "widowxai": "copied"}
+    assert ensure_robot_assets(source=source) == {
+        "panda": "bundled",
+        "xarm6": "copied",
+        "widowxai": "copied",
+    }
     copied = asset_dir / "robots" / "widowxai" / "meshes" / "link.stl"
     assert copied.read_bytes() == b"solid"
     copied.write_bytes(b"writable")  # the copy is the project's own, writable
-    assert ensure_robot_assets(source=source) == {"panda": "bundled", "xarm6": "present", "widowxai": "present"}
+    assert ensure_robot_assets(source=source) == {
+        "panda": "bundled",
+        "xarm6": "present",
+        "widowxai": "present",
+    }
     assert not list((asset_dir / "robots").glob(".*"))  # no temp dirs left behind
 
 

@@ -34,7 +34,12 @@ def random_motion(n=32, gen=None):
     q = random_quat(gen=gen)
     dq = [q]
     for _ in range(n - 1):
-        small = torch.cat((torch.ones(1, dtype=torch.float64), 0.05 * torch.randn(3, generator=gen, dtype=torch.float64)))
+        small = torch.cat(
+            (
+                torch.ones(1, dtype=torch.float64),
+                0.05 * torch.randn(3, generator=gen, dtype=torch.float64),
+            )
+        )
         dq.append(matrix_to_quat(quat_to_matrix(dq[-1]) @ quat_to_matrix(small / small.norm())))
     return torch.cat((steps, torch.stack(dq)), -1)
 
@@ -82,13 +87,20 @@ def test_invariant_to_start_pose_and_scale(seed):
     g = torch.Generator().manual_seed(seed)
     motion = random_motion(gen=g)
     rot_a, rot_b = quat_to_matrix(random_quat(gen=g)), quat_to_matrix(random_quat(gen=g))
-    s_a, s_b = 1.2, 0.7  # two robots with different workspace scales execute the motion scaled by their size
+    s_a, s_b = (
+        1.2,
+        0.7,
+    )  # two robots with different workspace scales execute the motion scaled by their size
     a = transform(motion, rot_a, torch.tensor([0.3, -0.1, 0.2], dtype=torch.float64), s_a)
     b = transform(motion, rot_b, torch.tensor([-0.5, 0.4, 0.05], dtype=torch.float64), s_b)
     ca, cb = canonicalize_window(a, s_a), canonicalize_window(b, s_b)
     assert torch.allclose(ca, cb, atol=1e-9)
     # ... and it is really a change: without KTC the windows differ.
-    assert not torch.allclose(canonicalize_window(a, s_a, relative=False), canonicalize_window(b, s_b, relative=False), atol=1e-3)
+    assert not torch.allclose(
+        canonicalize_window(a, s_a, relative=False),
+        canonicalize_window(b, s_b, relative=False),
+        atol=1e-3,
+    )
 
 
 def test_alignment_makes_robots_with_different_tcp_axes_agree():
@@ -126,9 +138,25 @@ def test_transform_uses_each_robots_scale():
     g = torch.Generator().manual_seed(9)
     motion = random_motion(gen=g).float()
     panda, xarm = get_embodiment("panda"), get_embodiment("xarm6")
-    a = transform(motion.double(), torch.eye(3, dtype=torch.float64), torch.zeros(3, dtype=torch.float64), panda.workspace_scale).float()
-    b = transform(motion.double(), quat_to_matrix(random_quat(gen=g)), torch.ones(3, dtype=torch.float64), xarm.workspace_scale).float()
-    td = TensorDict({keys.TCP_POSE: torch.stack((a, b)), keys.ROBOT_ID: torch.tensor([robot_index("panda"), robot_index("xarm6")])}, [2])
+    a = transform(
+        motion.double(),
+        torch.eye(3, dtype=torch.float64),
+        torch.zeros(3, dtype=torch.float64),
+        panda.workspace_scale,
+    ).float()
+    b = transform(
+        motion.double(),
+        quat_to_matrix(random_quat(gen=g)),
+        torch.ones(3, dtype=torch.float64),
+        xarm.workspace_scale,
+    ).float()
+    td = TensorDict(
+        {
+            keys.TCP_POSE: torch.stack((a, b)),
+            keys.ROBOT_ID: torch.tensor([robot_index("panda"), robot_index("xarm6")]),
+        },
+        [2],
+    )
     out = KTCTransform()(td)[keys.POSE_WINDOW]
     assert out.shape == (2, 32, 9)
     assert torch.allclose(out[0], out[1], atol=1e-4)

@@ -5,7 +5,21 @@ from motif_rl.cli import main
 
 @pytest.mark.sim
 def test_envs_check_prints_one_ok_row_per_pair(capsys):
-    assert main(["envs", "check", "--robots", "widowxai", "--tasks", "PushCube,PickCube", "--steps", "5"]) == 0
+    assert (
+        main(
+            [
+                "envs",
+                "check",
+                "--robots",
+                "widowxai",
+                "--tasks",
+                "PushCube,PickCube",
+                "--steps",
+                "5",
+            ]
+        )
+        == 0
+    )
     out = capsys.readouterr().out
     assert "widowxai/PushCube" in out and "widowxai/PickCube" in out
     assert out.count(" OK ") == 2 and "2/2 pairs OK" in out
@@ -30,7 +44,10 @@ def test_assets_command_reports_each_robot(capsys, tmp_path, monkeypatch):
     src.mkdir(parents=True)
     (src / "xarm6_robotiq.urdf").write_text("<robot/>")
     assert main(["assets", "--robots", "xarm6", "--source", str(tmp_path / "src")]) == 0
-    assert "xarm6" in capsys.readouterr().out and (tmp_path / "ms/data/robots/xarm6/xarm6_robotiq.urdf").exists()
+    assert (
+        "xarm6" in capsys.readouterr().out
+        and (tmp_path / "ms/data/robots/xarm6/xarm6_robotiq.urdf").exists()
+    )
     assert main(["assets", "--robots", "widowxai", "--source", str(tmp_path / "src")]) == 1
     assert "widowxai" in capsys.readouterr().err
 

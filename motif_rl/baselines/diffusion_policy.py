@@ -51,18 +51,45 @@ class DiffusionPolicyConfig:
     sampler: str = "ddim"  # inference sampler of the actor: "ddpm" (K steps) or "ddim"
     n_action_steps: int = 8  # actions executed per chunk (DP: 8 of 16)
     noise_seed: int = 0  # fixed initial noise under DETERMINISTIC exploration
-    train: TrainConfig = field(default_factory=lambda: TrainConfig(batch_size=64, epochs=60))  # optimisation (paper: batch 64)
+    train: TrainConfig = field(
+        default_factory=lambda: TrainConfig(batch_size=64, epochs=60)
+    )  # optimisation (paper: batch 64)
 
     def __post_init__(self):
-        for name in ("hidden_size", "num_layers", "num_heads", "num_train_steps", "ddim_steps", "n_action_steps"):
-            _check(getattr(self, name) >= 1, f"baseline_dp.{name} must be >= 1, got {getattr(self, name)}")
-        _check(self.hidden_size % self.num_heads == 0, f"baseline_dp.hidden_size must be divisible by num_heads, got {self.hidden_size}, {self.num_heads}")
-        _check(self.ddim_steps <= self.num_train_steps, f"baseline_dp.ddim_steps ({self.ddim_steps}) must be <= num_train_steps ({self.num_train_steps})")
-        _check(self.sampler in ("ddpm", "ddim"), f"baseline_dp.sampler must be 'ddpm' or 'ddim', got {self.sampler!r}")
+        for name in (
+            "hidden_size",
+            "num_layers",
+            "num_heads",
+            "num_train_steps",
+            "ddim_steps",
+            "n_action_steps",
+        ):
+            _check(
+                getattr(self, name) >= 1,
+                f"baseline_dp.{name} must be >= 1, got {getattr(self, name)}",
+            )
+        _check(
+            self.hidden_size % self.num_heads == 0,
+            f"baseline_dp.hidden_size must be divisible by num_heads, got {self.hidden_size}, {self.num_heads}",
+        )
+        _check(
+            self.ddim_steps <= self.num_train_steps,
+            f"baseline_dp.ddim_steps ({self.ddim_steps}) must be <= num_train_steps ({self.num_train_steps})",
+        )
+        _check(
+            self.sampler in ("ddpm", "ddim"),
+            f"baseline_dp.sampler must be 'ddpm' or 'ddim', got {self.sampler!r}",
+        )
 
 
 def cpu_dp_config() -> DiffusionPolicyConfig:
-    return DiffusionPolicyConfig(hidden_size=128, num_layers=4, num_heads=4, dropout=0.0, train=TrainConfig(batch_size=64, epochs=4, lr=1e-3, num_threads=1))
+    return DiffusionPolicyConfig(
+        hidden_size=128,
+        num_layers=4,
+        num_heads=4,
+        dropout=0.0,
+        train=TrainConfig(batch_size=64, epochs=4, lr=1e-3, num_threads=1),
+    )
 
 
 class NoiseSchedule(nn.Module):
@@ -71,7 +98,13 @@ class NoiseSchedule(nn.Module):
     def __init__(self, num_steps: int = 100, max_beta: float = 0.999):
         super().__init__()
         f = lambda t: math.cos((t + 0.008) / 1.008 * math.pi / 2) ** 2  # noqa: E731
-        betas = torch.tensor([min(1 - f((i + 1) / num_steps) / f(i / num_steps), max_beta) for i in range(num_steps)], dtype=torch.float32)
+        betas = torch.tensor(
+            [
+                min(1 - f((i + 1) / num_steps) / f(i / num_steps), max_beta)
+                for i in range(num_steps)
+            ],
+            dtype=torch.float32,
+        )
         self.num_steps = num_steps
         self.register_buffer("betas", betas)
         self.register_buffer("alphas_cumprod", torch.cumprod(1 - betas, 0))
@@ -80,19 +113,25 @@ class NoiseSchedule(nn.Module):
         ab = self.alphas_cumprod[k].reshape(-1, 1, 1)
         return ab.sqrt() * a0 + (1 - ab).sqrt() * eps
 
-    def ddpm_step(self, eps_hat: torch.Tensor, k: int, x: torch.Tensor, noise: torch.Tensor | None) -> torch.Tensor:
+    def ddpm_step(
+        self, eps_hat: torch.Tensor, k: int, x: torch.Tensor, noise: torch.Tensor | None
+    ) -> torch.Tensor:
         """x_k -> x_{k-1} (posterior mean + sigma_k z; z = 0 when ``noise`` is None)."""
         ab = self.alphas_cumprod[k]
         ab_prev = self.alphas_cumprod[k - 1] if k > 0 else torch.ones_like(ab)
         beta = self.betas[k]
         x0 = ((x - (1 - ab).sqrt() * eps_hat) / ab.sqrt()).clamp(-1, 1)  # DP clips the sample
-        mean = (ab_prev.sqrt() * beta / (1 - ab)) * x0 + ((1 - beta).sqrt() * (1 - ab_prev) / (1 - ab)) * x
+        mean = (ab_prev.sqrt() * beta / (1 - ab)) * x0 + (
+            (1 - beta).sqrt() * (1 - ab_prev) / (1 - ab)
+        ) * x
         if k == 0 or noise is None:
             return mean
         var = (beta * (1 - ab_prev) / (1 - ab)).clamp_min(1e-20)
         return mean + var.sqrt() * noise
 
-    def ddim_step(self, eps_hat: torch.Tensor, k: int, k_prev: int, x: torch.Tensor) -> torch.Tensor:
+    def ddim_step(
+        self, eps_hat: torch.Tensor, k: int, k_prev: int, x: torch.Tensor
+    ) -> torch.Tensor:
         """Deterministic DDIM (eta = 0): x_k -> x_{k_prev} (k_prev = -1: the clean sample)."""
         ab = self.alphas_cumprod[k]
         ab_prev = self.alphas_cumprod[k_prev] if k_prev >= 0 else torch.ones_like(ab)
@@ -103,10 +142,24 @@ class NoiseSchedule(nn.Module):
 class DiffusionPolicy(nn.Module):
     """``forward(a_k, k, proprio, robot_id, tcp_pose, task_state, task_state_mask) -> eps_hat (B, H_a, A_max)``."""
 
-    def __init__(self, cfg: DiffusionPolicyConfig, action_horizon: int, action_dim_max: int, proprio_dim_max: int, num_robots: int, num_entities: int = 3):
+    def __init__(
+        self,
+        cfg: DiffusionPolicyConfig,
+        action_horizon: int,
+        action_dim_max: int,
+        proprio_dim_max: int,
+        num_robots: int,
+        num_entities: int = 3,
+    ):
         super().__init__()
         D = cfg.hidden_size
-        self.cfg, self.action_horizon, self.action_dim_max, self.proprio_dim_max, self.num_robots = cfg, action_horizon, action_dim_max, proprio_dim_max, num_robots
+        (
+            self.cfg,
+            self.action_horizon,
+            self.action_dim_max,
+            self.proprio_dim_max,
+            self.num_robots,
+        ) = cfg, action_horizon, action_dim_max, proprio_dim_max, num_robots
         self.schedule = NoiseSchedule(cfg.num_train_steps)
         self.proprio_in = nn.Linear(proprio_dim_max + num_robots, D)
         self.tcp_in = nn.Linear(7, D)
@@ -120,14 +173,22 @@ class DiffusionPolicy(nn.Module):
 
     def observation_tokens(self, proprio, robot_id, tcp_pose, task_state, task_state_mask):
         """(B, 2 + E, D) tokens and (B, 2 + E) mask."""
-        onehot = torch.nn.functional.one_hot(robot_id.reshape(-1).long(), self.num_robots).to(proprio.dtype)
-        tokens = torch.cat([
-            (self.proprio_in(torch.cat([proprio, onehot], -1)) + self.obs_type[0])[:, None],
-            (self.tcp_in(tcp_pose) + self.obs_type[1])[:, None],
-            self.entity_in(task_state) + self.obs_type[2],
-        ], dim=1)
+        onehot = torch.nn.functional.one_hot(robot_id.reshape(-1).long(), self.num_robots).to(
+            proprio.dtype
+        )
+        tokens = torch.cat(
+            [
+                (self.proprio_in(torch.cat([proprio, onehot], -1)) + self.obs_type[0])[:, None],
+                (self.tcp_in(tcp_pose) + self.obs_type[1])[:, None],
+                self.entity_in(task_state) + self.obs_type[2],
+            ],
+            dim=1,
+        )
         B = proprio.shape[0]
-        mask = torch.cat([torch.ones(B, 2, dtype=torch.bool, device=proprio.device), task_state_mask.bool()], dim=1)
+        mask = torch.cat(
+            [torch.ones(B, 2, dtype=torch.bool, device=proprio.device), task_state_mask.bool()],
+            dim=1,
+        )
         return tokens, mask
 
     def predict_noise(self, a_k: torch.Tensor, k: torch.Tensor, context) -> torch.Tensor:
@@ -137,14 +198,29 @@ class DiffusionPolicy(nn.Module):
         return self.action_out(h)
 
     def prepare(self, proprio, robot_id, tcp_pose, task_state, task_state_mask):
-        tokens, mask = self.observation_tokens(proprio, robot_id, tcp_pose, task_state, task_state_mask)
+        tokens, mask = self.observation_tokens(
+            proprio, robot_id, tcp_pose, task_state, task_state_mask
+        )
         return self.dit.context_cache(tokens), mask
 
     def forward(self, a_k, k, proprio, robot_id, tcp_pose, task_state, task_state_mask):
-        return self.predict_noise(a_k, k, self.prepare(proprio, robot_id, tcp_pose, task_state, task_state_mask))
+        return self.predict_noise(
+            a_k, k, self.prepare(proprio, robot_id, tcp_pose, task_state, task_state_mask)
+        )
 
     @torch.no_grad()
-    def sample(self, proprio, robot_id, tcp_pose, task_state, task_state_mask, noise: torch.Tensor, sampler: str = "ddim", steps: int | None = None, stochastic: bool = True) -> torch.Tensor:
+    def sample(
+        self,
+        proprio,
+        robot_id,
+        tcp_pose,
+        task_state,
+        task_state_mask,
+        noise: torch.Tensor,
+        sampler: str = "ddim",
+        steps: int | None = None,
+        stochastic: bool = True,
+    ) -> torch.Tensor:
         """A normalised chunk (B, H_a, A_max) from ``noise`` by DDPM (all K steps) or DDIM (``steps``)."""
         ctx = self.prepare(proprio, robot_id, tcp_pose, task_state, task_state_mask)
         sch, x, B = self.schedule, noise, noise.shape[0]
@@ -188,5 +264,16 @@ class DiffusionLoss(LossModule):
         eps = torch.randn_like(a0) * dim_mask[:, None, :].to(a0.dtype)
         k = torch.randint(0, self.policy.schedule.num_steps, (a0.shape[0],), device=a0.device)
         a_k = self.policy.schedule.add_noise(a0, eps, k)
-        eps_hat = self.policy(a_k, k, td.get(k_.proprio), td.get(k_.robot_id), td.get(k_.tcp_pose), td.get(k_.task_state), td.get(k_.task_state_mask))
-        return TensorDict({"loss_diffusion": masked_mse(eps_hat, eps, td.get(k_.action_chunk_mask), dim_mask)}, batch_size=[])
+        eps_hat = self.policy(
+            a_k,
+            k,
+            td.get(k_.proprio),
+            td.get(k_.robot_id),
+            td.get(k_.tcp_pose),
+            td.get(k_.task_state),
+            td.get(k_.task_state_mask),
+        )
+        return TensorDict(
+            {"loss_diffusion": masked_mse(eps_hat, eps, td.get(k_.action_chunk_mask), dim_mask)},
+            batch_size=[],
+        )

@@ -61,7 +61,9 @@ def coerce(value: Any, hint: Any, key: str) -> Any:
         key_t, val_t = typing.get_args(hint)
         if not isinstance(value, dict):
             raise ConfigError(f"{key} expects a mapping, got {value!r}")
-        return {coerce(k, key_t, f"{key} key"): coerce(v, val_t, f"{key}.{k}") for k, v in value.items()}
+        return {
+            coerce(k, key_t, f"{key} key"): coerce(v, val_t, f"{key}.{k}") for k, v in value.items()
+        }
     raise ConfigError(f"{key}: unsupported field type {_type_name(hint)}")
 
 
@@ -75,7 +77,9 @@ def from_dict(cls, data: dict[str, Any] | None, prefix: str = ""):
     unknown = sorted(set(data) - set(fields))
     if unknown:
         where = prefix.rstrip(".") or "the recipe"
-        raise ConfigError(f"unknown key(s) {', '.join(prefix + u for u in unknown)} in {where}; valid keys: {', '.join(prefix + f for f in fields)}")
+        raise ConfigError(
+            f"unknown key(s) {', '.join(prefix + u for u in unknown)} in {where}; valid keys: {', '.join(prefix + f for f in fields)}"
+        )
     kwargs = {}
     for name, value in data.items():
         hint = hints[name]
@@ -118,11 +122,15 @@ def set_dotted(data: dict[str, Any], cls, dotted: str, raw: Any) -> None:
         if node_cls is not None:
             hints = _hints(node_cls)
             if part not in hints:
-                raise ConfigError(f"unknown config key {here!r}; valid keys: {', '.join(valid_keys(cls))}")
+                raise ConfigError(
+                    f"unknown config key {here!r}; valid keys: {', '.join(valid_keys(cls))}"
+                )
             hint = hints[part]
             if dataclasses.is_dataclass(hint):
                 if last:
-                    raise ConfigError(f"{here} is a section; set one of its keys, e.g. {valid_keys(hint, here + '.')[0]}=...")
+                    raise ConfigError(
+                        f"{here} is a section; set one of its keys, e.g. {valid_keys(hint, here + '.')[0]}=..."
+                    )
                 node, node_cls = node.setdefault(part, {}), hint
                 continue
             node_cls = None
@@ -130,7 +138,9 @@ def set_dotted(data: dict[str, Any], cls, dotted: str, raw: Any) -> None:
             if typing.get_origin(hint) is not dict or not isinstance(node, dict):
                 raise ConfigError(f"{here}: {'.'.join(parts[:i])} is not a mapping")
             if part not in node:
-                raise ConfigError(f"unknown key {here!r}; valid: {', '.join('.'.join(parts[:i]) + '.' + k for k in node)}")
+                raise ConfigError(
+                    f"unknown key {here!r}; valid: {', '.join('.'.join(parts[:i]) + '.' + k for k in node)}"
+                )
             hint = typing.get_args(hint)[1]
         if last:
             node[part] = coerce(raw, hint, here)
@@ -144,7 +154,9 @@ def parse_overrides(words: list[str] | tuple[str, ...]) -> list[tuple[str, str]]
     for word in words:
         key, sep, value = word.partition("=")
         if not sep or not key:
-            raise ConfigError(f"override {word!r} is not of the form key=value (e.g. tokenizer.train.epochs=2)")
+            raise ConfigError(
+                f"override {word!r} is not of the form key=value (e.g. tokenizer.train.epochs=2)"
+            )
         pairs.append((key.strip(), value))
     return pairs
 

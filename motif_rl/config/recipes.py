@@ -39,13 +39,19 @@ def find_recipe(name: str) -> Path:
     for candidate in (root / f"{name}.yaml", root / "presets" / f"{name}.yaml", root / f"{name}"):
         if candidate.is_file():
             return candidate
-    raise ConfigError(f"no recipe named {name!r} under {root}; available: {', '.join(list_recipes()) or '(none)'}")
+    raise ConfigError(
+        f"no recipe named {name!r} under {root}; available: {', '.join(list_recipes()) or '(none)'}"
+    )
 
 
 def _merge(base: dict[str, Any], top: dict[str, Any]) -> dict[str, Any]:
     out = dict(base)
     for key, value in top.items():
-        out[key] = _merge(out[key], value) if isinstance(value, dict) and isinstance(out.get(key), dict) else value
+        out[key] = (
+            _merge(out[key], value)
+            if isinstance(value, dict) and isinstance(out.get(key), dict)
+            else value
+        )
     return out
 
 

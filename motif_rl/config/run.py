@@ -19,7 +19,9 @@ class RunConfig:
     method: str = "motif"  # "motif" (Stages I -> II -> III; policy.motif picks predicted/none/ground_truth) or "diffusion-policy" (the DP baseline on the same data and split)
     label: str = ""  # method name in results.json and comparison reports ("" = the recipe name)
     generate_demos: bool = True  # generate the demos the allocation needs into data.dataset_dir when missing (data.source="demos")
-    demo_extra: int = 2  # demos generated per pair beyond data.full_demos (held-out validation episodes)
+    demo_extra: int = (
+        2  # demos generated per pair beyond data.full_demos (held-out validation episodes)
+    )
     demo_workers: int = 2  # processes generating demos (one pair each at a time)
     demo_seed: int = 0  # base demo seed (attempt i uses motif_rl.seeds.demo_seed(demo_seed, i))
     eval: bool = True  # evaluate the trained policy with `motif-rl eval` at the end
@@ -31,10 +33,22 @@ class RunConfig:
     eval_seed: int = 0  # base evaluation seed (episode seeds are >= 1,000,000)
 
     def __post_init__(self):
-        _check(self.method in METHODS, f"run.method must be one of {', '.join(METHODS)}, got {self.method!r}")
+        _check(
+            self.method in METHODS,
+            f"run.method must be one of {', '.join(METHODS)}, got {self.method!r}",
+        )
         _check(self.demo_extra >= 0, f"run.demo_extra must be >= 0, got {self.demo_extra}")
-        _check(self.demo_workers >= 1 and self.eval_workers >= 1, "run.demo_workers and run.eval_workers must be >= 1")
+        _check(
+            self.demo_workers >= 1 and self.eval_workers >= 1,
+            "run.demo_workers and run.eval_workers must be >= 1",
+        )
         _check(self.eval_num_envs >= 1, f"run.eval_num_envs must be >= 1, got {self.eval_num_envs}")
         _check(self.eval_episodes >= 1, f"run.eval_episodes must be >= 1, got {self.eval_episodes}")
-        _check(0 <= self.eval_video <= self.eval_episodes, f"run.eval_video must be in [0, eval_episodes], got {self.eval_video}")
-        _check(self.demo_seed >= 0 and self.eval_seed >= 0, "run.demo_seed and run.eval_seed must be >= 0")
+        _check(
+            0 <= self.eval_video <= self.eval_episodes,
+            f"run.eval_video must be in [0, eval_episodes], got {self.eval_video}",
+        )
+        _check(
+            self.demo_seed >= 0 and self.eval_seed >= 0,
+            "run.demo_seed and run.eval_seed must be >= 0",
+        )

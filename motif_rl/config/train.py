@@ -19,7 +19,9 @@ class TrainConfig:
     """Optimisation and bookkeeping of one stage's training loop (paper Table 8)."""
 
     batch_size: int = 128  # windows per optimiser step
-    epochs: int = 20  # passes over the training windows (one epoch = num_windows / batch_size steps)
+    epochs: int = (
+        20  # passes over the training windows (one epoch = num_windows / batch_size steps)
+    )
     max_steps: int = 0  # stop after this many steps (0 = run all epochs); for smoke tests
     lr: float = 1e-4  # peak learning rate (AdamW)
     weight_decay: float = 0.01  # AdamW weight decay
@@ -29,23 +31,43 @@ class TrainConfig:
     log_every: int = 10  # steps between metric rows (TensorBoard + CSV)
     val_every: int = 0  # steps between validation passes (0 = once per epoch)
     val_batches: int = 4  # batches per validation pass
-    checkpoint_every: int = 0  # steps between checkpoints (0 = once per epoch); the last one is always written
+    checkpoint_every: int = (
+        0  # steps between checkpoints (0 = once per epoch); the last one is always written
+    )
     keep_checkpoints: int = 2  # how many step checkpoints to keep (the newest)
     num_threads: int = 0  # torch CPU threads (0 = leave torch's default)
     amp: bool = False  # bf16 autocast of the training forward on CUDA (ignored on CPU; no grad scaler needed for bf16)
 
     def __post_init__(self):
-        _check(self.batch_size >= 2, f"train.batch_size must be >= 2 (InfoNCE needs pairs), got {self.batch_size}")
+        _check(
+            self.batch_size >= 2,
+            f"train.batch_size must be >= 2 (InfoNCE needs pairs), got {self.batch_size}",
+        )
         _check(self.epochs >= 1, f"train.epochs must be >= 1, got {self.epochs}")
         _check(self.max_steps >= 0, f"train.max_steps must be >= 0, got {self.max_steps}")
         _check(self.lr > 0, f"train.lr must be > 0, got {self.lr}")
         _check(self.weight_decay >= 0, f"train.weight_decay must be >= 0, got {self.weight_decay}")
-        _check(len(self.betas) == 2 and all(0 <= b < 1 for b in self.betas), f"train.betas must be two numbers in [0, 1), got {self.betas}")
-        _check(0.0 <= self.warmup_ratio < 1.0, f"train.warmup_ratio must be in [0, 1), got {self.warmup_ratio}")
+        _check(
+            len(self.betas) == 2 and all(0 <= b < 1 for b in self.betas),
+            f"train.betas must be two numbers in [0, 1), got {self.betas}",
+        )
+        _check(
+            0.0 <= self.warmup_ratio < 1.0,
+            f"train.warmup_ratio must be in [0, 1), got {self.warmup_ratio}",
+        )
         _check(self.grad_clip >= 0, f"train.grad_clip must be >= 0, got {self.grad_clip}")
         _check(self.log_every >= 1, f"train.log_every must be >= 1, got {self.log_every}")
-        _check(self.val_every >= 0 and self.val_batches >= 1, "train.val_every must be >= 0 and train.val_batches >= 1")
-        _check(self.checkpoint_every >= 0, f"train.checkpoint_every must be >= 0, got {self.checkpoint_every}")
-        _check(self.keep_checkpoints >= 1, f"train.keep_checkpoints must be >= 1, got {self.keep_checkpoints}")
+        _check(
+            self.val_every >= 0 and self.val_batches >= 1,
+            "train.val_every must be >= 0 and train.val_batches >= 1",
+        )
+        _check(
+            self.checkpoint_every >= 0,
+            f"train.checkpoint_every must be >= 0, got {self.checkpoint_every}",
+        )
+        _check(
+            self.keep_checkpoints >= 1,
+            f"train.keep_checkpoints must be >= 1, got {self.keep_checkpoints}",
+        )
         _check(self.num_threads >= 0, f"train.num_threads must be >= 0, got {self.num_threads}")
         _check(isinstance(self.amp, bool), f"train.amp must be true or false, got {self.amp!r}")

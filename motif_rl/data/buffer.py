@@ -94,7 +94,9 @@ class DemoDataset:
     def __init__(self, cache_dir: Path, meta: dict, storage: LazyMemmapStorage, from_cache: bool):
         self.cache_dir = cache_dir
         self.storage = storage
-        self.data: TensorDict = TensorDict.load_memmap(cache_dir / "storage")  # same files, mapped again: no copy
+        self.data: TensorDict = TensorDict.load_memmap(
+            cache_dir / "storage"
+        )  # same files, mapped again: no copy
         self.episodes = [EpisodeRecord(**e) for e in meta["episodes"]]
         self.selection_manifest = meta["selection"]
         self.stats = NormalizationStats.from_json(meta["stats"])
@@ -117,23 +119,43 @@ class DemoDataset:
 
     def manifest(self) -> dict:
         """What a run's manifest records about its data."""
-        return {"cache_dir": str(self.cache_dir), "subset": self.subset, "num_episodes": self.num_episodes, "num_steps": len(self), **self.selection_manifest}
+        return {
+            "cache_dir": str(self.cache_dir),
+            "subset": self.subset,
+            "num_episodes": self.num_episodes,
+            "num_steps": len(self),
+            **self.selection_manifest,
+        }
 
-    def make_buffer(self, *, slice_len: int, num_slices: int, replacement: bool = True, seed: int | None = None) -> TensorDictReplayBuffer:
+    def make_buffer(
+        self, *, slice_len: int, num_slices: int, replacement: bool = True, seed: int | None = None
+    ) -> TensorDictReplayBuffer:
         """A ``TensorDictReplayBuffer`` over this storage whose ``SliceSampler`` draws
         ``num_slices`` windows of ``slice_len`` rows ([B, L] layout, padded + masked past the
         episode end with ``("collector", "mask")``)."""
-        common = dict(slice_len=slice_len, strict_length=False, output_layout="batch_time", init_key=None, truncated_key=None)
+        common = dict(
+            slice_len=slice_len,
+            strict_length=False,
+            output_layout="batch_time",
+            init_key=None,
+            truncated_key=None,
+        )
         if replacement:
             # span=(False, True): a window may start at any row and run past the episode end.
-            sampler = SliceSampler(span=(False, True), end_key=keys.DONE, cache_values=True, **common)
+            sampler = SliceSampler(
+                span=(False, True), end_key=keys.DONE, cache_values=True, **common
+            )
         else:
             from torchrl.data import SliceSamplerWithoutReplacement
 
             # No ``span`` in this variant (torchrl 0.15): windows of long episodes end inside them.
-            sampler = SliceSamplerWithoutReplacement(ends=self.data[keys.DONE].reshape(-1).clone(), **common)
+            sampler = SliceSamplerWithoutReplacement(
+                ends=self.data[keys.DONE].reshape(-1).clone(), **common
+            )
         gen = torch.Generator().manual_seed(seed) if seed is not None else None
-        return TensorDictReplayBuffer(storage=self.storage, sampler=sampler, batch_size=slice_len * num_slices, generator=gen)
+        return TensorDictReplayBuffer(
+            storage=self.storage, sampler=sampler, batch_size=slice_len * num_slices, generator=gen
+        )
 
     @property
     def buffer(self) -> TensorDictReplayBuffer:
@@ -141,13 +163,18 @@ class DemoDataset:
         return self.make_buffer(slice_len=32, num_slices=128)
 
 
-def _cache_key(pairs: dict, selection: SplitSelection, subset: str, smoothing: SmoothingConfig) -> str:
+def _cache_key(
+    pairs: dict, selection: SplitSelection, subset: str, smoothing: SmoothingConfig
+) -> str:
     payload = {
         "format": CACHE_FORMAT,
         "subset": subset,
         "smoothing": asdict(smoothing),
         "padded_dims": padded_dims(),
-        "pairs": {name: {"file": pairs[name].fingerprint(), "positions": list(getattr(sel, subset))} for name, sel in selection.pairs.items()},
+        "pairs": {
+            name: {"file": pairs[name].fingerprint(), "positions": list(getattr(sel, subset))}
+            for name, sel in selection.pairs.items()
+        },
     }
     return hashlib.sha256(json.dumps(payload, sort_keys=True).encode()).hexdigest()[:20]
 
@@ -190,18 +217,29 @@ def load_demonstrations(
     selection = select_episodes(pair_files, split)
     pairs = {pf.pair: pf for pf in pair_files}
     if not any(getattr(sel, subset) for sel in selection.pairs.values()):
-        raise ValueError(f"the split leaves no {subset!r} episodes in {dataset_dir} (val needs split.val_fraction > 0 and spare demos)")
+        raise ValueError(
+            f"the split leaves no {subset!r} episodes in {dataset_dir} (val needs split.val_fraction > 0 and spare demos)"
+        )
     root = Path(cache_root) if cache_root is not None else default_cache_root()
     cache_dir = root / _cache_key(pairs, selection, subset, smoothing)
     if (cache_dir / "meta.json").exists() and not rebuild:
         return _open(cache_dir, from_cache=True)
     pairs = {pf.pair: pf for pf in (read_pair_file(p) for p in files)}
-    chosen = [(pairs[name], pos) for name, sel in selection.pairs.items() for pos in getattr(sel, subset)]
+    chosen = [
+        (pairs[name], pos) for name, sel in selection.pairs.items() for pos in getattr(sel, subset)
+    ]
     _build(cache_dir, chosen, selection, subset, smoothing, progress)
     return _open(cache_dir, from_cache=False)
 
 
-def _build(cache_dir: Path, chosen: list, selection: SplitSelection, subset: str, smoothing: SmoothingConfig, progress: bool) -> None:
+def _build(
+    cache_dir: Path,
+    chosen: list,
+    selection: SplitSelection,
+    subset: str,
+    smoothing: SmoothingConfig,
+    progress: bool,
+) -> None:
     import h5py
     from tqdm import tqdm
 
@@ -223,7 +261,9 @@ def _build(cache_dir: Path, chosen: list, selection: SplitSelection, subset: str
     storage = LazyMemmapStorage(n_rows, scratch_dir=tmp / "storage", existsok=True)
     records, row, handles = [], 0, {}
     try:
-        for i, (pf, pos) in enumerate(tqdm(chosen, desc="[data] reading demos", disable=not progress, unit="ep")):
+        for i, (pf, pos) in enumerate(
+            tqdm(chosen, desc="[data] reading demos", disable=not progress, unit="ep")
+        ):
             if pf.h5_path not in handles:
                 for h in handles.values():
                     h.close()
@@ -231,19 +271,39 @@ def _build(cache_dir: Path, chosen: list, selection: SplitSelection, subset: str
             ep = pf.episodes[pos]
             td = read_episode(pf, ep, i, h5_file=handles[pf.h5_path], cameras=cameras)
             if smoothing.enabled:
-                td[keys.TCP_POSE] = torch.from_numpy(smooth_tcp_poses(td[keys.TCP_POSE].numpy(), smoothing))
+                td[keys.TCP_POSE] = torch.from_numpy(
+                    smooth_tcp_poses(td[keys.TCP_POSE].numpy(), smoothing)
+                )
             n = td.shape[0]
-            td[keys.PROPRIO] = torch.nn.functional.pad(td[keys.PROPRIO], (0, p_max - td[keys.PROPRIO].shape[-1]))
-            td[keys.ACTION] = torch.nn.functional.pad(td[keys.ACTION], (0, a_max - td[keys.ACTION].shape[-1]))
+            td[keys.PROPRIO] = torch.nn.functional.pad(
+                td[keys.PROPRIO], (0, p_max - td[keys.PROPRIO].shape[-1])
+            )
+            td[keys.ACTION] = torch.nn.functional.pad(
+                td[keys.ACTION], (0, a_max - td[keys.ACTION].shape[-1])
+            )
             storage.set(torch.arange(row, row + n), td)
-            records.append(EpisodeRecord(episode_id=i, robot=pf.robot, task=pf.task, position=pos, maniskill_episode_id=ep.episode_id, seed=ep.seed, start=row, length=n, source=str(pf.h5_path)))
+            records.append(
+                EpisodeRecord(
+                    episode_id=i,
+                    robot=pf.robot,
+                    task=pf.task,
+                    position=pos,
+                    maniskill_episode_id=ep.episode_id,
+                    seed=ep.seed,
+                    start=row,
+                    length=n,
+                    source=str(pf.h5_path),
+                )
+            )
             row += n
     finally:
         for h in handles.values():
             h.close()
     storage.dumps(tmp / "storage")
     data = TensorDict.load_memmap(tmp / "storage")
-    stats = compute_stats(data[keys.PROPRIO], data[keys.ACTION], data[keys.ROBOT_ID], list_embodiments())
+    stats = compute_stats(
+        data[keys.PROPRIO], data[keys.ACTION], data[keys.ROBOT_ID], list_embodiments()
+    )
     instructions = {instruction_index(pf.task): pf.instruction for pf, _ in chosen}
     meta = {
         "format": CACHE_FORMAT,
@@ -266,4 +326,11 @@ def _build(cache_dir: Path, chosen: list, selection: SplitSelection, subset: str
     os.replace(tmp, cache_dir)
 
 
-__all__ = ["DataFormatError", "DemoDataset", "EpisodeRecord", "dim_mask_tables", "load_demonstrations", "padded_dims"]
+__all__ = [
+    "DataFormatError",
+    "DemoDataset",
+    "EpisodeRecord",
+    "dim_mask_tables",
+    "load_demonstrations",
+    "padded_dims",
+]

@@ -55,7 +55,9 @@ def episode_tensordict(
         return torch.full((n,), v, dtype=torch.int64)
 
     td = {
-        keys.PROPRIO: torch.from_numpy(np.concatenate((arrays["qpos"], arrays["qvel"]), -1).astype(np.float32)),
+        keys.PROPRIO: torch.from_numpy(
+            np.concatenate((arrays["qpos"], arrays["qvel"]), -1).astype(np.float32)
+        ),
         keys.TCP_POSE: torch.from_numpy(np.asarray(arrays["tcp_pose"], dtype=np.float32)),
         keys.TASK_STATE: task_state,
         keys.TASK_STATE_MASK: mask,
@@ -77,7 +79,14 @@ def episode_tensordict(
     return TensorDict(td, batch_size=[n])
 
 
-def read_episode(pair: PairFile, episode: EpisodeInfo, episode_index: int, *, h5_file=None, cameras: tuple[str, ...] | None = None) -> TensorDict:
+def read_episode(
+    pair: PairFile,
+    episode: EpisodeInfo,
+    episode_index: int,
+    *,
+    h5_file=None,
+    cameras: tuple[str, ...] | None = None,
+) -> TensorDict:
     """Read one episode of ``pair`` as a (T+1,) TensorDict (``episode_index`` = its EPISODE_ID)."""
     import h5py
 

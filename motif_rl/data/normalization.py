@@ -37,7 +37,9 @@ class EmbodimentNormalizer(nn.Module):
     def __init__(self, low: torch.Tensor, high: torch.Tensor):
         super().__init__()
         if low.shape != high.shape or low.ndim != 2:
-            raise ValueError(f"low/high must both be (R, D), got {tuple(low.shape)} and {tuple(high.shape)}")
+            raise ValueError(
+                f"low/high must both be (R, D), got {tuple(low.shape)} and {tuple(high.shape)}"
+            )
         if (high < low).any():
             raise ValueError("normalisation stats have high < low")
         self.register_buffer("low", low.float().clone())
@@ -80,24 +82,54 @@ class NormalizationStats:
 
     def state_dict(self) -> dict[str, torch.Tensor]:
         """Flat tensors for ``safetensors.torch.save_file`` (robot names go in the JSON config)."""
-        return {f"normalization.{k}": getattr(self, k).contiguous() for k in ("proprio_low", "proprio_high", "action_low", "action_high")}
+        return {
+            f"normalization.{k}": getattr(self, k).contiguous()
+            for k in ("proprio_low", "proprio_high", "action_low", "action_high")
+        }
 
     @classmethod
-    def from_state_dict(cls, robots: list[str], state: dict[str, torch.Tensor]) -> NormalizationStats:
-        return cls(robots=list(robots), **{k: state[f"normalization.{k}"] for k in ("proprio_low", "proprio_high", "action_low", "action_high")})
+    def from_state_dict(
+        cls, robots: list[str], state: dict[str, torch.Tensor]
+    ) -> NormalizationStats:
+        return cls(
+            robots=list(robots),
+            **{
+                k: state[f"normalization.{k}"]
+                for k in ("proprio_low", "proprio_high", "action_low", "action_high")
+            },
+        )
 
     def to_json(self) -> str:
-        return json.dumps({"method": "minmax", "robots": self.robots, **{k: getattr(self, k).tolist() for k in ("proprio_low", "proprio_high", "action_low", "action_high")}})
+        return json.dumps(
+            {
+                "method": "minmax",
+                "robots": self.robots,
+                **{
+                    k: getattr(self, k).tolist()
+                    for k in ("proprio_low", "proprio_high", "action_low", "action_high")
+                },
+            }
+        )
 
     @classmethod
     def from_json(cls, text: str) -> NormalizationStats:
         d = json.loads(text)
         if d.get("method") != "minmax":
-            raise ValueError(f"unknown normalisation method {d.get('method')!r} (expected 'minmax')")
-        return cls(robots=d["robots"], **{k: torch.tensor(d[k], dtype=torch.float32) for k in ("proprio_low", "proprio_high", "action_low", "action_high")})
+            raise ValueError(
+                f"unknown normalisation method {d.get('method')!r} (expected 'minmax')"
+            )
+        return cls(
+            robots=d["robots"],
+            **{
+                k: torch.tensor(d[k], dtype=torch.float32)
+                for k in ("proprio_low", "proprio_high", "action_low", "action_high")
+            },
+        )
 
 
-def _minmax_per_robot(x: torch.Tensor, robot_id: torch.Tensor, num_robots: int) -> tuple[torch.Tensor, torch.Tensor]:
+def _minmax_per_robot(
+    x: torch.Tensor, robot_id: torch.Tensor, num_robots: int
+) -> tuple[torch.Tensor, torch.Tensor]:
     """Per-robot min/max over rows of ``x`` (N, D); robots without rows get -1 / 1."""
     low = -torch.ones(num_robots, x.shape[1])
     high = torch.ones(num_robots, x.shape[1])
@@ -108,8 +140,12 @@ def _minmax_per_robot(x: torch.Tensor, robot_id: torch.Tensor, num_robots: int) 
     return low, high
 
 
-def compute_stats(proprio: torch.Tensor, action: torch.Tensor, robot_id: torch.Tensor, robots: list[str]) -> NormalizationStats:
+def compute_stats(
+    proprio: torch.Tensor, action: torch.Tensor, robot_id: torch.Tensor, robots: list[str]
+) -> NormalizationStats:
     """Stats from padded per-step tensors: proprio (N, P_max), action (N, A_max), robot_id (N,)."""
     p_lo, p_hi = _minmax_per_robot(proprio.float(), robot_id, len(robots))
     a_lo, a_hi = _minmax_per_robot(action.float(), robot_id, len(robots))
-    return NormalizationStats(robots=list(robots), proprio_low=p_lo, proprio_high=p_hi, action_low=a_lo, action_high=a_hi)
+    return NormalizationStats(
+        robots=list(robots), proprio_low=p_lo, proprio_high=p_hi, action_low=a_lo, action_high=a_hi
+    )

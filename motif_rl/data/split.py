@@ -17,12 +17,19 @@ from dataclasses import asdict, dataclass, field
 
 ALLOCATION_KINDS = ("few", "full", "none")
 PAPER_TASKS = ("PushCube", "PlaceSphere", "PullCube", "LiftPegUpright", "PickCube", "StackCube")
-PAPER_FEW = {"panda": ("PushCube", "PlaceSphere"), "xarm6": ("PullCube", "LiftPegUpright"), "widowxai": ("PickCube", "StackCube")}
+PAPER_FEW = {
+    "panda": ("PushCube", "PlaceSphere"),
+    "xarm6": ("PullCube", "LiftPegUpright"),
+    "widowxai": ("PickCube", "StackCube"),
+}
 
 
 def paper_allocation() -> dict[str, dict[str, str]]:
     """Paper Table 2a: each robot has two "few" tasks, the other four are "full"."""
-    return {robot: {t: "few" if t in few else "full" for t in PAPER_TASKS} for robot, few in PAPER_FEW.items()}
+    return {
+        robot: {t: "few" if t in few else "full" for t in PAPER_TASKS}
+        for robot, few in PAPER_FEW.items()
+    }
 
 
 @dataclass
@@ -49,10 +56,14 @@ class SplitSpec:
             raise ValueError("split.allocation is empty: give robot -> task -> 'few'|'full'|'none'")
         for robot, row in self.allocation.items():
             if not isinstance(row, dict) or not row:
-                raise ValueError(f"split.allocation.{robot} must map task names to 'few'|'full'|'none'")
+                raise ValueError(
+                    f"split.allocation.{robot} must map task names to 'few'|'full'|'none'"
+                )
             for task, kind in row.items():
                 if kind not in ALLOCATION_KINDS:
-                    raise ValueError(f"split.allocation.{robot}.{task} must be one of {ALLOCATION_KINDS}, got {kind!r}")
+                    raise ValueError(
+                        f"split.allocation.{robot}.{task} must be one of {ALLOCATION_KINDS}, got {kind!r}"
+                    )
 
     def kind(self, robot: str, task: str) -> str:
         return self.allocation.get(robot, {}).get(task, "none")
@@ -115,7 +126,9 @@ def select_episodes(pair_files: list, spec: SplitSpec | None) -> SplitSelection:
     by_name = {}
     for pf in pair_files:
         if pf.pair in by_name:
-            raise ValueError(f"pair {pf.pair} appears twice: {by_name[pf.pair].h5_path} and {pf.h5_path}")
+            raise ValueError(
+                f"pair {pf.pair} appears twice: {by_name[pf.pair].h5_path} and {pf.h5_path}"
+            )
         by_name[pf.pair] = pf
     if spec is not None:
         for robot, row in spec.allocation.items():
@@ -140,7 +153,9 @@ def select_episodes(pair_files: list, spec: SplitSpec | None) -> SplitSelection:
                 continue
             n = spec.wanted(pf.robot, pf.task)
             if kind == "few" and n > available:
-                raise ValueError(f"Few pair {name}: K={n} demos requested but {pf.h5_path} holds only {available}; lower split.shots or generate more demos")
+                raise ValueError(
+                    f"Few pair {name}: K={n} demos requested but {pf.h5_path} holds only {available}; lower split.shots or generate more demos"
+                )
             n = min(n, available)
         n_val = 0 if spec is None else min(math.ceil(spec.val_fraction * n), available - n)
         train = tuple(range(n))
@@ -156,7 +171,9 @@ def select_episodes(pair_files: list, spec: SplitSpec | None) -> SplitSelection:
             source=str(pf.h5_path),
         )
     if not pairs:
-        raise ValueError("the split selects no episodes: check split.allocation against the pairs in the dataset")
+        raise ValueError(
+            "the split selects no episodes: check split.allocation against the pairs in the dataset"
+        )
     return SplitSelection(spec=spec, pairs=pairs)
 
 
@@ -165,4 +182,9 @@ def _table_order(robot: str, task: str) -> tuple:
     from motif_rl.envs.spec import list_tasks
 
     robots, tasks = list_embodiments(), list_tasks()
-    return (robots.index(robot) if robot in robots else len(robots), robot, tasks.index(task) if task in tasks else len(tasks), task)
+    return (
+        robots.index(robot) if robot in robots else len(robots),
+        robot,
+        tasks.index(task) if task in tasks else len(tasks),
+        task,
+    )

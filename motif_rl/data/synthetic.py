@@ -64,7 +64,9 @@ def _min_jerk(points: np.ndarray, n: int) -> np.ndarray:
     return points[seg] + (points[seg + 1] - points[seg]) * blend[:, None]
 
 
-def synthetic_episode(robot: str, task: str, rng: np.random.Generator, num_steps: int, *, pose_noise: float = 0.0) -> dict[str, np.ndarray]:
+def synthetic_episode(
+    robot: str, task: str, rng: np.random.Generator, num_steps: int, *, pose_noise: float = 0.0
+) -> dict[str, np.ndarray]:
     """Arrays of one synthetic episode with ``num_steps`` actions (T)."""
     from motif_rl.canonical import approach_alignment
     from motif_rl.embodiment import get_embodiment
@@ -73,7 +75,9 @@ def synthetic_episode(robot: str, task: str, rng: np.random.Generator, num_steps
     spec = get_embodiment(robot)
     T, n = num_steps, num_steps + 1
     lo, hi = np.array(spec.workspace_low), np.array(spec.workspace_high)
-    start = lo + (hi - lo) * np.array([rng.uniform(0.3, 0.7), rng.uniform(0.3, 0.7), rng.uniform(0.45, 0.7)])
+    start = lo + (hi - lo) * np.array(
+        [rng.uniform(0.3, 0.7), rng.uniform(0.3, 0.7), rng.uniform(0.45, 0.7)]
+    )
     yaw0 = rng.uniform(-np.pi / 3, np.pi / 3)
     offsets, yaws = _task_template(task)
     scale = spec.workspace_scale * rng.uniform(0.9, 1.1)
@@ -90,10 +94,14 @@ def synthetic_episode(robot: str, task: str, rng: np.random.Generator, num_steps
     J = spec.num_joints
     freq = rng.uniform(0.5, 2.0, size=(1, J))
     phase = rng.uniform(0, 2 * np.pi, size=(1, J))
-    qpos = np.array(spec.rest_qpos)[None] + 0.3 * np.sin(2 * np.pi * freq * t + phase) - 0.3 * np.sin(phase)
+    qpos = (
+        np.array(spec.rest_qpos)[None]
+        + 0.3 * np.sin(2 * np.pi * freq * t + phase)
+        - 0.3 * np.sin(phase)
+    )
     grasp_at = n // 3
     closed = np.arange(n) >= grasp_at
-    qpos[:, spec.num_arm_joints:] = np.where(closed[:, None], 0.0, 0.04)
+    qpos[:, spec.num_arm_joints :] = np.where(closed[:, None], 0.0, 0.04)
     qvel = np.gradient(qpos, 1.0 / CONTROL_FREQ, axis=0)
     gripper = np.where(closed[1:], spec.gripper_closed, spec.gripper_open)
     actions = np.concatenate((qpos[1:, : spec.num_arm_joints], gripper[:, None]), -1)
@@ -101,7 +109,9 @@ def synthetic_episode(robot: str, task: str, rng: np.random.Generator, num_steps
     pair = load_pair_spec(robot, task)
     task_state = np.zeros((n, MAX_TASK_ENTITIES, 7))
     ident = np.array([1.0, 0.0, 0.0, 0.0])
-    obj = np.where(closed[:, None], pos - np.array([0.0, 0.0, 0.02]), way[1] - np.array([0.0, 0.0, 0.02]))
+    obj = np.where(
+        closed[:, None], pos - np.array([0.0, 0.0, 0.02]), way[1] - np.array([0.0, 0.0, 0.02])
+    )
     task_state[:, 0] = np.concatenate((obj, np.broadcast_to(ident, (n, 4))), -1)
     for e in range(1, len(pair.entities)):
         task_state[:, e] = np.concatenate((way[-1] + 0.01 * e, ident))
@@ -120,7 +130,16 @@ def synthetic_episode(robot: str, task: str, rng: np.random.Generator, num_steps
     }
 
 
-def write_pair_file(out_dir: str | Path, robot: str, task: str, episodes: list[dict[str, np.ndarray]], seeds: list[int], *, rgb: bool = False, rgb_size: int = 16) -> Path:
+def write_pair_file(
+    out_dir: str | Path,
+    robot: str,
+    task: str,
+    episodes: list[dict[str, np.ndarray]],
+    seeds: list[int],
+    *,
+    rgb: bool = False,
+    rgb_size: int = 16,
+) -> Path:
     """Write ``out_dir/<robot>/<task>.h5`` + ``.json`` in the agreed format (atomic per file)."""
     from motif_rl.embodiment import get_embodiment
     from motif_rl.envs.spec import load_pair_spec
@@ -145,18 +164,48 @@ def write_pair_file(out_dir: str | Path, robot: str, task: str, episodes: list[d
             g["obs/extra/motif_task_state"] = ep["task_state"]
             g["obs/extra/is_grasped"] = np.zeros(T + 1, dtype=bool)  # one of upstream's own extras
             base = np.concatenate((spec.base_position, [1.0, 0, 0, 0], np.zeros(6)))
-            g[f"env_states/articulations/{spec.robot_uid}"] = np.concatenate((np.tile(base, (T + 1, 1)), ep["qpos"], ep["qvel"]), -1).astype(np.float32)
+            g[f"env_states/articulations/{spec.robot_uid}"] = np.concatenate(
+                (np.tile(base, (T + 1, 1)), ep["qpos"], ep["qvel"]), -1
+            ).astype(np.float32)
             for e, name in enumerate(pair.entities):
-                g[f"env_states/actors/{name}"] = np.concatenate((ep["task_state"][:, e], np.zeros((T + 1, 6))), -1).astype(np.float32)
+                g[f"env_states/actors/{name}"] = np.concatenate(
+                    (ep["task_state"][:, e], np.zeros((T + 1, 6))), -1
+                ).astype(np.float32)
             if rgb:
                 r = np.random.default_rng(seed)
-                g["obs/sensor_data/base_camera/rgb"] = r.integers(0, 256, size=(T + 1, rgb_size, rgb_size, 3), dtype=np.uint8)
-            meta_eps.append({"episode_id": i, "episode_seed": seed, "reset_kwargs": {"seed": seed}, "control_mode": spec.control_mode, "elapsed_steps": T, "success": bool(ep["success"][-1])})
+                g["obs/sensor_data/base_camera/rgb"] = r.integers(
+                    0, 256, size=(T + 1, rgb_size, rgb_size, 3), dtype=np.uint8
+                )
+            meta_eps.append(
+                {
+                    "episode_id": i,
+                    "episode_seed": seed,
+                    "reset_kwargs": {"seed": seed},
+                    "control_mode": spec.control_mode,
+                    "elapsed_steps": T,
+                    "success": bool(ep["success"][-1]),
+                }
+            )
     meta = {
-        "env_info": {"env_id": pair.gym_id, "env_kwargs": {"obs_mode": "rgb" if rgb else "state_dict", "control_mode": spec.control_mode, "render_mode": None, "sim_backend": "physx_cpu"}, "max_episode_steps": pair.max_episode_steps},
+        "env_info": {
+            "env_id": pair.gym_id,
+            "env_kwargs": {
+                "obs_mode": "rgb" if rgb else "state_dict",
+                "control_mode": spec.control_mode,
+                "render_mode": None,
+                "sim_backend": "physx_cpu",
+            },
+            "max_episode_steps": pair.max_episode_steps,
+        },
         "commit_info": None,
         "episodes": meta_eps,
-        "motif": {"format_version": 1, "robot": robot, "task": task, "instruction": pair.instruction, "control_mode": spec.control_mode},
+        "motif": {
+            "format_version": 1,
+            "robot": robot,
+            "task": task,
+            "instruction": pair.instruction,
+            "control_mode": spec.control_mode,
+        },
     }
     tmp_json = folder / f".{task}.json.tmp-{os.getpid()}"
     tmp_json.write_text(json.dumps(meta, indent=1))
@@ -187,19 +236,35 @@ def write_synthetic_dataset(
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     robots, tasks = robots or list_embodiments(), tasks or list_tasks()
-    manifest = {"format_version": 1, "generator": "motif_rl.data.synthetic", "seed": seed, "pairs": {}}
+    manifest = {
+        "format_version": 1,
+        "generator": "motif_rl.data.synthetic",
+        "seed": seed,
+        "pairs": {},
+    }
     for r_i, robot in enumerate(robots):
         for t_i, task in enumerate(tasks):
             name = f"{robot}/{task}"
-            n_eps = episodes_per_pair.get(name, 0) if isinstance(episodes_per_pair, dict) else episodes_per_pair
+            n_eps = (
+                episodes_per_pair.get(name, 0)
+                if isinstance(episodes_per_pair, dict)
+                else episodes_per_pair
+            )
             if n_eps <= 0:
                 continue
             rng = np.random.default_rng([seed, r_i, t_i])
             lengths = rng.integers(min_steps, max_steps + 1, size=n_eps)
-            eps = [synthetic_episode(robot, task, rng, int(T), pose_noise=pose_noise) for T in lengths]
+            eps = [
+                synthetic_episode(robot, task, rng, int(T), pose_noise=pose_noise) for T in lengths
+            ]
             seeds = [demo_seed(seed, k) for k in range(n_eps)]
             write_pair_file(out, robot, task, eps, seeds, rgb=rgb)
-            manifest["pairs"][name] = {"h5": f"{robot}/{task}.h5", "json": f"{robot}/{task}.json", "episodes": n_eps, "seeds": seeds}
+            manifest["pairs"][name] = {
+                "h5": f"{robot}/{task}.h5",
+                "json": f"{robot}/{task}.json",
+                "episodes": n_eps,
+                "seeds": seeds,
+            }
     tmp = out / f".manifest.json.tmp-{os.getpid()}"
     tmp.write_text(json.dumps(manifest, indent=1))
     os.replace(tmp, out / "manifest.json")

@@ -72,14 +72,21 @@ class PairFile:
         """What the on-disk cache is keyed by: h5 size + mtime, sha256 of the json sidecar."""
         st = self.h5_path.stat()
         digest = hashlib.sha256(self.json_path.read_bytes()).hexdigest()
-        return {"h5": str(self.h5_path.resolve()), "size": st.st_size, "mtime_ns": st.st_mtime_ns, "json_sha256": digest}
+        return {
+            "h5": str(self.h5_path.resolve()),
+            "size": st.st_size,
+            "mtime_ns": st.st_mtime_ns,
+            "json_sha256": digest,
+        }
 
 
 def find_pair_files(dataset_dir: str | Path) -> list[Path]:
     """All ``<robot>/<Task>.h5`` files under ``dataset_dir``, sorted."""
     root = Path(dataset_dir)
     if not root.is_dir():
-        raise DataFormatError(f"dataset directory {root} does not exist; generate demos with `motif-rl demos generate` or point at a folder of <robot>/<Task>.h5 files")
+        raise DataFormatError(
+            f"dataset directory {root} does not exist; generate demos with `motif-rl demos generate` or point at a folder of <robot>/<Task>.h5 files"
+        )
     files = sorted(root.glob("*/*.h5"))
     if not files:
         raise DataFormatError(f"{root} holds no <robot>/<Task>.h5 trajectory files")
@@ -88,11 +95,15 @@ def find_pair_files(dataset_dir: str | Path) -> list[Path]:
 
 def _read_json(path: Path) -> dict:
     if not path.exists():
-        raise DataFormatError(f"{path} is missing: every <Task>.h5 needs its ManiSkill json sidecar next to it")
+        raise DataFormatError(
+            f"{path} is missing: every <Task>.h5 needs its ManiSkill json sidecar next to it"
+        )
     try:
         data = json.loads(path.read_text())
     except (json.JSONDecodeError, UnicodeDecodeError) as err:
-        raise DataFormatError(f"{path}: not valid JSON ({err}); the file is corrupt or truncated - regenerate it") from None
+        raise DataFormatError(
+            f"{path}: not valid JSON ({err}); the file is corrupt or truncated - regenerate it"
+        ) from None
     if not isinstance(data, dict) or not isinstance(data.get("episodes"), list):
         raise DataFormatError(f"{path}: expected ManiSkill's sidecar with an 'episodes' list")
     return data
@@ -104,7 +115,9 @@ def _identify(meta: dict, h5_path: Path) -> tuple[str, str, str]:
     if isinstance(motif, dict) and motif.get("robot") and motif.get("task"):
         version = motif.get("format_version", FORMAT_VERSION)
         if version != FORMAT_VERSION:
-            raise DataFormatError(f"{h5_path}: motif format_version {version}, this motif-rl reads version {FORMAT_VERSION}")
+            raise DataFormatError(
+                f"{h5_path}: motif format_version {version}, this motif-rl reads version {FORMAT_VERSION}"
+            )
         return str(motif["robot"]), str(motif["task"]), str(motif.get("instruction", ""))
     env_id = str((meta.get("env_info") or {}).get("env_id", ""))
     match = _GYM_ID.match(env_id)
@@ -113,7 +126,7 @@ def _identify(meta: dict, h5_path: Path) -> tuple[str, str, str]:
     raise DataFormatError(
         f"{h5_path}: cannot tell which robot/task it holds (no 'motif' block in the json and env_id "
         f"{env_id!r} is not a motif-rl variant 'Motif-<Task>-<robot>-v1'); record demos on "
-        "make_maniskill_env(robot, task) or add {\"motif\": {\"robot\": ..., \"task\": ...}} to the json"
+        'make_maniskill_env(robot, task) or add {"motif": {"robot": ..., "task": ...}} to the json'
     )
 
 
@@ -133,10 +146,14 @@ def read_pair_file(h5_path: str | Path, *, check_h5: bool = True) -> PairFile:
     except KeyError as err:
         raise DataFormatError(f"{h5_path} ({pair}): {err.args[0]}") from None
     if task not in list_tasks():
-        raise DataFormatError(f"{h5_path} ({pair}): unknown task {task!r}; known tasks: {', '.join(list_tasks())}")
+        raise DataFormatError(
+            f"{h5_path} ({pair}): unknown task {task!r}; known tasks: {', '.join(list_tasks())}"
+        )
     instruction = instruction or load_pair_spec(robot, task).instruction
 
-    modes = {str(ep.get("control_mode")) for ep in meta["episodes"] if ep.get("control_mode") is not None}
+    modes = {
+        str(ep.get("control_mode")) for ep in meta["episodes"] if ep.get("control_mode") is not None
+    }
     env_mode = (meta.get("env_info") or {}).get("env_kwargs", {}).get("control_mode")
     motif_mode = (meta.get("motif") or {}).get("control_mode")
     modes |= {str(m) for m in (env_mode, motif_mode) if m is not None}
@@ -157,22 +174,51 @@ def read_pair_file(h5_path: str | Path, *, check_h5: bool = True) -> PairFile:
     for i, ep in enumerate(meta["episodes"]):
         seed = ep.get("episode_seed", (ep.get("reset_kwargs") or {}).get("seed", -1))
         seed = int(seed[0] if isinstance(seed, list) else (-1 if seed is None else seed))
-        episodes.append(EpisodeInfo(index_in_file=i, episode_id=int(ep["episode_id"]), seed=seed, num_steps=int(ep.get("elapsed_steps") or -1)))
+        episodes.append(
+            EpisodeInfo(
+                index_in_file=i,
+                episode_id=int(ep["episode_id"]),
+                seed=seed,
+                num_steps=int(ep.get("elapsed_steps") or -1),
+            )
+        )
     cams: tuple[str, ...] = ()
     if check_h5:
         try:
             with h5py.File(h5_path, "r") as f:
                 for k, ep in enumerate(episodes):
                     if ep.group not in f:
-                        raise DataFormatError(f"{h5_path} ({pair}): {json_path.name} lists episode {ep.episode_id} but the h5 has no group {ep.group} (truncated file?)")
+                        raise DataFormatError(
+                            f"{h5_path} ({pair}): {json_path.name} lists episode {ep.episode_id} but the h5 has no group {ep.group} (truncated file?)"
+                        )
                     if "actions" not in f[ep.group]:
-                        raise DataFormatError(f"{h5_path} ({pair}): {ep.group} has no 'actions' dataset")
-                    episodes[k] = EpisodeInfo(index_in_file=ep.index_in_file, episode_id=ep.episode_id, seed=ep.seed, num_steps=int(f[ep.group]["actions"].shape[0]))
+                        raise DataFormatError(
+                            f"{h5_path} ({pair}): {ep.group} has no 'actions' dataset"
+                        )
+                    episodes[k] = EpisodeInfo(
+                        index_in_file=ep.index_in_file,
+                        episode_id=ep.episode_id,
+                        seed=ep.seed,
+                        num_steps=int(f[ep.group]["actions"].shape[0]),
+                    )
                 if episodes:
-                    cams = tuple(c for c in CAMERAS if f"obs/sensor_data/{c}/rgb" in f[episodes[0].group])
+                    cams = tuple(
+                        c for c in CAMERAS if f"obs/sensor_data/{c}/rgb" in f[episodes[0].group]
+                    )
         except OSError as err:
-            raise DataFormatError(f"{h5_path} ({pair}): cannot read the HDF5 file ({err}); it is corrupt or truncated - regenerate or re-download it") from None
-    return PairFile(robot=robot, task=task, instruction=instruction, control_mode=mode, h5_path=h5_path, json_path=json_path, episodes=tuple(episodes), cameras=cams)
+            raise DataFormatError(
+                f"{h5_path} ({pair}): cannot read the HDF5 file ({err}); it is corrupt or truncated - regenerate or re-download it"
+            ) from None
+    return PairFile(
+        robot=robot,
+        task=task,
+        instruction=instruction,
+        control_mode=mode,
+        h5_path=h5_path,
+        json_path=json_path,
+        episodes=tuple(episodes),
+        cameras=cams,
+    )
 
 
 def _dataset(f: h5py.File, path: str, where: str, hint: str = "") -> np.ndarray:
@@ -181,7 +227,9 @@ def _dataset(f: h5py.File, path: str, where: str, hint: str = "") -> np.ndarray:
     return np.asarray(f[path][()])
 
 
-def read_episode_arrays(f: h5py.File, pair: PairFile, episode: EpisodeInfo, *, cameras: tuple[str, ...] = ()) -> dict[str, np.ndarray]:
+def read_episode_arrays(
+    f: h5py.File, pair: PairFile, episode: EpisodeInfo, *, cameras: tuple[str, ...] = ()
+) -> dict[str, np.ndarray]:
     """Arrays of one episode, checked for shapes and finiteness.
 
     Returns ``actions`` (T, A), ``qpos``/``qvel`` (T+1, J), ``tcp_pose`` (T+1, 7),
@@ -200,16 +248,33 @@ def read_episode_arrays(f: h5py.File, pair: PairFile, episode: EpisodeInfo, *, c
             "qpos": _dataset(f, f"{g}/obs/agent/qpos", where),
             "qvel": _dataset(f, f"{g}/obs/agent/qvel", where),
             "tcp_pose": _dataset(f, f"{g}/obs/extra/motif_tcp_pose", where, tcp_hint),
-            "task_state": _dataset(f, f"{g}/obs/extra/motif_task_state", where, " (record with a motif-rl variant env)"),
+            "task_state": _dataset(
+                f, f"{g}/obs/extra/motif_task_state", where, " (record with a motif-rl variant env)"
+            ),
         }
         T = out["actions"].shape[0]
         for flag in ("terminated", "truncated", "success"):
-            out[flag] = np.asarray(f[f"{g}/{flag}"][()], dtype=bool) if f"{g}/{flag}" in f else np.zeros(T, dtype=bool)
-        out["progress"] = np.asarray(f[f"{g}/progress"][()], dtype=np.float32) if f"{g}/progress" in f else np.arange(T + 1, dtype=np.float32) / max(T, 1)
+            out[flag] = (
+                np.asarray(f[f"{g}/{flag}"][()], dtype=bool)
+                if f"{g}/{flag}" in f
+                else np.zeros(T, dtype=bool)
+            )
+        out["progress"] = (
+            np.asarray(f[f"{g}/progress"][()], dtype=np.float32)
+            if f"{g}/progress" in f
+            else np.arange(T + 1, dtype=np.float32) / max(T, 1)
+        )
         for cam in cameras:
-            out[f"rgb/{cam}"] = _dataset(f, f"{g}/obs/sensor_data/{cam}/rgb", where, " (other episodes of this dataset have RGB)")
+            out[f"rgb/{cam}"] = _dataset(
+                f,
+                f"{g}/obs/sensor_data/{cam}/rgb",
+                where,
+                " (other episodes of this dataset have RGB)",
+            )
     except OSError as err:
-        raise DataFormatError(f"{where}: cannot read ({err}); the file is corrupt or truncated") from None
+        raise DataFormatError(
+            f"{where}: cannot read ({err}); the file is corrupt or truncated"
+        ) from None
 
     T = out["actions"].shape[0]
     if T < 1:
@@ -226,18 +291,25 @@ def read_episode_arrays(f: h5py.File, pair: PairFile, episode: EpisodeInfo, *, c
     }
     for name, shape in expect.items():
         if tuple(out[name].shape) != shape:
-            raise DataFormatError(f"{where}: '{name}' has shape {tuple(out[name].shape)}, expected {shape} ({pair.robot}: A={spec.action_dim}, J={spec.num_joints}, T={T})")
+            raise DataFormatError(
+                f"{where}: '{name}' has shape {tuple(out[name].shape)}, expected {shape} ({pair.robot}: A={spec.action_dim}, J={spec.num_joints}, T={T})"
+            )
     ts = out["task_state"]
     if ts.ndim != 3 or ts.shape[0] != T + 1 or ts.shape[2] != 7:
-        raise DataFormatError(f"{where}: 'motif_task_state' has shape {tuple(ts.shape)}, expected ({T + 1}, E, 7)")
+        raise DataFormatError(
+            f"{where}: 'motif_task_state' has shape {tuple(ts.shape)}, expected ({T + 1}, E, 7)"
+        )
     for name in ("actions", "qpos", "qvel", "tcp_pose", "task_state", "progress"):
         arr = out[name]
         bad = ~np.isfinite(arr)
         if bad.any():
             step = int(np.argwhere(bad)[0][0])
-            raise DataFormatError(f"{where}: '{name}' holds NaN/inf (first at step {step}); drop or regenerate this episode")
+            raise DataFormatError(
+                f"{where}: '{name}' holds NaN/inf (first at step {step}); drop or regenerate this episode"
+            )
     q = np.linalg.norm(out["tcp_pose"][:, 3:], axis=-1)
     if not np.allclose(q, 1.0, atol=1e-2):
-        raise DataFormatError(f"{where}: TCP quaternions are not unit length (|q| in [{q.min():.3f}, {q.max():.3f}]); expected [x,y,z,qw,qx,qy,qz]")
+        raise DataFormatError(
+            f"{where}: TCP quaternions are not unit length (|q| in [{q.min():.3f}, {q.max():.3f}]); expected [x,y,z,qw,qx,qy,qz]"
+        )
     return out
-

@@ -48,13 +48,25 @@ class _WindowSampler:
 
     exclude_final_row = False
 
-    def __init__(self, dataset: DemoDataset, *, batch_size: int, slice_len: int, ktc: bool, align_approach_axis: bool, replacement: bool, seed: int | None):
+    def __init__(
+        self,
+        dataset: DemoDataset,
+        *,
+        batch_size: int,
+        slice_len: int,
+        ktc: bool,
+        align_approach_axis: bool,
+        replacement: bool,
+        seed: int | None,
+    ):
         if batch_size < 1:
             raise ValueError(f"batch_size must be >= 1, got {batch_size}")
         if slice_len < 2:
             raise ValueError(f"window length must be >= 2, got {slice_len}")
         self.dataset, self.batch_size, self.slice_len = dataset, batch_size, slice_len
-        self.buffer = dataset.make_buffer(slice_len=slice_len, num_slices=batch_size, replacement=replacement, seed=seed)
+        self.buffer = dataset.make_buffer(
+            slice_len=slice_len, num_slices=batch_size, replacement=replacement, seed=seed
+        )
         self.ktc = KTCTransform(enabled=ktc, align_approach_axis=align_approach_axis)
         d = dataset.data
         self._col = {k: d.get(k) for k in d.keys()}  # memmapped columns, looked up once
@@ -76,9 +88,13 @@ class _WindowSampler:
             have += int(good.sum())
             if have >= B:
                 return torch.cat(idx_parts)[:B], torch.cat(mask_parts)[:B]
-        raise RuntimeError("could not draw windows with a real action: are all episodes a single step?")
+        raise RuntimeError(
+            "could not draw windows with a real action: are all episodes a single step?"
+        )
 
-    def _pose_window(self, idx: torch.Tensor, mask: torch.Tensor, robot_id: torch.Tensor, h: int) -> dict:
+    def _pose_window(
+        self, idx: torch.Tensor, mask: torch.Tensor, robot_id: torch.Tensor, h: int
+    ) -> dict:
         poses = self._col[keys.TCP_POSE][idx[:, :h]]  # (B, H_s, 7)
         return {
             keys.POSE_WINDOW: self.ktc.canonicalize(poses, robot_id),  # (B, H_s, 9)
@@ -87,7 +103,16 @@ class _WindowSampler:
         }
 
     def _ids(self, first: torch.Tensor) -> dict:
-        return {k: self._col[k][first] for k in (keys.ROBOT_ID, keys.TASK_ID, keys.INSTRUCTION_ID, keys.EPISODE_ID, keys.PROGRESS)}
+        return {
+            k: self._col[k][first]
+            for k in (
+                keys.ROBOT_ID,
+                keys.TASK_ID,
+                keys.INSTRUCTION_ID,
+                keys.EPISODE_ID,
+                keys.PROGRESS,
+            )
+        }
 
     @property
     def num_windows(self) -> int:
@@ -123,8 +148,26 @@ class StageIWindows(_WindowSampler):
         seed: seed of the sampler's own generator (None = torch's global RNG).
     """
 
-    def __init__(self, dataset: DemoDataset, batch_size: int = 128, *, window: int = 32, ktc: bool = True, align_approach_axis: bool = True, replacement: bool = True, seed: int | None = None):
-        super().__init__(dataset, batch_size=batch_size, slice_len=window, ktc=ktc, align_approach_axis=align_approach_axis, replacement=replacement, seed=seed)
+    def __init__(
+        self,
+        dataset: DemoDataset,
+        batch_size: int = 128,
+        *,
+        window: int = 32,
+        ktc: bool = True,
+        align_approach_axis: bool = True,
+        replacement: bool = True,
+        seed: int | None = None,
+    ):
+        super().__init__(
+            dataset,
+            batch_size=batch_size,
+            slice_len=window,
+            ktc=ktc,
+            align_approach_axis=align_approach_axis,
+            replacement=replacement,
+            seed=seed,
+        )
         self.window = window
 
     def sample(self) -> TensorDict:
@@ -153,10 +196,31 @@ class StageIIIWindows(_WindowSampler):
 
     exclude_final_row = True
 
-    def __init__(self, dataset: DemoDataset, batch_size: int = 64, *, window: int = 32, action_horizon: int = 16, include_actions: bool = True, include_rgb: bool = True, ktc: bool = True, align_approach_axis: bool = True, replacement: bool = True, seed: int | None = None):
+    def __init__(
+        self,
+        dataset: DemoDataset,
+        batch_size: int = 64,
+        *,
+        window: int = 32,
+        action_horizon: int = 16,
+        include_actions: bool = True,
+        include_rgb: bool = True,
+        ktc: bool = True,
+        align_approach_axis: bool = True,
+        replacement: bool = True,
+        seed: int | None = None,
+    ):
         if action_horizon < 1:
             raise ValueError(f"action_horizon (H_a) must be >= 1, got {action_horizon}")
-        super().__init__(dataset, batch_size=batch_size, slice_len=max(window, action_horizon), ktc=ktc, align_approach_axis=align_approach_axis, replacement=replacement, seed=seed)
+        super().__init__(
+            dataset,
+            batch_size=batch_size,
+            slice_len=max(window, action_horizon),
+            ktc=ktc,
+            align_approach_axis=align_approach_axis,
+            replacement=replacement,
+            seed=seed,
+        )
         self.window, self.action_horizon = window, action_horizon
         self.include_actions, self.include_rgb = include_actions, include_rgb
         self.proprio_dim_mask, self.action_dim_mask = dim_mask_tables()
@@ -180,7 +244,9 @@ class StageIIIWindows(_WindowSampler):
                 out[k] = self._col[k][first]
         if self.include_actions:
             p_mask, a_mask = self.proprio_dim_mask[rid], self.action_dim_mask[rid]
-            out[keys.PROPRIO] = self.proprio_norm.normalize(self._col[keys.PROPRIO][first], rid) * p_mask
+            out[keys.PROPRIO] = (
+                self.proprio_norm.normalize(self._col[keys.PROPRIO][first], rid) * p_mask
+            )
             out[keys.PROPRIO_DIM_MASK] = p_mask
             h = idx[:, : self.action_horizon]
             chunk = self.action_norm.normalize(self._col[keys.ACTION][h], rid)  # (B, H_a, A_max)

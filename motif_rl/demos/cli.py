@@ -19,7 +19,10 @@ def cmd_generate(args) -> int:
             out=args.out,
             robots=list_embodiments() if args.robots == "all" else _csv(args.robots),
             tasks=list_tasks() if args.tasks == "all" else _csv(args.tasks),
-            num=args.num, seed=args.seed, workers=args.workers, max_attempts=args.max_attempts,
+            num=args.num,
+            seed=args.seed,
+            workers=args.workers,
+            max_attempts=args.max_attempts,
         )
     except (KeyError, ValueError) as err:
         print(f"error: {err.args[0] if isinstance(err, KeyError) else err}", file=sys.stderr)
@@ -50,7 +53,8 @@ def cmd_render(args) -> int:
 
     try:
         render_dataset(
-            args.dir, args.out,
+            args.dir,
+            args.out,
             robots=None if args.robots == "all" else _csv(args.robots),
             tasks=None if args.tasks == "all" else _csv(args.tasks),
             max_episodes=args.max_episodes,
@@ -65,24 +69,44 @@ def register(subparsers) -> None:
     demos = subparsers.add_parser("demos", help="expert demonstrations: generate, inspect, render")
     sub = demos.add_subparsers(dest="demos_command", required=True)
 
-    g = sub.add_parser("generate", help="record motion-planning expert demos for (robot, task) pairs")
+    g = sub.add_parser(
+        "generate", help="record motion-planning expert demos for (robot, task) pairs"
+    )
     g.add_argument("--robots", default="all", help="comma-separated robots, or 'all'")
     g.add_argument("--tasks", default="all", help="comma-separated tasks, or 'all'")
     g.add_argument("--num", type=int, default=50, help="successful demos per pair")
     g.add_argument("--out", required=True, help="dataset directory (an existing one is extended)")
-    g.add_argument("--workers", type=int, default=1, help="worker processes (one pair each at a time)")
-    g.add_argument("--seed", type=int, default=0, help="base seed: attempt i uses seed + i (must stay < 1000000)")
-    g.add_argument("--max-attempts", type=int, default=None, help="attempts per pair before giving up (default 3*num+10)")
+    g.add_argument(
+        "--workers", type=int, default=1, help="worker processes (one pair each at a time)"
+    )
+    g.add_argument(
+        "--seed",
+        type=int,
+        default=0,
+        help="base seed: attempt i uses seed + i (must stay < 1000000)",
+    )
+    g.add_argument(
+        "--max-attempts",
+        type=int,
+        default=None,
+        help="attempts per pair before giving up (default 3*num+10)",
+    )
     g.set_defaults(func=cmd_generate)
 
-    i = sub.add_parser("inspect", help="per-pair statistics; non-zero exit on a corrupt or partial dataset")
+    i = sub.add_parser(
+        "inspect", help="per-pair statistics; non-zero exit on a corrupt or partial dataset"
+    )
     i.add_argument("dir", help="dataset directory")
     i.set_defaults(func=cmd_inspect)
 
-    r = sub.add_parser("render", help="replay env states to add RGB camera observations (new dataset dir)")
+    r = sub.add_parser(
+        "render", help="replay env states to add RGB camera observations (new dataset dir)"
+    )
     r.add_argument("dir", help="state-only dataset directory")
     r.add_argument("--out", required=True, help="new dataset directory with RGB observations")
     r.add_argument("--robots", default="all")
     r.add_argument("--tasks", default="all")
-    r.add_argument("--max-episodes", type=int, default=None, help="render only the first N episodes per pair")
+    r.add_argument(
+        "--max-episodes", type=int, default=None, help="render only the first N episodes per pair"
+    )
     r.set_defaults(func=cmd_render)

@@ -72,7 +72,9 @@ def read_json(path: Path) -> dict:
     except FileNotFoundError:
         raise DemoFormatError(f"{path}: missing") from None
     except (json.JSONDecodeError, UnicodeDecodeError) as err:
-        raise DemoFormatError(f"{path}: not valid JSON ({err}); delete it and rerun `motif-rl demos generate`") from None
+        raise DemoFormatError(
+            f"{path}: not valid JSON ({err}); delete it and rerun `motif-rl demos generate`"
+        ) from None
     if not isinstance(data, dict):
         raise DemoFormatError(f"{path}: expected a JSON object at the top level")
     return data
@@ -103,7 +105,9 @@ class PairSummary:
         return self.successes / self.attempts if self.attempts else float("nan")
 
 
-def validate_pair(root: str | os.PathLike, robot: str, task: str, *, full: bool = True) -> PairSummary:
+def validate_pair(
+    root: str | os.PathLike, robot: str, task: str, *, full: bool = True
+) -> PairSummary:
     """Check one pair's files against each other and against the robot; raise :class:`DemoFormatError`.
 
     ``full=False`` only checks the json and the h5's group names (fast, used when resuming).
@@ -118,16 +122,25 @@ def validate_pair(root: str | os.PathLike, robot: str, task: str, *, full: bool 
     meta = read_json(json_path)
     motif = meta.get("motif")
     if not isinstance(motif, dict):
-        raise DemoFormatError(f"{json_path} ({where}): no 'motif' block; not written by motif-rl demos")
+        raise DemoFormatError(
+            f"{json_path} ({where}): no 'motif' block; not written by motif-rl demos"
+        )
     if motif.get("format_version") != FORMAT_VERSION:
-        raise DemoFormatError(f"{json_path} ({where}): format_version {motif.get('format_version')!r}, expected {FORMAT_VERSION}")
+        raise DemoFormatError(
+            f"{json_path} ({where}): format_version {motif.get('format_version')!r}, expected {FORMAT_VERSION}"
+        )
     if (motif.get("robot"), motif.get("task")) != (robot, task):
-        raise DemoFormatError(f"{json_path}: holds {motif.get('robot')}/{motif.get('task')}, but its path says {robot}/{task}")
+        raise DemoFormatError(
+            f"{json_path}: holds {motif.get('robot')}/{motif.get('task')}, but its path says {robot}/{task}"
+        )
     spec, pair = get_embodiment(robot), load_pair_spec(robot, task)
     env_id = (meta.get("env_info") or {}).get("env_id")
     if env_id != pair.gym_id:
         raise DemoFormatError(f"{json_path} ({where}): env_id {env_id!r}, expected {pair.gym_id!r}")
-    modes = {motif.get("control_mode"), (meta["env_info"].get("env_kwargs") or {}).get("control_mode")}
+    modes = {
+        motif.get("control_mode"),
+        (meta["env_info"].get("env_kwargs") or {}).get("control_mode"),
+    }
     modes |= {ep.get("control_mode") for ep in meta.get("episodes", [])}
     if modes != {spec.control_mode}:
         raise DemoFormatError(
@@ -139,17 +152,24 @@ def validate_pair(root: str | os.PathLike, robot: str, task: str, *, full: bool 
         raise DemoFormatError(f"{json_path} ({where}): zero successful episodes")
     for k, ep in enumerate(episodes):
         if ep.get("episode_id") != k or not ep.get("success"):
-            raise DemoFormatError(f"{json_path} ({where}): episode {k} has id {ep.get('episode_id')!r} / success {ep.get('success')!r}")
+            raise DemoFormatError(
+                f"{json_path} ({where}): episode {k} has id {ep.get('episode_id')!r} / success {ep.get('success')!r}"
+            )
     gen = motif.get("generation") or {}
     summary = PairSummary(
-        robot, task, len(episodes),
+        robot,
+        task,
+        len(episodes),
         lengths=[int(ep["elapsed_steps"]) for ep in episodes],
-        attempts=int(gen.get("attempts", 0)), successes=int(gen.get("successes", 0)),
+        attempts=int(gen.get("attempts", 0)),
+        successes=int(gen.get("successes", 0)),
         generation_s=float(gen.get("seconds", 0.0)),
         seeds=[int(ep["episode_seed"]) for ep in episodes],
     )
     if not h5_path.exists():
-        raise DemoFormatError(f"{h5_path} ({where}): missing, but {json_path.name} lists {len(episodes)} episodes")
+        raise DemoFormatError(
+            f"{h5_path} ({where}): missing, but {json_path.name} lists {len(episodes)} episodes"
+        )
     summary.h5_bytes = h5_path.stat().st_size
     try:
         with h5py.File(h5_path, "r") as f:
@@ -164,7 +184,9 @@ def validate_pair(root: str | os.PathLike, robot: str, task: str, *, full: bool 
                 for k, ep in enumerate(episodes):
                     _check_traj(f[f"traj_{k}"], ep, spec, f"{h5_path} ({where}) traj_{k}")
     except OSError as err:
-        raise DemoFormatError(f"{h5_path} ({where}): unreadable or truncated HDF5 ({err}); delete it and rerun") from None
+        raise DemoFormatError(
+            f"{h5_path} ({where}): unreadable or truncated HDF5 ({err}); delete it and rerun"
+        ) from None
     except KeyError as err:
         raise DemoFormatError(f"{h5_path} ({where}): missing dataset {err}") from None
     return summary
@@ -174,17 +196,25 @@ def _check_traj(group, episode: dict, spec, where: str) -> None:
     actions = group["actions"]
     steps = int(episode["elapsed_steps"])
     if actions.shape != (steps, spec.action_dim):
-        raise DemoFormatError(f"{where}: actions {actions.shape}, expected ({steps}, {spec.action_dim})")
+        raise DemoFormatError(
+            f"{where}: actions {actions.shape}, expected ({steps}, {spec.action_dim})"
+        )
     expect = {
-        "terminated": (steps,), "truncated": (steps,), "success": (steps,), "progress": (steps + 1,),
-        "obs/agent/qpos": (steps + 1, spec.num_joints), "obs/agent/qvel": (steps + 1, spec.num_joints),
+        "terminated": (steps,),
+        "truncated": (steps,),
+        "success": (steps,),
+        "progress": (steps + 1,),
+        "obs/agent/qpos": (steps + 1, spec.num_joints),
+        "obs/agent/qvel": (steps + 1, spec.num_joints),
         "obs/extra/motif_tcp_pose": (steps + 1, 7),
     }
     for key, shape in expect.items():
         if group[key].shape != shape:
             raise DemoFormatError(f"{where}: {key} {group[key].shape}, expected {shape}")
     if group["obs/extra/motif_task_state"].shape[::2] != (steps + 1, 7):
-        raise DemoFormatError(f"{where}: obs/extra/motif_task_state {group['obs/extra/motif_task_state'].shape}")
+        raise DemoFormatError(
+            f"{where}: obs/extra/motif_task_state {group['obs/extra/motif_task_state'].shape}"
+        )
     if "env_states" not in group:
         raise DemoFormatError(f"{where}: no env_states")
     if not bool(group["success"][-1]):

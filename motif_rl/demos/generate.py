@@ -94,7 +94,9 @@ def _run_pair(cfg: GenerateConfig, robot: str, task: str, update=None) -> tuple[
             _QUEUE.put((robot, task, successes, attempts))
 
     try:
-        record_pair(cfg.out, robot, task, cfg.num, cfg.seed, cfg.max_attempts, cfg.commit_every, report)
+        record_pair(
+            cfg.out, robot, task, cfg.num, cfg.seed, cfg.max_attempts, cfg.commit_every, report
+        )
     except (PairGenerationError, DemoFormatError) as err:
         return robot, task, str(err)
     except Exception as err:  # a crash in one pair must not hide the others' results
@@ -109,7 +111,15 @@ def generate(cfg: GenerateConfig) -> dict[tuple[str, str], str]:
     cfg.out.mkdir(parents=True, exist_ok=True)
     pairs = [(r, t) for r in cfg.robots for t in cfg.tasks]
     bars = {
-        p: tqdm(total=cfg.num, desc=f"{p[0]}/{p[1]}", position=i, leave=True, dynamic_ncols=True, unit="demo", disable=not cfg.progress)
+        p: tqdm(
+            total=cfg.num,
+            desc=f"{p[0]}/{p[1]}",
+            position=i,
+            leave=True,
+            dynamic_ncols=True,
+            unit="demo",
+            disable=not cfg.progress,
+        )
         for i, p in enumerate(pairs)
     }
 
@@ -121,7 +131,9 @@ def generate(cfg: GenerateConfig) -> dict[tuple[str, str], str]:
             started.add((robot, task))
             bar.reset(total=cfg.num)
         bar.n = min(successes, cfg.num)
-        bar.set_postfix_str(f"attempts={attempts} success={successes / max(attempts, 1):.0%}", refresh=False)
+        bar.set_postfix_str(
+            f"attempts={attempts} success={successes / max(attempts, 1):.0%}", refresh=False
+        )
         bar.refresh()
 
     errors: dict[tuple[str, str], str] = {}
@@ -134,7 +146,9 @@ def generate(cfg: GenerateConfig) -> dict[tuple[str, str], str]:
     else:
         ctx = mp.get_context("spawn")  # SAPIEN/mplib state must not be forked
         q = ctx.Queue()
-        with ProcessPoolExecutor(cfg.workers, mp_context=ctx, initializer=_init_worker, initargs=(q,)) as pool:
+        with ProcessPoolExecutor(
+            cfg.workers, mp_context=ctx, initializer=_init_worker, initargs=(q,)
+        ) as pool:
             futures = [pool.submit(_run_pair, cfg, r, t) for r, t in pairs]
             pending = set(futures)
             while pending:
@@ -182,14 +196,21 @@ def write_manifest(cfg: GenerateConfig) -> dict:
                 try:
                     s = validate_pair(cfg.out, robot, task, full=False)
                     entry.update(
-                        episodes=s.episodes, attempts=s.attempts, expert_success_rate=round(s.success_rate, 4),
-                        generation_s=round(s.generation_s, 1), seeds=s.seeds,
+                        episodes=s.episodes,
+                        attempts=s.attempts,
+                        expert_success_rate=round(s.success_rate, 4),
+                        generation_s=round(s.generation_s, 1),
+                        seeds=s.seeds,
                     )
                 except DemoFormatError as err:
                     entry["error"] = str(err)
             pairs[f"{robot}/{task}"] = entry
-    robots = sorted(set(old.get("robots", [])) | set(cfg.robots), key=(old.get("robots", []) + cfg.robots).index)
-    tasks = sorted(set(old.get("tasks", [])) | set(cfg.tasks), key=(old.get("tasks", []) + cfg.tasks).index)
+    robots = sorted(
+        set(old.get("robots", [])) | set(cfg.robots), key=(old.get("robots", []) + cfg.robots).index
+    )
+    tasks = sorted(
+        set(old.get("tasks", [])) | set(cfg.tasks), key=(old.get("tasks", []) + cfg.tasks).index
+    )
     merged_pairs = {**old.get("pairs", {}), **pairs}
     commands = [c for c in old.get("commands", []) if c != cfg.command] + [cfg.command]
     manifest = {

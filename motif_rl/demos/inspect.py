@@ -27,7 +27,9 @@ def inspect_dataset(root: str | Path) -> tuple[list[PairSummary], list[str]]:
         return [], [f"{root}: no {MANIFEST} and no <robot>/<Task>.json files: not a demo dataset"]
     requested = {}
     if (root / MANIFEST).exists():
-        requested = {k: v.get("requested", 0) for k, v in read_json(root / MANIFEST).get("pairs", {}).items()}
+        requested = {
+            k: v.get("requested", 0) for k, v in read_json(root / MANIFEST).get("pairs", {}).items()
+        }
     summaries, problems = [], []
     for robot, task in pairs:
         try:
@@ -38,7 +40,9 @@ def inspect_dataset(root: str | Path) -> tuple[list[PairSummary], list[str]]:
         summaries.append(s)
         want = requested.get(f"{robot}/{task}", 0)
         if s.episodes < want:
-            problems.append(f"pair {robot}/{task}: partial, {s.episodes}/{want} episodes; rerun `motif-rl demos generate` to fill it in")
+            problems.append(
+                f"pair {robot}/{task}: partial, {s.episodes}/{want} episodes; rerun `motif-rl demos generate` to fill it in"
+            )
     return summaries, problems
 
 

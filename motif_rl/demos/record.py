@@ -71,12 +71,17 @@ def committed_state(root: Path, robot: str, task: str, base_seed: int) -> PairSt
             "use the same seed to extend it, or a new --out directory"
         )
     return PairState(
-        episodes=len(read_json(json_path)["episodes"]), attempts=int(gen["attempts"]), base_seed=base_seed,
-        seconds=float(gen.get("seconds", 0.0)), failures=dict(gen.get("failures", {})),
+        episodes=len(read_json(json_path)["episodes"]),
+        attempts=int(gen["attempts"]),
+        base_seed=base_seed,
+        seconds=float(gen.get("seconds", 0.0)),
+        failures=dict(gen.get("failures", {})),
     )
 
 
-def _commit(root: Path, robot: str, task: str, recorder, new_ids: list[int], state: PairState) -> None:
+def _commit(
+    root: Path, robot: str, task: str, recorder, new_ids: list[int], state: PairState
+) -> None:
     """Rewrite the pair's files as old episodes + the recorder's episodes ``new_ids``."""
     import h5py
 
@@ -178,7 +183,10 @@ def record_pair(
             t0 = time.perf_counter()
             result = run_expert(env, seed=demo_seed(base_seed, state.attempts))
             if result.success and result.steps < min_steps:  # solved at reset: nothing to imitate
-                result.success, result.reason = False, f"trivial episode (success within {min_steps} steps)"
+                result.success, result.reason = (
+                    False,
+                    f"trivial episode (success within {min_steps} steps)",
+                )
             env.flush_trajectory(save=result.success)
             state.attempts += 1
             state.seconds += time.perf_counter() - t0

@@ -18,7 +18,9 @@ from motif_rl.demos.format import atomic_write_json, pair_paths, publish, read_j
 from motif_rl.demos.inspect import dataset_pairs
 
 
-def render_pair(src: Path, dst: Path, robot: str, task: str, max_episodes: int | None = None) -> int:
+def render_pair(
+    src: Path, dst: Path, robot: str, task: str, max_episodes: int | None = None
+) -> int:
     """Write ``dst``'s copy of one pair with RGB observations; returns the episodes rendered."""
     import h5py
     from mani_skill.trajectory.utils import index_dict
@@ -51,7 +53,13 @@ def render_pair(src: Path, dst: Path, robot: str, task: str, max_episodes: int |
                     for cam, data in obs["sensor_data"].items():
                         frames.setdefault(cam, []).append(common.to_numpy(data["rgb"][0]))
                 for cam, images in frames.items():
-                    fout.create_dataset(f"{name}/obs/sensor_data/{cam}/rgb", data=np.stack(images), dtype=np.uint8, compression="gzip", compression_opts=4)
+                    fout.create_dataset(
+                        f"{name}/obs/sensor_data/{cam}/rgb",
+                        data=np.stack(images),
+                        dtype=np.uint8,
+                        compression="gzip",
+                        compression_opts=4,
+                    )
         publish(tmp, dst_h5)
     finally:
         env.close()
@@ -72,16 +80,24 @@ def render_dataset(src, dst, robots=None, tasks=None, max_episodes: int | None =
     """Render every selected pair of dataset ``src`` into the new dataset ``dst``."""
     src, dst = Path(src), Path(dst)
     if src.resolve() == dst.resolve():
-        raise FileExistsError("render writes a new dataset: --out must differ from the source directory")
+        raise FileExistsError(
+            "render writes a new dataset: --out must differ from the source directory"
+        )
     dst.mkdir(parents=True, exist_ok=True)
-    pairs = [(r, t) for r, t in dataset_pairs(src) if (robots is None or r in robots) and (tasks is None or t in tasks)]
+    pairs = [
+        (r, t)
+        for r, t in dataset_pairs(src)
+        if (robots is None or r in robots) and (tasks is None or t in tasks)
+    ]
     if not pairs:
         raise KeyError(f"{src}: no pairs match robots={robots} tasks={tasks}")
     for robot, task in pairs:
         render_pair(src, dst, robot, task, max_episodes)
     if (src / "manifest.json").exists():
         manifest = read_json(src / "manifest.json")
-        manifest["pairs"] = {k: v for k, v in manifest["pairs"].items() if tuple(k.split("/", 1)) in pairs}
+        manifest["pairs"] = {
+            k: v for k, v in manifest["pairs"].items() if tuple(k.split("/", 1)) in pairs
+        }
         manifest["rendered_from"] = str(src)
         if max_episodes is not None:
             for v in manifest["pairs"].values():

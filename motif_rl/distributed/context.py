@@ -49,7 +49,9 @@ class DistContext:
 
     # -- construction --------------------------------------------------------------------------
     @classmethod
-    def from_env(cls, device: torch.device | str = "cpu", amp: bool = False, timeout_s: float = 1800.0) -> DistContext:
+    def from_env(
+        cls, device: torch.device | str = "cpu", amp: bool = False, timeout_s: float = 1800.0
+    ) -> DistContext:
         """Join the torchrun job described by the environment (if any) and pick this rank's device.
 
         device: the run's resolved device (``cpu`` / ``cuda`` / ``cuda:N``); under torchrun a CUDA
@@ -60,14 +62,20 @@ class DistContext:
             rank, world = dist.get_rank(), dist.get_world_size()
             local = int(os.environ.get("LOCAL_RANK", rank))
         elif launched_by_torchrun():
-            rank, world, local = int(os.environ["RANK"]), int(os.environ["WORLD_SIZE"]), int(os.environ.get("LOCAL_RANK", "0"))
+            rank, world, local = (
+                int(os.environ["RANK"]),
+                int(os.environ["WORLD_SIZE"]),
+                int(os.environ.get("LOCAL_RANK", "0")),
+            )
         else:
             rank, world, local = 0, 1, 0
         backend = None
         if world > 1:
             if device.type == "cuda":
                 if local >= torch.cuda.device_count():
-                    raise RuntimeError(f"rank {rank} has LOCAL_RANK={local} but this node has {torch.cuda.device_count()} CUDA devices: start at most that many processes per node (--nproc-per-node)")
+                    raise RuntimeError(
+                        f"rank {rank} has LOCAL_RANK={local} but this node has {torch.cuda.device_count()} CUDA devices: start at most that many processes per node (--nproc-per-node)"
+                    )
                 device = torch.device("cuda", local)
                 torch.cuda.set_device(device)
             backend = "nccl" if device.type == "cuda" and dist.is_nccl_available() else "gloo"
@@ -75,7 +83,14 @@ class DistContext:
                 dist.init_process_group(backend, timeout=timedelta(seconds=timeout_s))
             else:
                 backend = dist.get_backend()
-        return cls(rank=rank, world_size=world, local_rank=local, device=device, backend=backend, amp=bool(amp) and device.type == "cuda")
+        return cls(
+            rank=rank,
+            world_size=world,
+            local_rank=local,
+            device=device,
+            backend=backend,
+            amp=bool(amp) and device.type == "cuda",
+        )
 
     # -- who am I ------------------------------------------------------------------------------
     @property
@@ -96,15 +111,35 @@ class DistContext:
         under torchrun, nothing for one process."""
         if not self.distributed:
             return {}
-        return {"distributed": {"world_size": self.world_size, "backend": self.backend, "batch_size_per_rank": batch_size, "effective_batch_size": self.effective_batch_size(batch_size), "lr": lr, "amp_bf16": self.amp}}
+        return {
+            "distributed": {
+                "world_size": self.world_size,
+                "backend": self.backend,
+                "batch_size_per_rank": batch_size,
+                "effective_batch_size": self.effective_batch_size(batch_size),
+                "lr": lr,
+                "amp_bf16": self.amp,
+            }
+        }
 
     def announce(self, name: str, batch_size: int, lr: float, amp_asked: bool = False) -> None:
         """Print (rank 0) the effective batch size and the learning rate the run trains with."""
         if not self.is_main:
             return
-        where = f"{self.world_size} ranks ({self.backend}, {self.device.type})" if self.distributed else f"1 process ({self.device})"
-        amp = "bf16 autocast on" if self.amp else ("bf16 autocast asked but off (CUDA only)" if amp_asked else "fp32")
-        print(f"[train {name}] {where}: batch {batch_size} per rank x {self.world_size} = effective batch {self.effective_batch_size(batch_size)}; peak lr {lr:g} (not rescaled with the batch); {amp}", flush=True)
+        where = (
+            f"{self.world_size} ranks ({self.backend}, {self.device.type})"
+            if self.distributed
+            else f"1 process ({self.device})"
+        )
+        amp = (
+            "bf16 autocast on"
+            if self.amp
+            else ("bf16 autocast asked but off (CUDA only)" if amp_asked else "fp32")
+        )
+        print(
+            f"[train {name}] {where}: batch {batch_size} per rank x {self.world_size} = effective batch {self.effective_batch_size(batch_size)}; peak lr {lr:g} (not rescaled with the batch); {amp}",
+            flush=True,
+        )
 
     # -- collectives (no-ops on one rank) ------------------------------------------------------
     def barrier(self) -> None:
@@ -116,7 +151,9 @@ class DistContext:
         if not self.distributed or not values:
             return values
         names = sorted(values)
-        t = torch.tensor([float(values[k]) for k in names], dtype=torch.float64, device=self._comm_device)
+        t = torch.tensor(
+            [float(values[k]) for k in names], dtype=torch.float64, device=self._comm_device
+        )
         dist.all_reduce(t, op=dist.ReduceOp.SUM)
         return {k: float(v) / self.world_size for k, v in zip(names, t.tolist())}
 
@@ -163,7 +200,9 @@ class DistContext:
             return generator
         from motif_rl.train.rng import seed_everything
 
-        generator.set_state(seed_everything(seed + self.rank).get_state())  # in place: closures holding it see the change
+        generator.set_state(
+            seed_everything(seed + self.rank).get_state()
+        )  # in place: closures holding it see the change
         return generator
 
     def rank_rng_states(self, generator: torch.Generator) -> list[dict] | None:
@@ -174,7 +213,9 @@ class DistContext:
 
         return self.all_gather_object(capture_rng(generator))
 
-    def restore_rank_rng(self, train_state: dict, generator: torch.Generator, seed: int, step: int) -> None:
+    def restore_rank_rng(
+        self, train_state: dict, generator: torch.Generator, seed: int, step: int
+    ) -> None:
         """After a resume: rank r > 0 takes back its own RNG states (rank 0's came with the
         checkpoint's ``rng``). A checkpoint written by another number of ranks has none for this
         rank: its streams restart from ``seed + r + step`` (rank 0 continues exactly)."""
@@ -205,7 +246,9 @@ class DistContext:
 
     def autocast(self):
         """bf16 autocast on CUDA when ``amp`` is on; otherwise a no-op context."""
-        return torch.autocast("cuda", dtype=torch.bfloat16) if self.amp else contextlib.nullcontext()
+        return (
+            torch.autocast("cuda", dtype=torch.bfloat16) if self.amp else contextlib.nullcontext()
+        )
 
 
 def shutdown() -> None:

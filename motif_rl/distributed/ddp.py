@@ -41,16 +41,24 @@ class DDPLoss(nn.Module):
     per-robot projectors when a rank's batch holds no window of that robot (costs one graph walk a step).
     """
 
-    def __init__(self, loss_module: nn.Module, ctx: DistContext, find_unused_parameters: bool = True):
+    def __init__(
+        self, loss_module: nn.Module, ctx: DistContext, find_unused_parameters: bool = True
+    ):
         super().__init__()
         device_ids = [ctx.device.index] if ctx.device.type == "cuda" else None
-        self.ddp = DistributedDataParallel(_DictOutput(loss_module), device_ids=device_ids, find_unused_parameters=find_unused_parameters)
+        self.ddp = DistributedDataParallel(
+            _DictOutput(loss_module),
+            device_ids=device_ids,
+            find_unused_parameters=find_unused_parameters,
+        )
 
     def forward(self, batch) -> TensorDict:
         return TensorDict(self.ddp(batch), batch_size=[])
 
 
-def wrap_ddp(loss_module: nn.Module, ctx: DistContext, find_unused_parameters: bool = True) -> nn.Module:
+def wrap_ddp(
+    loss_module: nn.Module, ctx: DistContext, find_unused_parameters: bool = True
+) -> nn.Module:
     """The module the training step calls: ``loss_module`` itself on one rank, a ``DDPLoss`` on several.
 
     Wrapping broadcasts rank 0's parameters and buffers to the others (collective).

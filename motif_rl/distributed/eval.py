@@ -32,7 +32,9 @@ def _pin_gpu(local_rank: int) -> None:
         os.environ["CUDA_VISIBLE_DEVICES"] = ids[local_rank % len(ids)]
 
 
-def run_distributed_evaluation(request, progress: bool = True, ctx: DistContext | None = None) -> dict | None:
+def run_distributed_evaluation(
+    request, progress: bool = True, ctx: DistContext | None = None
+) -> dict | None:
     """Evaluate ``request`` (an ``EvalRequest``) with every rank of the torchrun job; returns
     results.json's dict on rank 0 and None on the others. Without torchrun: ``run_evaluation``."""
     from motif_rl.eval.policies import policy_allocation
@@ -46,7 +48,9 @@ def run_distributed_evaluation(request, progress: bool = True, ctx: DistContext 
     if ctx is None:
         # The barrier below waits for the slowest shard: at most ceil(pairs / ranks / workers) pair timeouts.
         world = int(os.environ["WORLD_SIZE"])
-        timeout = (math.ceil(len(request.pairs) / world / request.workers) + 1) * request.pair_timeout_s + 600
+        timeout = (
+            math.ceil(len(request.pairs) / world / request.workers) + 1
+        ) * request.pair_timeout_s + 600
         ctx = DistContext.from_env("cpu", timeout_s=timeout)
     allocation = request.allocation or policy_allocation(request.policy) or PAPER_ALLOCATION
     check_pairs(allocation, request.pairs)
@@ -57,7 +61,9 @@ def run_distributed_evaluation(request, progress: bool = True, ctx: DistContext 
     if request.num_envs > 1:
         _pin_gpu(ctx.local_rank)
     if shard:
-        evaluate_pairs(request, shard, allocation, progress=progress and ctx.is_main, total=len(shard))  # rank 0's bar
+        evaluate_pairs(
+            request, shard, allocation, progress=progress and ctx.is_main, total=len(shard)
+        )  # rank 0's bar
     ctx.barrier()
     results = write_reports(request, allocation) if ctx.is_main else None
     if own_group:

@@ -17,13 +17,18 @@ import sys
 def add_nproc_option(parser) -> None:
     """``--nproc N`` on a training command's parser."""
     parser.add_argument(
-        "--nproc", type=int, default=1, metavar="N",
+        "--nproc",
+        type=int,
+        default=1,
+        metavar="N",
         help="train with N processes on this machine (torchrun, DistributedDataParallel; gloo on CPU, NCCL on GPUs); "
         "batch_size is per process, so the effective batch is N x batch_size",
     )
 
 
-def command_words(args, command: list[str], options: tuple[str, ...] = (), flags: tuple[str, ...] = ()) -> list[str]:
+def command_words(
+    args, command: list[str], options: tuple[str, ...] = (), flags: tuple[str, ...] = ()
+) -> list[str]:
     """The words of ``motif-rl <command> ...`` that reproduce parsed ``args`` (without ``--nproc``).
 
     options: attribute names of ``--name VALUE`` options (None = not given); flags: of ``--name`` switches.
@@ -42,7 +47,16 @@ def relaunch(nproc: int, words: list[str]) -> int:
     if nproc < 1:
         print(f"error: --nproc must be >= 1, got {nproc}", file=sys.stderr)
         return 2
-    cmd = [sys.executable, "-m", "torch.distributed.run", "--standalone", f"--nproc-per-node={nproc}", "-m", "motif_rl.cli", *words]
+    cmd = [
+        sys.executable,
+        "-m",
+        "torch.distributed.run",
+        "--standalone",
+        f"--nproc-per-node={nproc}",
+        "-m",
+        "motif_rl.cli",
+        *words,
+    ]
     print("[distributed] " + " ".join(cmd[1:]), flush=True)
     env = dict(os.environ)
     env.setdefault("OMP_NUM_THREADS", "1")  # torchrun's default too; said here so it does not warn

@@ -69,7 +69,9 @@ class EmbodimentSpec:
                 f"{self.num_joints}"
             )
         if self.approach_axis not in ("x", "y", "z"):
-            raise ValueError(f"{self.name}: approach_axis must be x, y or z, got {self.approach_axis!r}")
+            raise ValueError(
+                f"{self.name}: approach_axis must be x, y or z, got {self.approach_axis!r}"
+            )
         if self.gripper_open == self.gripper_closed:
             raise ValueError(f"{self.name}: gripper_open and gripper_closed must differ")
         if any(lo >= hi for lo, hi in zip(self.workspace_low, self.workspace_high)):

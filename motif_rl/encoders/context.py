@@ -57,30 +57,48 @@ class ContextEncoder(nn.Module):
 
         own = self.checkpoint_state()
         missing, unexpected = sorted(set(own) - set(state)), sorted(set(state) - set(own))
-        shapes = [f"{k}: {tuple(state[k].shape)} in checkpoint, {tuple(own[k].shape)} here" for k in own if k in state and state[k].shape != own[k].shape]
+        shapes = [
+            f"{k}: {tuple(state[k].shape)} in checkpoint, {tuple(own[k].shape)} here"
+            for k in own
+            if k in state and state[k].shape != own[k].shape
+        ]
         if missing or unexpected or shapes:
-            raise CheckpointError(f"the context-encoder weights in {where} do not fit the encoders built from its config: missing {missing[:6]}, unexpected {unexpected[:6]} {shapes[:6]}")
+            raise CheckpointError(
+                f"the context-encoder weights in {where} do not fit the encoders built from its config: missing {missing[:6]}, unexpected {unexpected[:6]} {shapes[:6]}"
+            )
         self.load_state_dict(state, strict=False)
 
     def identity(self) -> dict:
         """Which encoders this context uses and their weights' identity (for the checkpoint manifest)."""
-        return {"context_dim": self.context_dim, "parts": {n: p.identity() for n, p in self.parts.items()}, "frozen": [n for n, p in self.parts.items() if p.frozen]}
+        return {
+            "context_dim": self.context_dim,
+            "parts": {n: p.identity() for n, p in self.parts.items()},
+            "frozen": [n for n, p in self.parts.items() if p.frozen],
+        }
 
 
 class ContextModule(TensorDictModule):
     """``TensorDictModule`` around a :class:`ContextEncoder` that names missing inputs clearly."""
 
     def __init__(self, encoder: ContextEncoder):
-        super().__init__(encoder, in_keys=list(encoder.in_keys), out_keys=[keys.CONTEXT_TOKENS, keys.CONTEXT_MASK])
+        super().__init__(
+            encoder,
+            in_keys=list(encoder.in_keys),
+            out_keys=[keys.CONTEXT_TOKENS, keys.CONTEXT_MASK],
+        )
 
     def forward(self, tensordict: TensorDictBase, *args, **kwargs):
         missing = [k for k in self.in_keys if k not in tensordict.keys()]
         if missing:
             hint = ""
             if any(k in (keys.RGB_BASE, keys.RGB_WRIST) for k in missing):
-                hint = (" The recipe's vision encoder needs camera images: record demonstrations with RGB "
-                        "(cameras in the env spec) or set predictor.encoders.vision=none (the state observation).")
-            raise KeyError(f"the context encoders need {missing}, which the batch lacks (it has {sorted(map(str, tensordict.keys()))}).{hint}")
+                hint = (
+                    " The recipe's vision encoder needs camera images: record demonstrations with RGB "
+                    "(cameras in the env spec) or set predictor.encoders.vision=none (the state observation)."
+                )
+            raise KeyError(
+                f"the context encoders need {missing}, which the batch lacks (it has {sorted(map(str, tensordict.keys()))}).{hint}"
+            )
         return super().forward(tensordict, *args, **kwargs)
 
 

@@ -28,18 +28,34 @@ def build_context_encoder(
     """
     parts = {}
     if cfg.state:
-        parts["state"] = TaskStateEncoder(cfg.context_dim, cfg.state_hidden, include_tcp=cfg.state_include_tcp)
+        parts["state"] = TaskStateEncoder(
+            cfg.context_dim, cfg.state_hidden, include_tcp=cfg.state_include_tcp
+        )
     if cfg.vision == "cnn":
-        parts["vision"] = MultiCameraEncoder(SmallCNNImageEncoder(cfg.context_dim, cfg.cnn_channels, cfg.image_size), cfg.cameras)
+        parts["vision"] = MultiCameraEncoder(
+            SmallCNNImageEncoder(cfg.context_dim, cfg.cnn_channels, cfg.image_size), cfg.cameras
+        )
     elif cfg.vision == "dinov2":
-        image = Dinov2ImageEncoder(vision_model, cfg.image_size, source="(given model)") if vision_model is not None else Dinov2ImageEncoder.from_pretrained(cfg.vision_weights, cfg.image_size)
+        image = (
+            Dinov2ImageEncoder(vision_model, cfg.image_size, source="(given model)")
+            if vision_model is not None
+            else Dinov2ImageEncoder.from_pretrained(cfg.vision_weights, cfg.image_size)
+        )
         parts["vision"] = MultiCameraEncoder(image, cfg.cameras)
     if cfg.language != "none":
         texts = texts if texts is not None else instruction_texts()
         if language_cache is not None:
             table, mask, ident = language_cache
-            ident = {k: v for k, v in ident.items() if k not in ("instructions", "instructions_sha256")}
+            ident = {
+                k: v for k, v in ident.items() if k not in ("instructions", "instructions_sha256")
+            }
             parts["language"] = InstructionEncoder(table, mask, texts, ident)
         else:
-            parts["language"] = InstructionEncoder.build(cfg.language, texts, dim=cfg.fixed_dim, weights=cfg.language_weights, model=language_model)
+            parts["language"] = InstructionEncoder.build(
+                cfg.language,
+                texts,
+                dim=cfg.fixed_dim,
+                weights=cfg.language_weights,
+                model=language_model,
+            )
     return ContextEncoder(parts, cfg.context_dim)

@@ -51,11 +51,18 @@ def weights_source(name_or_path: str) -> tuple[str, bool]:
     A value that looks like a path (absolute, ``./``, ``~``, or an existing folder) must exist.
     """
     p = Path(name_or_path).expanduser()
-    looks_local = p.is_absolute() or name_or_path.startswith((".", "~")) or p.exists() or name_or_path.count("/") > 1
+    looks_local = (
+        p.is_absolute()
+        or name_or_path.startswith((".", "~"))
+        or p.exists()
+        or name_or_path.count("/") > 1
+    )
     return (str(p), True) if looks_local else (name_or_path, False)
 
 
-def missing_weights_message(what: str, source: str, hub_id: str, field: str, cpu_alternative: str) -> str:
+def missing_weights_message(
+    what: str, source: str, hub_id: str, field: str, cpu_alternative: str
+) -> str:
     """The error text for weights that cannot be found (says how to get them)."""
     return (
         f"{what} weights not found at {source!r}. Get them on a machine with network access, e.g.\n"

@@ -34,16 +34,30 @@ class TaskStateEncoder(nn.Module):
 
     frozen = False
 
-    def __init__(self, out_dim: int, hidden_dim: int = 128, num_entities: int = 3, include_tcp: bool = False):
+    def __init__(
+        self, out_dim: int, hidden_dim: int = 128, num_entities: int = 3, include_tcp: bool = False
+    ):
         super().__init__()
         self.out_dim, self.include_tcp = out_dim, include_tcp
-        self.in_keys = [keys.TASK_STATE, keys.TASK_STATE_MASK] + ([keys.TCP_POSE] if include_tcp else [])
+        self.in_keys = [keys.TASK_STATE, keys.TASK_STATE_MASK] + (
+            [keys.TCP_POSE] if include_tcp else []
+        )
         self.mlp = make_mlp(7, out_dim, hidden_dim, depth=2)
-        self.slot = nn.Parameter(torch.randn(num_entities + int(include_tcp), out_dim) * 0.02)  # which entity / TCP
+        self.slot = nn.Parameter(
+            torch.randn(num_entities + int(include_tcp), out_dim) * 0.02
+        )  # which entity / TCP
 
-    def forward(self, task_state: torch.Tensor, mask: torch.Tensor, tcp_pose: torch.Tensor | None = None):
-        if task_state.dim() != 3 or task_state.shape[-1] != 7 or task_state.shape[1] + int(self.include_tcp) != self.slot.shape[0]:
-            raise ValueError(f"task_state must be (B, {self.slot.shape[0] - int(self.include_tcp)}, 7) poses, got {tuple(task_state.shape)}")
+    def forward(
+        self, task_state: torch.Tensor, mask: torch.Tensor, tcp_pose: torch.Tensor | None = None
+    ):
+        if (
+            task_state.dim() != 3
+            or task_state.shape[-1] != 7
+            or task_state.shape[1] + int(self.include_tcp) != self.slot.shape[0]
+        ):
+            raise ValueError(
+                f"task_state must be (B, {self.slot.shape[0] - int(self.include_tcp)}, 7) poses, got {tuple(task_state.shape)}"
+            )
         poses, mask = task_state, mask.bool()
         if self.include_tcp:
             poses = torch.cat([poses, tcp_pose[:, None, :]], dim=1)  # (B, E + 1, 7)
@@ -52,4 +66,9 @@ class TaskStateEncoder(nn.Module):
         return tokens, mask
 
     def identity(self) -> dict:
-        return {"kind": "state", "trained": True, "include_tcp": self.include_tcp, "inputs": list(self.in_keys)}
+        return {
+            "kind": "state",
+            "trained": True,
+            "include_tcp": self.include_tcp,
+            "inputs": list(self.in_keys),
+        }

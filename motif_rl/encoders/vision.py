@@ -40,7 +40,9 @@ def preprocess_images(images: torch.Tensor, size: int) -> torch.Tensor:
     if images.dtype == torch.uint8:
         x = x / 255.0
     if x.shape[-2:] != (size, size):
-        x = F.interpolate(x, size=(size, size), mode="bilinear", antialias=True, align_corners=False)
+        x = F.interpolate(
+            x, size=(size, size), mode="bilinear", antialias=True, align_corners=False
+        )
     mean = x.new_tensor(IMAGENET_MEAN)[:, None, None]
     std = x.new_tensor(IMAGENET_STD)[:, None, None]
     return (x - mean) / std
@@ -57,8 +59,10 @@ class SmallCNNImageEncoder(nn.Module):
             raise ValueError(f"the CNN needs image_size divisible by 8, got {image_size}")
         self.out_dim, self.image_size = out_dim, image_size
         self.net = nn.Sequential(
-            nn.Conv2d(3, channels, 5, stride=2, padding=2), nn.GELU(),
-            nn.Conv2d(channels, 2 * channels, 3, stride=2, padding=1), nn.GELU(),
+            nn.Conv2d(3, channels, 5, stride=2, padding=2),
+            nn.GELU(),
+            nn.Conv2d(channels, 2 * channels, 3, stride=2, padding=1),
+            nn.GELU(),
             nn.Conv2d(2 * channels, out_dim, 3, stride=2, padding=1),
         )
         self.position = nn.Parameter(torch.randn((image_size // 8) ** 2, out_dim) * 0.02)
@@ -78,13 +82,25 @@ class Dinov2ImageEncoder(nn.Module):
     def __init__(self, model: nn.Module, image_size: int = 224, source: str = ""):
         super().__init__()
         self.backbone = FrozenBackbone(model)
-        self.out_dim, self.image_size, self.source = int(model.config.hidden_size), image_size, source
+        self.out_dim, self.image_size, self.source = (
+            int(model.config.hidden_size),
+            image_size,
+            source,
+        )
         self._sha = state_sha256(model)
 
     @classmethod
-    def from_pretrained(cls, name_or_path: str = DINOV2_HUB_ID, image_size: int = 224) -> Dinov2ImageEncoder:
+    def from_pretrained(
+        cls, name_or_path: str = DINOV2_HUB_ID, image_size: int = 224
+    ) -> Dinov2ImageEncoder:
         source, local = weights_source(name_or_path)
-        hint = missing_weights_message("DINOv2", source, DINOV2_HUB_ID, "predictor.encoders.vision_weights", "predictor.encoders.vision=cnn (trained from scratch) or the state observation")
+        hint = missing_weights_message(
+            "DINOv2",
+            source,
+            DINOV2_HUB_ID,
+            "predictor.encoders.vision_weights",
+            "predictor.encoders.vision=cnn (trained from scratch) or the state observation",
+        )
         if local and not Path(source).is_dir():
             raise FileNotFoundError(hint)
         from transformers import Dinov2Model  # after the path check: the import alone takes seconds
@@ -92,14 +108,22 @@ class Dinov2ImageEncoder(nn.Module):
         try:
             model = Dinov2Model.from_pretrained(source)
         except OSError as err:
-            raise FileNotFoundError(f"{hint}\n(transformers said: {str(err).splitlines()[0]})") from None
+            raise FileNotFoundError(
+                f"{hint}\n(transformers said: {str(err).splitlines()[0]})"
+            ) from None
         return cls(model, image_size, source=name_or_path)
 
     def forward(self, pixels: torch.Tensor) -> torch.Tensor:
         return self.backbone(pixel_values=pixels).last_hidden_state  # (B, 1 + P, hidden)
 
     def identity(self) -> dict:
-        return {"kind": "dinov2", "source": self.source, "params_sha256": self._sha, "image_size": self.image_size, "dim": self.out_dim}
+        return {
+            "kind": "dinov2",
+            "source": self.source,
+            "params_sha256": self._sha,
+            "image_size": self.image_size,
+            "dim": self.out_dim,
+        }
 
 
 class MultiCameraEncoder(nn.Module):
@@ -111,12 +135,16 @@ class MultiCameraEncoder(nn.Module):
             raise ValueError("vision needs at least one camera key (e.g. rgb_base, rgb_wrist)")
         self.image_encoder, self.in_keys = image_encoder, list(cameras)
         self.out_dim, self.frozen = image_encoder.out_dim, image_encoder.frozen
-        self.camera = nn.Parameter(torch.zeros(len(cameras), self.out_dim))  # which camera a token came from
+        self.camera = nn.Parameter(
+            torch.zeros(len(cameras), self.out_dim)
+        )  # which camera a token came from
 
     def forward(self, *images: torch.Tensor):
         size = self.image_encoder.image_size
         B = images[0].shape[0]
-        pixels = torch.cat([preprocess_images(img, size) for img in images])  # (C * B, 3, S, S): one encoder pass
+        pixels = torch.cat(
+            [preprocess_images(img, size) for img in images]
+        )  # (C * B, 3, S, S): one encoder pass
         tokens = self.image_encoder(pixels)  # (C * B, P, D)
         tokens = tokens.view(len(images), B, *tokens.shape[1:]) + self.camera[:, None, None, :]
         tokens = tokens.transpose(0, 1).reshape(B, -1, self.out_dim)  # (B, C * P, D)

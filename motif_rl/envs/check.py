@@ -20,7 +20,9 @@ class PairCheck:
     error: str = ""
 
 
-def check_pair(robot: str, task: str, obs: str = "state", steps: int = 50, seed: int = 0) -> PairCheck:
+def check_pair(
+    robot: str, task: str, obs: str = "state", steps: int = 50, seed: int = 0
+) -> PairCheck:
     """Make the pair's env, reset with ``seed``, take ``steps`` random actions."""
     from motif_rl import keys
     from motif_rl.envs import make_env

@@ -91,9 +91,16 @@ def make_env(
         seed: seed of the first reset.
         episode_seeds: explicit seeds of the coming episodes, one per reset (evaluation).
     """
-    env = make_maniskill_env(robot, task, obs, num_envs, sim_backend, render_mode, reward_mode, **kwargs)
+    env = make_maniskill_env(
+        robot, task, obs, num_envs, sim_backend, render_mode, reward_mode, **kwargs
+    )
     wrapped = ManiSkillWrapper(
-        env, robot, task, ignore_terminations=ignore_terminations, device=device, episode_seeds=episode_seeds
+        env,
+        robot,
+        task,
+        ignore_terminations=ignore_terminations,
+        device=device,
+        episode_seeds=episode_seeds,
     )
     if seed is not None:
         wrapped.set_seed(seed)

@@ -52,7 +52,16 @@ class ManiSkillWrapper(EnvBase):
         torch.Size([1, 10, 1])
     """
 
-    def __init__(self, env, robot: str, task: str, *, ignore_terminations: bool = False, device=None, episode_seeds=None):
+    def __init__(
+        self,
+        env,
+        robot: str,
+        task: str,
+        *,
+        ignore_terminations: bool = False,
+        device=None,
+        episode_seeds=None,
+    ):
         self._env = env
         self.robot, self.task = robot, task
         self.embodiment = get_embodiment(robot)
@@ -67,7 +76,9 @@ class ManiSkillWrapper(EnvBase):
         B, dev = self.num_envs, self.device
         self._robot_id = torch.full((B,), robot_index(robot), dtype=torch.int64, device=dev)
         self._task_id = torch.full((B,), list_tasks().index(task), dtype=torch.int64, device=dev)
-        self._instruction_id = torch.full((B,), instruction_index(task), dtype=torch.int64, device=dev)
+        self._instruction_id = torch.full(
+            (B,), instruction_index(task), dtype=torch.int64, device=dev
+        )
         mask = torch.zeros(B, MAX_TASK_ENTITIES, dtype=torch.bool, device=dev)
         mask[:, : len(self.pair_spec.entities)] = True
         self._entity_mask = mask
@@ -92,10 +103,16 @@ class ManiSkillWrapper(EnvBase):
             keys.PROPRIO: Unbounded((B, spec.proprio_dim), device=dev),
             keys.TCP_POSE: Unbounded((B, 7), device=dev),
             keys.TASK_STATE: Unbounded((B, MAX_TASK_ENTITIES, 7), device=dev),
-            keys.TASK_STATE_MASK: Categorical(2, (B, MAX_TASK_ENTITIES), dtype=torch.bool, device=dev),
-            keys.ROBOT_ID: Categorical(len(list_embodiments()), (B,), dtype=torch.int64, device=dev),
+            keys.TASK_STATE_MASK: Categorical(
+                2, (B, MAX_TASK_ENTITIES), dtype=torch.bool, device=dev
+            ),
+            keys.ROBOT_ID: Categorical(
+                len(list_embodiments()), (B,), dtype=torch.int64, device=dev
+            ),
             keys.TASK_ID: Categorical(len(list_tasks()), (B,), dtype=torch.int64, device=dev),
-            keys.INSTRUCTION_ID: Categorical(len(list_tasks()), (B,), dtype=torch.int64, device=dev),
+            keys.INSTRUCTION_ID: Categorical(
+                len(list_tasks()), (B,), dtype=torch.int64, device=dev
+            ),
             keys.EPISODE_SEED: Unbounded((B,), dtype=torch.int64, device=dev),
             keys.SUCCESS: Categorical(2, (B, 1), dtype=torch.bool, device=dev),
             keys.SUCCESS_ONCE: Categorical(2, (B, 1), dtype=torch.bool, device=dev),
@@ -103,7 +120,9 @@ class ManiSkillWrapper(EnvBase):
         if self.use_rgb:
             for uid, cam in self._env.unwrapped._sensor_configs.items():
                 if uid in _CAMERA_KEYS:
-                    obs[_CAMERA_KEYS[uid]] = Bounded(0, 255, (B, cam.height, cam.width, 3), dtype=torch.uint8, device=dev)
+                    obs[_CAMERA_KEYS[uid]] = Bounded(
+                        0, 255, (B, cam.height, cam.width, 3), dtype=torch.uint8, device=dev
+                    )
         self.observation_spec = Composite(obs, shape=(B,), device=dev)
         if space.shape != (spec.action_dim,):
             raise ValueError(
@@ -118,7 +137,10 @@ class ManiSkillWrapper(EnvBase):
         )
         self.reward_spec = Unbounded((B, 1), device=dev)
         self.done_spec = Composite(
-            {k: Categorical(2, (B, 1), dtype=torch.bool, device=dev) for k in (keys.DONE, keys.TERMINATED, keys.TRUNCATED)},
+            {
+                k: Categorical(2, (B, 1), dtype=torch.bool, device=dev)
+                for k in (keys.DONE, keys.TERMINATED, keys.TRUNCATED)
+            },
             shape=(B,),
             device=dev,
         )
@@ -157,7 +179,9 @@ class ManiSkillWrapper(EnvBase):
             self._success_once[env_idx] = False
         else:
             self._success_once.zero_()
-        obs, info = self._env.reset(seed=self._next_reset_seed(options.get("env_idx")), options=options)
+        obs, info = self._env.reset(
+            seed=self._next_reset_seed(options.get("env_idx")), options=options
+        )
         seeds = torch.as_tensor(self._env.unwrapped._episode_seed, dtype=torch.int64).reshape(-1)
         self._episode_seed = seeds.to(self.device).expand(self.num_envs).clone()
         td = self._obs_to_td(obs, info)

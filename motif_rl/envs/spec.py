@@ -134,7 +134,17 @@ def list_tasks(spec_dir: Path | None = None) -> list[str]:
     return [t for t in order if t in names] + [t for t in names if t not in order]
 
 
-_KNOWN_TASK_KEYS = {"task", "env_id", "instruction", "max_episode_steps", "entities", "robots", "attrs", "cameras", "layout"}
+_KNOWN_TASK_KEYS = {
+    "task",
+    "env_id",
+    "instruction",
+    "max_episode_steps",
+    "entities",
+    "robots",
+    "attrs",
+    "cameras",
+    "layout",
+}
 _KNOWN_ROBOT_KEYS = {"robot", "layout", "cameras", "attrs", "max_episode_steps"}
 
 
@@ -158,7 +168,10 @@ def _load_pair_spec(robot: str, task: str, spec_dir: Path) -> PairSpec:
             "(see docs/embodiments.md)"
         )
     robot_data = _read_yaml(robot_path)
-    for path, data, known in ((task_path, task_data, _KNOWN_TASK_KEYS), (robot_path, robot_data, _KNOWN_ROBOT_KEYS)):
+    for path, data, known in (
+        (task_path, task_data, _KNOWN_TASK_KEYS),
+        (robot_path, robot_data, _KNOWN_ROBOT_KEYS),
+    ):
         unknown = set(data) - known
         if unknown:
             raise ValueError(f"{path}: unknown keys {sorted(unknown)}; allowed: {sorted(known)}")
@@ -167,7 +180,10 @@ def _load_pair_spec(robot: str, task: str, spec_dir: Path) -> PairSpec:
     if unknown:
         raise ValueError(f"{task_path}: robots.{robot} has unknown keys {sorted(unknown)}")
     # Precedence: task-wide < robot defaults < task's per-robot override.
-    merged = _merge({k: task_data.get(k) or {} for k in ("attrs", "cameras")}, {k: robot_data.get(k) or {} for k in ("attrs", "cameras")})
+    merged = _merge(
+        {k: task_data.get(k) or {} for k in ("attrs", "cameras")},
+        {k: robot_data.get(k) or {} for k in ("attrs", "cameras")},
+    )
     merged = _merge(merged, {k: per_robot.get(k) or {} for k in ("attrs", "cameras")})
     layout = per_robot.get("layout", robot_data.get("layout", task_data.get("layout"))) or {}
     entities = tuple(task_data.get("entities") or ())
@@ -186,13 +202,20 @@ def _load_pair_spec(robot: str, task: str, spec_dir: Path) -> PairSpec:
         instruction=str(task_data["instruction"]),
         max_episode_steps=steps,
         entities=entities,
-        layout=Layout(center=tuple(layout.get("center", (0.0, 0.0))), scale=float(layout.get("scale", 1.0))),
+        layout=Layout(
+            center=tuple(layout.get("center", (0.0, 0.0))), scale=float(layout.get("scale", 1.0))
+        ),
         attrs=dict(merged["attrs"]),
-        cameras={uid: CameraSpec(**{k: tuple(v) if isinstance(v, list) else v for k, v in cam.items()}) for uid, cam in merged["cameras"].items()},
+        cameras={
+            uid: CameraSpec(**{k: tuple(v) if isinstance(v, list) else v for k, v in cam.items()})
+            for uid, cam in merged["cameras"].items()
+        },
     )
 
 
-def all_pairs(robots: list[str] | None = None, tasks: list[str] | None = None) -> list[tuple[str, str]]:
+def all_pairs(
+    robots: list[str] | None = None, tasks: list[str] | None = None
+) -> list[tuple[str, str]]:
     """(robot, task) pairs in table order: robots outer, tasks inner."""
     return [(r, t) for r in (robots or list_embodiments()) for t in (tasks or list_tasks())]
 

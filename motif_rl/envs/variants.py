@@ -31,7 +31,9 @@ from motif_rl.geometry import poses_in_frame
 def _layout_pose(layout: Layout, pose: Pose, scale_z: bool) -> Pose:
     """Move a pose by the layout: xy -> center + scale * xy (z scaled for cameras)."""
     p = pose.p.clone()
-    p[..., :2] = p[..., :2] * layout.scale + torch.tensor(layout.center, dtype=p.dtype, device=p.device)
+    p[..., :2] = p[..., :2] * layout.scale + torch.tensor(
+        layout.center, dtype=p.dtype, device=p.device
+    )
     if scale_z:
         p[..., 2] = p[..., 2] * layout.scale
     return Pose.create_from_pq(p=p, q=pose.q)
@@ -122,7 +124,9 @@ class MotifTaskMixin:
     @property
     def _default_sensor_configs(self):
         configs = self._place_cameras(super()._default_sensor_configs)
-        return configs + [self._spec_camera(u) for u in self.pair_spec.cameras if u != "render_camera"]
+        return configs + [
+            self._spec_camera(u) for u in self.pair_spec.cameras if u != "render_camera"
+        ]
 
     @property
     def _default_human_render_camera_configs(self):
@@ -135,7 +139,8 @@ class MotifTaskMixin:
     def _get_obs_extra(self, info: dict):
         obs = super()._get_obs_extra(info)
         world = torch.stack(
-            [self.agent.tcp.pose.raw_pose] + [getattr(self, n).pose.raw_pose for n in self.pair_spec.entities],
+            [self.agent.tcp.pose.raw_pose]
+            + [getattr(self, n).pose.raw_pose for n in self.pair_spec.entities],
             dim=1,
         )  # (B, 1 + n_entities, 7)
         local = poses_in_frame(world, self._motif_base_pose)
@@ -188,11 +193,22 @@ def variant_class(robot: str, task: str) -> type[BaseEnv]:
     embodiment = get_embodiment(robot)
     upstream = REGISTERED_ENVS.get(spec.upstream_env_id)
     if upstream is None:
-        raise KeyError(f"envs/tasks/{task}.yaml names unknown ManiSkill env {spec.upstream_env_id!r}")
+        raise KeyError(
+            f"envs/tasks/{task}.yaml names unknown ManiSkill env {spec.upstream_env_id!r}"
+        )
     cls = type(
         f"Motif{task}_{robot}",
-        (MotifTaskMixin, *([REWARD_FIXES[spec.upstream_env_id]] if spec.upstream_env_id in REWARD_FIXES else []), upstream.cls),
-        {"pair_spec": spec, "embodiment": embodiment, "SUPPORTED_ROBOTS": [embodiment.robot_uid], "__doc__": f"{task} for {embodiment.display_name} (motif-rl variant of {spec.upstream_env_id})."},
+        (
+            MotifTaskMixin,
+            *([REWARD_FIXES[spec.upstream_env_id]] if spec.upstream_env_id in REWARD_FIXES else []),
+            upstream.cls,
+        ),
+        {
+            "pair_spec": spec,
+            "embodiment": embodiment,
+            "SUPPORTED_ROBOTS": [embodiment.robot_uid],
+            "__doc__": f"{task} for {embodiment.display_name} (motif-rl variant of {spec.upstream_env_id}).",
+        },
     )
     if spec.gym_id not in REGISTERED_ENVS:
         register_env(spec.gym_id, max_episode_steps=spec.max_episode_steps)(cls)

@@ -21,24 +21,49 @@ def cmd_eval(args) -> int:
     try:
         allocation = policy_allocation(args.policy)
         request = EvalRequest(
-            policy=args.policy, pairs=select_pairs(args.pairs, allocation), out=args.out, episodes=args.episodes,
-            workers=args.workers, num_envs=args.num_envs, seed=args.seed, video=args.video, obs=args.obs, overwrite=args.overwrite,
-            pair_timeout_s=args.pair_timeout, allocation=allocation, metadata={**policy_metadata(args.policy), **({"method": args.method} if args.method else {})},
+            policy=args.policy,
+            pairs=select_pairs(args.pairs, allocation),
+            out=args.out,
+            episodes=args.episodes,
+            workers=args.workers,
+            num_envs=args.num_envs,
+            seed=args.seed,
+            video=args.video,
+            obs=args.obs,
+            overwrite=args.overwrite,
+            pair_timeout_s=args.pair_timeout,
+            allocation=allocation,
+            metadata={
+                **policy_metadata(args.policy),
+                **({"method": args.method} if args.method else {}),
+            },
         )
         # Under torchrun the pairs are spread over the ranks; rank 0 writes the reports.
-        results = run_distributed_evaluation(request) if launched_by_torchrun() else run_evaluation(request)
+        results = (
+            run_distributed_evaluation(request)
+            if launched_by_torchrun()
+            else run_evaluation(request)
+        )
         if results is None:  # a rank > 0: its pairs are in --out, rank 0 reports
             return 0
     except (PolicyError, OutputDirInUse, ResultsError, ValueError, KeyError) as err:
         print(f"error: {err.args[0] if isinstance(err, KeyError) else err}", file=sys.stderr)
         for e in pair_errors(args.out) if "request" in locals() else []:
-            print(f"  {e.get('pair')}: {str(e.get('message', '')).splitlines()[0]}", file=sys.stderr)
+            print(
+                f"  {e.get('pair')}: {str(e.get('message', '')).splitlines()[0]}", file=sys.stderr
+            )
         return 1
     print(run_report_markdown(results))
     errors = pair_errors(args.out)
     for e in errors:
-        print(f"[eval] FAILED {e.get('pair')}: {str(e.get('message', '')).splitlines()[0]}", file=sys.stderr)
-    print(f"[eval] results, tables and plots in {args.out}" + (f"; videos in {args.out}/videos" if args.video else ""))
+        print(
+            f"[eval] FAILED {e.get('pair')}: {str(e.get('message', '')).splitlines()[0]}",
+            file=sys.stderr,
+        )
+    print(
+        f"[eval] results, tables and plots in {args.out}"
+        + (f"; videos in {args.out}/videos" if args.video else "")
+    )
     return 1 if errors else 0
 
 
@@ -63,18 +88,42 @@ def register(subparsers) -> None:
         description="Evaluate a policy checkpoint (or 'random'/'hold') with TorchRL collectors. Rerunning the same "
         "command resumes: finished pairs are kept, crashed ones retried.",
     )
-    p.add_argument("--policy", required=True, help="policy checkpoint directory, 'random' or 'hold' (keeps the arm still)")
+    p.add_argument(
+        "--policy",
+        required=True,
+        help="policy checkpoint directory, 'random' or 'hold' (keeps the arm still)",
+    )
     p.add_argument("--pairs", default="all", help="all | few | full | robot:Task,robot:Task,...")
-    p.add_argument("--episodes", type=int, default=50, help="episodes per pair (default 50, as the paper)")
-    p.add_argument("--workers", type=int, default=2, help="pairs evaluated in parallel processes (per rank under torchrun)")
-    p.add_argument("--num-envs", type=int, default=1, help="envs per pair stepped together: > 1 runs ManiSkill's GPU sim (needs CUDA)")
-    p.add_argument("--seed", type=int, default=0, help="base evaluation seed (episode seeds are >= 1,000,000)")
+    p.add_argument(
+        "--episodes", type=int, default=50, help="episodes per pair (default 50, as the paper)"
+    )
+    p.add_argument(
+        "--workers",
+        type=int,
+        default=2,
+        help="pairs evaluated in parallel processes (per rank under torchrun)",
+    )
+    p.add_argument(
+        "--num-envs",
+        type=int,
+        default=1,
+        help="envs per pair stepped together: > 1 runs ManiSkill's GPU sim (needs CUDA)",
+    )
+    p.add_argument(
+        "--seed", type=int, default=0, help="base evaluation seed (episode seeds are >= 1,000,000)"
+    )
     p.add_argument("--video", type=int, default=0, help="save this many MP4 rollouts per pair")
     p.add_argument("--obs", default="state", choices=["state", "rgb"])
     p.add_argument("--out", default="eval", help="output directory")
-    p.add_argument("--method", default=None, help="method name recorded in results.json (for report)")
-    p.add_argument("--pair-timeout", type=float, default=3600.0, help="seconds before a pair counts as hung")
-    p.add_argument("--overwrite", action="store_true", help="replace another run's results in --out")
+    p.add_argument(
+        "--method", default=None, help="method name recorded in results.json (for report)"
+    )
+    p.add_argument(
+        "--pair-timeout", type=float, default=3600.0, help="seconds before a pair counts as hung"
+    )
+    p.add_argument(
+        "--overwrite", action="store_true", help="replace another run's results in --out"
+    )
     p.set_defaults(func=cmd_eval)
 
     p = subparsers.add_parser(
@@ -83,7 +132,14 @@ def register(subparsers) -> None:
         description="Merge several evaluation runs (methods x shot counts) into comparison.md/.csv/.json "
         "and PNG plots. Each RUN_DIR holds a results.json (or eval/results.json).",
     )
-    p.add_argument("run_dirs", nargs="+", metavar="RUN_DIR", help="evaluation output dirs (or results.json files)")
-    p.add_argument("--out", default="report", help="folder for the comparison files (default: ./report)")
+    p.add_argument(
+        "run_dirs",
+        nargs="+",
+        metavar="RUN_DIR",
+        help="evaluation output dirs (or results.json files)",
+    )
+    p.add_argument(
+        "--out", default="report", help="folder for the comparison files (default: ./report)"
+    )
     p.add_argument("--no-plots", action="store_true", help="skip the PNG plots")
     p.set_defaults(func=cmd_report)

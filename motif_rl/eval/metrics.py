@@ -54,9 +54,13 @@ class EpisodeRecord:
 
     def __post_init__(self) -> None:
         if self.length < 0:
-            raise ValueError(f"episode length must be >= 0, got {self.length} ({self.pair}, seed {self.seed})")
+            raise ValueError(
+                f"episode length must be >= 0, got {self.length} ({self.pair}, seed {self.seed})"
+            )
         if self.success_at_end and not self.success_once:
-            raise ValueError(f"{self.pair} seed {self.seed}: success_at_end without success_once is impossible")
+            raise ValueError(
+                f"{self.pair} seed {self.seed}: success_at_end without success_once is impossible"
+            )
 
     @property
     def pair(self) -> str:
@@ -68,9 +72,13 @@ class EpisodeRecord:
     @classmethod
     def from_dict(cls, d: Mapping) -> EpisodeRecord:
         return cls(
-            robot=str(d["robot"]), task=str(d["task"]), seed=int(d["seed"]),
-            success_once=bool(d["success_once"]), success_at_end=bool(d["success_at_end"]),
-            length=int(d["length"]), episode_return=float(d["episode_return"]),
+            robot=str(d["robot"]),
+            task=str(d["task"]),
+            seed=int(d["seed"]),
+            success_once=bool(d["success_once"]),
+            success_at_end=bool(d["success_at_end"]),
+            length=int(d["length"]),
+            episode_return=float(d["episode_return"]),
         )
 
 
@@ -114,10 +122,14 @@ class PairResult:
 
     def __post_init__(self) -> None:
         if self.episodes <= 0:
-            raise ValueError(f"{self.pair}: 0 episodes; evaluate at least one episode per pair (--episodes >= 1)")
+            raise ValueError(
+                f"{self.pair}: 0 episodes; evaluate at least one episode per pair (--episodes >= 1)"
+            )
         for name in ("successes_once", "successes_at_end"):
             if not 0 <= getattr(self, name) <= self.episodes:
-                raise ValueError(f"{self.pair}: {name}={getattr(self, name)} outside [0, episodes={self.episodes}]")
+                raise ValueError(
+                    f"{self.pair}: {name}={getattr(self, name)} outside [0, episodes={self.episodes}]"
+                )
 
     @property
     def pair(self) -> str:
@@ -127,7 +139,9 @@ class PairResult:
         """Success rate in percent."""
         return 100.0 * self._count(metric) / self.episodes
 
-    def interval(self, metric: str = "success_once", confidence: float = 0.95) -> tuple[float, float]:
+    def interval(
+        self, metric: str = "success_once", confidence: float = 0.95
+    ) -> tuple[float, float]:
         """Wilson interval of the rate, in percent."""
         lo, hi = wilson_interval(self._count(metric), self.episodes, confidence)
         return 100.0 * lo, 100.0 * hi
@@ -168,9 +182,14 @@ class PairResult:
         once = d.get("successes_once", round(float(d["success_once"]) * n / 100))
         at_end = d.get("successes_at_end", round(float(d["success_at_end"]) * n / 100))
         return cls(
-            robot=robot, task=task, few=bool(d["few"]), episodes=n,
-            successes_once=int(once), successes_at_end=int(at_end),
-            mean_length=_float_or_nan(d.get("mean_length")), mean_return=_float_or_nan(d.get("mean_return")),
+            robot=robot,
+            task=task,
+            few=bool(d["few"]),
+            episodes=n,
+            successes_once=int(once),
+            successes_at_end=int(at_end),
+            mean_length=_float_or_nan(d.get("mean_length")),
+            mean_return=_float_or_nan(d.get("mean_return")),
         )
 
 
@@ -178,16 +197,23 @@ def summarize_pair(records: Iterable[EpisodeRecord], few: bool) -> PairResult:
     """Count the rollouts of ONE pair into a :class:`PairResult`."""
     records = list(records)
     if not records:
-        raise ValueError("no episodes to summarise: a pair needs at least one rollout (--episodes >= 1)")
+        raise ValueError(
+            "no episodes to summarise: a pair needs at least one rollout (--episodes >= 1)"
+        )
     pairs = {r.pair for r in records}
     if len(pairs) != 1:
         raise ValueError(f"summarize_pair got episodes of several pairs: {sorted(pairs)}")
     seeds = [r.seed for r in records]
     if len(set(seeds)) != len(seeds):
-        raise ValueError(f"{records[0].pair}: duplicate episode seeds {sorted(s for s in set(seeds) if seeds.count(s) > 1)}")
+        raise ValueError(
+            f"{records[0].pair}: duplicate episode seeds {sorted(s for s in set(seeds) if seeds.count(s) > 1)}"
+        )
     n = len(records)
     return PairResult(
-        robot=records[0].robot, task=records[0].task, few=few, episodes=n,
+        robot=records[0].robot,
+        task=records[0].task,
+        few=few,
+        episodes=n,
         successes_once=sum(r.success_once for r in records),
         successes_at_end=sum(r.success_at_end for r in records),
         mean_length=sum(r.length for r in records) / n,
@@ -241,38 +267,57 @@ def aggregate(
         pair = parse_pair_key(key) if isinstance(key, str) else (str(key[0]), str(key[1]))
         value = float(value)
         if not 0.0 <= value <= 100.0 or math.isnan(value):
-            raise ValueError(f"{pair_key(*pair)}: success rate {value} is not a percentage in [0, 100]")
+            raise ValueError(
+                f"{pair_key(*pair)}: success rate {value} is not a percentage in [0, 100]"
+            )
         by_pair[pair] = value
     check_pairs(allocation, by_pair)
-    missing = tuple(pair_key(r, t) for r, t in allocation_pairs(allocation) if (r, t) not in by_pair)
+    missing = tuple(
+        pair_key(r, t) for r, t in allocation_pairs(allocation) if (r, t) not in by_pair
+    )
     if missing and require_complete:
-        raise ValueError(f"results are missing pair(s) {', '.join(missing)}; evaluate them or pass require_complete=False")
+        raise ValueError(
+            f"results are missing pair(s) {', '.join(missing)}; evaluate them or pass require_complete=False"
+        )
     if not by_pair:
         raise ValueError("no pair rates to aggregate")
 
     per_robot: dict[str, dict[str, float | None]] = {}
     for robot, row in allocation.items():
         all_r = [by_pair[(robot, t)] for t in row if (robot, t) in by_pair]
-        few_r = [by_pair[(robot, t)] for t, kind in row.items() if kind == FEW and (robot, t) in by_pair]
+        few_r = [
+            by_pair[(robot, t)] for t, kind in row.items() if kind == FEW and (robot, t) in by_pair
+        ]
         if all_r:
             per_robot[robot] = {"global": _mean(all_r), "transfer": _mean(few_r)}
     few_pairs = [v for (r, t), v in by_pair.items() if allocation[r][t] == FEW]
     return Aggregate(
         global_=_mean(list(by_pair.values())),
         transfer=_mean(few_pairs),
-        cross_emb_global=_mean([v["global"] for v in per_robot.values() if v["global"] is not None]),
-        cross_emb_transfer=_mean([v["transfer"] for v in per_robot.values() if v["transfer"] is not None]),
+        cross_emb_global=_mean(
+            [v["global"] for v in per_robot.values() if v["global"] is not None]
+        ),
+        cross_emb_transfer=_mean(
+            [v["transfer"] for v in per_robot.values() if v["transfer"] is not None]
+        ),
         per_robot=per_robot,
         missing=missing,
     )
 
 
-def aggregate_results(pairs: Iterable[PairResult], allocation, metric: str = "success_once", require_complete: bool = True) -> Aggregate:
+def aggregate_results(
+    pairs: Iterable[PairResult],
+    allocation,
+    metric: str = "success_once",
+    require_complete: bool = True,
+) -> Aggregate:
     """:func:`aggregate` over the rates of :class:`PairResult` objects."""
     return aggregate({p.pair: p.rate(metric) for p in pairs}, allocation, require_complete)
 
 
-def pooled_interval(pairs: Iterable[PairResult], metric: str = "success_once", confidence: float = 0.95) -> tuple[float, float] | None:
+def pooled_interval(
+    pairs: Iterable[PairResult], metric: str = "success_once", confidence: float = 0.95
+) -> tuple[float, float] | None:
     """A Wilson interval (percent) for the mean rate of ``pairs``.
 
     It treats all their rollouts as one pool of independent trials with the mean rate as

@@ -40,21 +40,36 @@ def _yerr(value, ci):
     return [[max(0.0, value - ci[0])], [max(0.0, ci[1] - value)]]
 
 
-def plot_success_vs_k(runs: Sequence[tuple[str, int | None, Mapping]], path: str | os.PathLike) -> Path:
+def plot_success_vs_k(
+    runs: Sequence[tuple[str, int | None, Mapping]], path: str | os.PathLike
+) -> Path:
     """Transfer and Global success vs shot count K, one line per method (the teaser figure)."""
     plt = _pyplot()
     fig, axes = plt.subplots(1, 2, figsize=(10, 4), sharey=True)
     methods = list(dict.fromkeys(label for label, _, _ in runs))
     shots_seen = sorted({s for _, s, _ in runs if s is not None})
-    for ax, metric, title in ((axes[0], "transfer", "Transfer (Few pairs)"), (axes[1], "global", "Global (all pairs)")):
+    for ax, metric, title in (
+        (axes[0], "transfer", "Transfer (Few pairs)"),
+        (axes[1], "global", "Global (all pairs)"),
+    ):
         for method in methods:
-            pts = sorted((s, r) for label, s, r in runs if label == method and s is not None and r.get(metric) is not None)
+            pts = sorted(
+                (s, r)
+                for label, s, r in runs
+                if label == method and s is not None and r.get(metric) is not None
+            )
             if not pts:
                 continue
             xs = [s for s, _ in pts]
             ys = [r[metric] for _, r in pts]
-            lo = [max(0.0, y - (r.get("intervals", {}).get(metric) or (y, y))[0]) for y, (_, r) in zip(ys, pts)]
-            hi = [max(0.0, (r.get("intervals", {}).get(metric) or (y, y))[1] - y) for y, (_, r) in zip(ys, pts)]
+            lo = [
+                max(0.0, y - (r.get("intervals", {}).get(metric) or (y, y))[0])
+                for y, (_, r) in zip(ys, pts)
+            ]
+            hi = [
+                max(0.0, (r.get("intervals", {}).get(metric) or (y, y))[1] - y)
+                for y, (_, r) in zip(ys, pts)
+            ]
             ax.errorbar(xs, ys, yerr=[lo, hi], marker="o", capsize=3, label=method)
         ax.set_xscale("log")
         ticks = sorted(set(PAPER_SHOTS) | set(shots_seen))
@@ -71,7 +86,12 @@ def plot_success_vs_k(runs: Sequence[tuple[str, int | None, Mapping]], path: str
     return _save(fig, path)
 
 
-def plot_pair_bars(results: Mapping, path: str | os.PathLike, metric: str = "success_once", title: str | None = None) -> Path:
+def plot_pair_bars(
+    results: Mapping,
+    path: str | os.PathLike,
+    metric: str = "success_once",
+    title: str | None = None,
+) -> Path:
     """Success per pair of one run, with Wilson intervals; Few pairs hatched."""
     return plot_pair_bars_compare([("", None, results)], path, metric=metric, title=title)
 
@@ -85,10 +105,17 @@ def plot_pair_bars_compare(
     """Grouped bars: one group per pair, one bar per run; Few pairs hatched."""
     plt = _pyplot()
     robots, tasks = table_axes([r for _, _, r in runs])
-    keys = [f"{r}/{t}" for r in robots for t in tasks if any(f"{r}/{t}" in res["pairs"] for _, _, res in runs)]
+    keys = [
+        f"{r}/{t}"
+        for r in robots
+        for t in tasks
+        if any(f"{r}/{t}" in res["pairs"] for _, _, res in runs)
+    ]
     ci_key = "ci95_once" if metric == "success_once" else "ci95_at_end"
     width = 0.8 / max(1, len(runs))
-    fig, ax = plt.subplots(figsize=(min(16.0, max(6.0, 0.45 * len(keys) * max(1, len(runs)) ** 0.5 + 2)), 4.5))
+    fig, ax = plt.subplots(
+        figsize=(min(16.0, max(6.0, 0.45 * len(keys) * max(1, len(runs)) ** 0.5 + 2)), 4.5)
+    )
     for j, (_, _, res) in enumerate(runs):
         for i, key in enumerate(keys):
             entry = res["pairs"].get(key)
@@ -96,9 +123,15 @@ def plot_pair_bars_compare(
                 continue
             value = entry[metric]
             ax.bar(
-                i - 0.4 + width * (j + 0.5), value, width, yerr=_yerr(value, entry.get(ci_key)), capsize=2,
-                color=_bar_color(j, entry["few"], single=len(runs) == 1), hatch="//" if entry["few"] else None,
-                edgecolor="black", linewidth=0.5,
+                i - 0.4 + width * (j + 0.5),
+                value,
+                width,
+                yerr=_yerr(value, entry.get(ci_key)),
+                capsize=2,
+                color=_bar_color(j, entry["few"], single=len(runs) == 1),
+                hatch="//" if entry["few"] else None,
+                edgecolor="black",
+                linewidth=0.5,
             )
     ax.set_xticks(range(len(keys)))
     ax.set_xlim(-0.6, len(keys) - 0.4)
@@ -109,10 +142,15 @@ def plot_pair_bars_compare(
     ax.grid(axis="y", alpha=0.3)
     from matplotlib.patches import Patch
 
-    handles = [Patch(facecolor=f"C{j % 10}", edgecolor="black", label=_run_label(label, shots))
-               for j, (label, shots, _) in enumerate(runs) if label]
-    handles += [Patch(facecolor="white", edgecolor="black", hatch="//", label="Few pair (K-shot target)"),
-                Patch(facecolor="white", edgecolor="black", label="Full pair (50 demos)")]
+    handles = [
+        Patch(facecolor=f"C{j % 10}", edgecolor="black", label=_run_label(label, shots))
+        for j, (label, shots, _) in enumerate(runs)
+        if label
+    ]
+    handles += [
+        Patch(facecolor="white", edgecolor="black", hatch="//", label="Few pair (K-shot target)"),
+        Patch(facecolor="white", edgecolor="black", label="Full pair (50 demos)"),
+    ]
     ax.legend(handles=handles, fontsize=7, loc="upper right", ncol=min(4, len(handles)))
     return _save(fig, path)
 

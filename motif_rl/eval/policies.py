@@ -56,7 +56,11 @@ def policy_metadata(spec: str) -> dict:
     if spec in BUILTIN_POLICIES:
         return {}
     dataset = _manifest(Path(spec).expanduser().resolve()).get("dataset") or {}
-    return {"shots": int(dataset["shots"])} if isinstance(dataset, dict) and dataset.get("shots") is not None else {}
+    return (
+        {"shots": int(dataset["shots"])}
+        if isinstance(dataset, dict) and dataset.get("shots") is not None
+        else {}
+    )
 
 
 def load_policy(spec: str, robot: str, env):
@@ -79,7 +83,9 @@ def load_policy(spec: str, robot: str, env):
     try:
         loader = getattr(importlib.import_module(module_name), fn_name)
     except (ModuleNotFoundError, AttributeError) as err:
-        raise PolicyError(f"{path}: loading stage {stage!r} needs {target}, which is not available ({err})") from None
+        raise PolicyError(
+            f"{path}: loading stage {stage!r} needs {target}, which is not available ({err})"
+        ) from None
     return loader(path, robot)
 
 
@@ -101,7 +107,11 @@ def hold_policy(robot: str):
     from motif_rl.embodiment import get_embodiment
 
     spec = get_embodiment(robot)
-    return TensorDictModule(_HoldJoints(spec.num_arm_joints, spec.gripper_open), in_keys=[keys.PROPRIO], out_keys=[keys.ACTION])
+    return TensorDictModule(
+        _HoldJoints(spec.num_arm_joints, spec.gripper_open),
+        in_keys=[keys.PROPRIO],
+        out_keys=[keys.ACTION],
+    )
 
 
 def _manifest(path: Path) -> dict:
@@ -113,4 +123,6 @@ def _manifest(path: Path) -> dict:
     try:
         return json.loads((ckpt / "manifest.json").read_text())
     except (OSError, json.JSONDecodeError) as err:
-        raise PolicyError(f"{ckpt}/manifest.json: cannot read the checkpoint manifest ({err})") from None
+        raise PolicyError(
+            f"{ckpt}/manifest.json: cannot read the checkpoint manifest ({err})"
+        ) from None

@@ -49,12 +49,16 @@ def validate_allocation(allocation: Mapping[str, Mapping[str, str]]) -> Allocati
     clean: Allocation = {}
     for robot, row in allocation.items():
         if not isinstance(row, Mapping) or not row:
-            raise ValueError(f"allocation row for robot {robot!r} must be a non-empty {{task: 'few'|'full'}} table")
+            raise ValueError(
+                f"allocation row for robot {robot!r} must be a non-empty {{task: 'few'|'full'}} table"
+            )
         clean[str(robot)] = {}
         for task, kind in row.items():
             value = str(kind).strip().lower()
             if value not in (FEW, FULL, NONE):
-                raise ValueError(f"allocation[{robot!r}][{task!r}] = {kind!r}: must be 'few', 'full' or 'none'")
+                raise ValueError(
+                    f"allocation[{robot!r}][{task!r}] = {kind!r}: must be 'few', 'full' or 'none'"
+                )
             if value != NONE:
                 clean[str(robot)][str(task)] = value
         if not clean[str(robot)]:
@@ -85,7 +89,9 @@ def is_few(allocation: Mapping[str, Mapping[str, str]], robot: str, task: str) -
     return allocation[robot][task] == FEW
 
 
-def check_pairs(allocation: Mapping[str, Mapping[str, str]], pairs: Iterable[tuple[str, str]]) -> None:
+def check_pairs(
+    allocation: Mapping[str, Mapping[str, str]], pairs: Iterable[tuple[str, str]]
+) -> None:
     """Raise KeyError naming every pair that the allocation does not contain."""
     unknown = [pair_key(r, t) for r, t in pairs if t not in allocation.get(r, {})]
     if unknown:
@@ -93,7 +99,9 @@ def check_pairs(allocation: Mapping[str, Mapping[str, str]], pairs: Iterable[tup
         raise KeyError(f"unknown pair(s) {', '.join(unknown)}; the allocation has: {known}")
 
 
-def select_pairs(spec: str, allocation: Mapping[str, Mapping[str, str]] | None = None) -> list[tuple[str, str]]:
+def select_pairs(
+    spec: str, allocation: Mapping[str, Mapping[str, str]] | None = None
+) -> list[tuple[str, str]]:
     """Pairs named by an ``--pairs`` value: ``all``, ``few``, ``full`` or ``robot:task,...``."""
     allocation = validate_allocation(PAPER_ALLOCATION if allocation is None else allocation)
     every = allocation_pairs(allocation)

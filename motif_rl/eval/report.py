@@ -56,7 +56,9 @@ class RunResults:
         return self.method, self.shots, self.results
 
 
-def write_run_report(out_dir: str | os.PathLike, results: Mapping, plots: bool = True) -> list[Path]:
+def write_run_report(
+    out_dir: str | os.PathLike, results: Mapping, plots: bool = True
+) -> list[Path]:
     """Write results.json, results.csv, results.md (and pairs.png) for one evaluation."""
     out_dir = Path(out_dir)
     written = list(write_results(out_dir, results))
@@ -65,8 +67,16 @@ def write_run_report(out_dir: str | os.PathLike, results: Mapping, plots: bool =
         from motif_rl.eval.plots import plot_pair_bars
 
         meta = results.get("metadata", {})
-        title = f"{meta.get('method', 'policy')}" + (f" K={meta['shots']}" if meta.get("shots") is not None else "")
-        written.append(plot_pair_bars(results, out_dir / "pairs.png", title=f"{title}: success_once per pair (hatched = Few)"))
+        title = f"{meta.get('method', 'policy')}" + (
+            f" K={meta['shots']}" if meta.get("shots") is not None else ""
+        )
+        written.append(
+            plot_pair_bars(
+                results,
+                out_dir / "pairs.png",
+                title=f"{title}: success_once per pair (hatched = Few)",
+            )
+        )
     return written
 
 
@@ -80,7 +90,9 @@ def find_results_file(run_dir: str | os.PathLike) -> Path:
             return candidate
     if not run_dir.exists():
         raise ResultsError(f"{run_dir}: no such run directory")
-    raise ResultsError(f"{run_dir}: no {RESULTS_JSON} in it (nor in {run_dir / 'eval'}); run `motif-rl eval --out {run_dir}` first")
+    raise ResultsError(
+        f"{run_dir}: no {RESULTS_JSON} in it (nor in {run_dir / 'eval'}); run `motif-rl eval --out {run_dir}` first"
+    )
 
 
 def load_run(run_dir: str | os.PathLike) -> RunResults:
@@ -100,7 +112,9 @@ def load_run(run_dir: str | os.PathLike) -> RunResults:
     return RunResults(path=path.parent, method=str(method), shots=shots, results=results)
 
 
-def merge_runs(run_dirs: Sequence[str | os.PathLike], out_dir: str | os.PathLike, plots: bool = True) -> list[Path]:
+def merge_runs(
+    run_dirs: Sequence[str | os.PathLike], out_dir: str | os.PathLike, plots: bool = True
+) -> list[Path]:
     """Combine several runs into one comparison table + plots under ``out_dir``."""
     if not run_dirs:
         raise ValueError("report needs at least one RUN_DIR")
@@ -111,7 +125,10 @@ def merge_runs(run_dirs: Sequence[str | os.PathLike], out_dir: str | os.PathLike
     md = [
         "# Comparison",
         "",
-        "Sources: " + ", ".join(f"{r.method} K={r.shots if r.shots is not None else '?'} ({r.path})" for r in runs),
+        "Sources: "
+        + ", ".join(
+            f"{r.method} K={r.shots if r.shots is not None else '?'} ({r.path})" for r in runs
+        ),
         "",
         "## Transfer and Global per shot count (success_once, %)",
         "",
@@ -124,7 +141,11 @@ def merge_runs(run_dirs: Sequence[str | os.PathLike], out_dir: str | os.PathLike
     ]
     incomplete = [r for r in runs if not r.results.get("complete", True)]
     if incomplete:
-        md += ["Incomplete runs (means over the pairs present): " + ", ".join(f"{r.method} K={r.shots} ({r.path})" for r in incomplete), ""]
+        md += [
+            "Incomplete runs (means over the pairs present): "
+            + ", ".join(f"{r.method} K={r.shots} ({r.path})" for r in incomplete),
+            "",
+        ]
     written = [
         atomic_write_text(out_dir / "comparison.md", "\n".join(md)),
         atomic_write_text(out_dir / "comparison.csv", _comparison_csv(runs)),
@@ -137,7 +158,13 @@ def merge_runs(run_dirs: Sequence[str | os.PathLike], out_dir: str | os.PathLike
         for shots in sorted({r.shots for r in runs}, key=lambda s: -1 if s is None else s):
             group = [r.as_run() for r in runs if r.shots == shots]
             name = f"pairs_K{shots}.png" if shots is not None else "pairs_Kunknown.png"
-            written.append(plot_pair_bars_compare(group, out_dir / name, title=f"success_once per pair, K={shots if shots is not None else '?'} (hatched = Few)"))
+            written.append(
+                plot_pair_bars_compare(
+                    group,
+                    out_dir / name,
+                    title=f"success_once per pair, K={shots if shots is not None else '?'} (hatched = Few)",
+                )
+            )
     return written
 
 
@@ -147,14 +174,37 @@ _METRICS = ("global", "transfer", "cross_emb_global", "cross_emb_transfer")
 def _comparison_csv(runs: Sequence[RunResults]) -> str:
     buf = io.StringIO()
     w = csv.writer(buf, lineterminator="\n")
-    w.writerow(["method", "shots", "metric", "success_once", "ci95_lo", "ci95_hi", "success_at_end", "complete", "source"])
+    w.writerow(
+        [
+            "method",
+            "shots",
+            "metric",
+            "success_once",
+            "ci95_lo",
+            "ci95_hi",
+            "success_at_end",
+            "complete",
+            "source",
+        ]
+    )
     for r in runs:
         res = r.results
         intervals = res.get("intervals", {})
         for m in _METRICS:
             lo, hi = intervals.get(m) or ("", "")
-            w.writerow([r.method, "" if r.shots is None else r.shots, m, _f(res[m]), _f(lo), _f(hi),
-                        _f((res.get("at_end") or {}).get(m)), res.get("complete", True), str(r.path)])
+            w.writerow(
+                [
+                    r.method,
+                    "" if r.shots is None else r.shots,
+                    m,
+                    _f(res[m]),
+                    _f(lo),
+                    _f(hi),
+                    _f((res.get("at_end") or {}).get(m)),
+                    res.get("complete", True),
+                    str(r.path),
+                ]
+            )
     return buf.getvalue()
 
 
@@ -162,13 +212,22 @@ def _comparison_json(runs: Sequence[RunResults]) -> dict:
     return {
         "runs": [
             {
-                "method": r.method, "shots": r.shots, "source": str(r.path),
+                "method": r.method,
+                "shots": r.shots,
+                "source": str(r.path),
                 **{m: r.results[m] for m in _METRICS},
                 "per_robot": r.results["per_robot"],
                 "intervals": r.results.get("intervals", {}),
                 "complete": r.results.get("complete", True),
-                "pairs": {k: {"success_once": v["success_once"], "success_at_end": v["success_at_end"],
-                              "episodes": v["episodes"], "few": v["few"]} for k, v in r.results["pairs"].items()},
+                "pairs": {
+                    k: {
+                        "success_once": v["success_once"],
+                        "success_at_end": v["success_at_end"],
+                        "episodes": v["episodes"],
+                        "few": v["few"],
+                    }
+                    for k, v in r.results["pairs"].items()
+                },
             }
             for r in runs
         ]
@@ -181,7 +240,9 @@ def _disambiguate(runs: list[RunResults]) -> list[RunResults]:
     for r in runs:
         seen[(r.method, r.shots)] = seen.get((r.method, r.shots), 0) + 1
     return [
-        RunResults(r.path, f"{r.method} ({r.path.name})", r.shots, r.results) if seen[(r.method, r.shots)] > 1 else r
+        RunResults(r.path, f"{r.method} ({r.path.name})", r.shots, r.results)
+        if seen[(r.method, r.shots)] > 1
+        else r
         for r in runs
     ]
 

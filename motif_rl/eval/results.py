@@ -38,7 +38,14 @@ SCHEMA = "motif-rl/eval-results"
 SCHEMA_VERSION = 1
 RESULTS_JSON = "results.json"
 RESULTS_CSV = "results.csv"
-REQUIRED_KEYS = ("global", "transfer", "cross_emb_global", "cross_emb_transfer", "per_robot", "pairs")
+REQUIRED_KEYS = (
+    "global",
+    "transfer",
+    "cross_emb_global",
+    "cross_emb_transfer",
+    "per_robot",
+    "pairs",
+)
 REQUIRED_PAIR_KEYS = ("success_once", "success_at_end", "episodes", "few")
 
 
@@ -96,7 +103,9 @@ def build_results(
     check_pairs(allocation, [(p.robot, p.task) for p in pairs])
     for p in pairs:
         if p.few != (allocation[p.robot][p.task] == "few"):
-            raise ValueError(f"{p.pair}: few={p.few} disagrees with the allocation ({allocation[p.robot][p.task]})")
+            raise ValueError(
+                f"{p.pair}: few={p.few} disagrees with the allocation ({allocation[p.robot][p.task]})"
+            )
     order = {pair_key(r, t): i for i, (r, t) in enumerate(allocation_pairs(allocation))}
     pairs.sort(key=lambda p: order[p.pair])
 
@@ -147,7 +156,9 @@ def load_results(path: str | os.PathLike) -> dict:
     try:
         results = json.loads(path.read_text(encoding="utf-8"))
     except (json.JSONDecodeError, UnicodeDecodeError) as err:
-        raise ResultsError(f"{path}: not valid JSON ({err}); delete it and re-run the evaluation") from err
+        raise ResultsError(
+            f"{path}: not valid JSON ({err}); delete it and re-run the evaluation"
+        ) from err
     validate_results(results, source=str(path))
     return results
 
@@ -155,20 +166,34 @@ def load_results(path: str | os.PathLike) -> dict:
 def validate_results(results, source: str) -> None:
     """Raise :class:`ResultsError` (naming ``source``) unless ``results`` follows the schema."""
     if not isinstance(results, Mapping):
-        raise ResultsError(f"{source}: expected a JSON object at the top level, got {type(results).__name__}")
+        raise ResultsError(
+            f"{source}: expected a JSON object at the top level, got {type(results).__name__}"
+        )
     missing = [k for k in REQUIRED_KEYS if k not in results]
     if missing:
-        raise ResultsError(f"{source}: missing key(s) {', '.join(missing)} (is this a motif-rl results.json?)")
+        raise ResultsError(
+            f"{source}: missing key(s) {', '.join(missing)} (is this a motif-rl results.json?)"
+        )
     for k in ("global", "transfer", "cross_emb_global", "cross_emb_transfer"):
         if not _is_pct_or_none(results[k]):
-            raise ResultsError(f"{source}: {k!r} must be a percentage in [0, 100] or null, got {results[k]!r}")
+            raise ResultsError(
+                f"{source}: {k!r} must be a percentage in [0, 100] or null, got {results[k]!r}"
+            )
     if not isinstance(results["per_robot"], Mapping):
-        raise ResultsError(f"{source}: 'per_robot' must be an object {{robot: {{global, transfer}}}}")
+        raise ResultsError(
+            f"{source}: 'per_robot' must be an object {{robot: {{global, transfer}}}}"
+        )
     for robot, row in results["per_robot"].items():
-        if not isinstance(row, Mapping) or not all(k in row and _is_pct_or_none(row[k]) for k in ("global", "transfer")):
-            raise ResultsError(f"{source}: per_robot[{robot!r}] must hold 'global' and 'transfer' percentages")
+        if not isinstance(row, Mapping) or not all(
+            k in row and _is_pct_or_none(row[k]) for k in ("global", "transfer")
+        ):
+            raise ResultsError(
+                f"{source}: per_robot[{robot!r}] must hold 'global' and 'transfer' percentages"
+            )
     if not isinstance(results["pairs"], Mapping) or not results["pairs"]:
-        raise ResultsError(f"{source}: 'pairs' must be a non-empty object {{'robot/Task': {{...}}}}")
+        raise ResultsError(
+            f"{source}: 'pairs' must be a non-empty object {{'robot/Task': {{...}}}}"
+        )
     for key, entry in results["pairs"].items():
         if "/" not in key:
             raise ResultsError(f"{source}: pair name {key!r} is not 'robot/Task'")
@@ -177,10 +202,20 @@ def validate_results(results, source: str) -> None:
         absent = [k for k in REQUIRED_PAIR_KEYS if k not in entry]
         if absent:
             raise ResultsError(f"{source}: pairs[{key!r}] lacks {', '.join(absent)}")
-        if not (_is_pct_or_none(entry["success_once"]) and _is_pct_or_none(entry["success_at_end"])):
-            raise ResultsError(f"{source}: pairs[{key!r}] success rates must be percentages in [0, 100]")
-        if not isinstance(entry["episodes"], int) or isinstance(entry["episodes"], bool) or entry["episodes"] <= 0:
-            raise ResultsError(f"{source}: pairs[{key!r}].episodes must be a positive integer, got {entry['episodes']!r}")
+        if not (
+            _is_pct_or_none(entry["success_once"]) and _is_pct_or_none(entry["success_at_end"])
+        ):
+            raise ResultsError(
+                f"{source}: pairs[{key!r}] success rates must be percentages in [0, 100]"
+            )
+        if (
+            not isinstance(entry["episodes"], int)
+            or isinstance(entry["episodes"], bool)
+            or entry["episodes"] <= 0
+        ):
+            raise ResultsError(
+                f"{source}: pairs[{key!r}].episodes must be a positive integer, got {entry['episodes']!r}"
+            )
         if not isinstance(entry["few"], bool):
             raise ResultsError(f"{source}: pairs[{key!r}].few must be true or false")
 
@@ -196,10 +231,20 @@ def episode_records(results: Mapping) -> list[EpisodeRecord]:
 
 
 CSV_COLUMNS = (
-    "scope", "name", "robot", "task", "few", "episodes",
-    "success_once", "success_once_lo", "success_once_hi",
-    "success_at_end", "success_at_end_lo", "success_at_end_hi",
-    "mean_length", "mean_return",
+    "scope",
+    "name",
+    "robot",
+    "task",
+    "few",
+    "episodes",
+    "success_once",
+    "success_once_lo",
+    "success_once_hi",
+    "success_at_end",
+    "success_at_end_lo",
+    "success_at_end_hi",
+    "mean_length",
+    "mean_return",
 )
 
 
@@ -212,31 +257,62 @@ def results_csv(results: Mapping) -> str:
         robot, _, task = key.partition("/")
         lo, hi = p.get("ci95_once", (None, None))
         lo_e, hi_e = p.get("ci95_at_end", (None, None))
-        w.writerow({
-            "scope": "pair", "name": key, "robot": robot, "task": task, "few": p["few"], "episodes": p["episodes"],
-            "success_once": _fmt(p["success_once"]), "success_once_lo": _fmt(lo), "success_once_hi": _fmt(hi),
-            "success_at_end": _fmt(p["success_at_end"]), "success_at_end_lo": _fmt(lo_e), "success_at_end_hi": _fmt(hi_e),
-            "mean_length": _fmt(p.get("mean_length")), "mean_return": _fmt(p.get("mean_return")),
-        })
+        w.writerow(
+            {
+                "scope": "pair",
+                "name": key,
+                "robot": robot,
+                "task": task,
+                "few": p["few"],
+                "episodes": p["episodes"],
+                "success_once": _fmt(p["success_once"]),
+                "success_once_lo": _fmt(lo),
+                "success_once_hi": _fmt(hi),
+                "success_at_end": _fmt(p["success_at_end"]),
+                "success_at_end_lo": _fmt(lo_e),
+                "success_at_end_hi": _fmt(hi_e),
+                "mean_length": _fmt(p.get("mean_length")),
+                "mean_return": _fmt(p.get("mean_return")),
+            }
+        )
     at_end = results.get("at_end", {})
     for robot, row in results["per_robot"].items():
         for metric in ("global", "transfer"):
             end_row = at_end.get("per_robot", {}).get(robot, {})
-            w.writerow({"scope": "robot", "name": metric, "robot": robot,
-                        "success_once": _fmt(row[metric]), "success_at_end": _fmt(end_row.get(metric))})
+            w.writerow(
+                {
+                    "scope": "robot",
+                    "name": metric,
+                    "robot": robot,
+                    "success_once": _fmt(row[metric]),
+                    "success_at_end": _fmt(end_row.get(metric)),
+                }
+            )
     intervals = results.get("intervals", {})
     for metric in ("global", "transfer", "cross_emb_global", "cross_emb_transfer"):
         lo, hi = intervals.get(metric) or (None, None)
-        w.writerow({"scope": "overall", "name": metric, "success_once": _fmt(results[metric]),
-                    "success_once_lo": _fmt(lo), "success_once_hi": _fmt(hi),
-                    "success_at_end": _fmt(at_end.get(metric))})
+        w.writerow(
+            {
+                "scope": "overall",
+                "name": metric,
+                "success_once": _fmt(results[metric]),
+                "success_once_lo": _fmt(lo),
+                "success_once_hi": _fmt(hi),
+                "success_at_end": _fmt(at_end.get(metric)),
+            }
+        )
     return buf.getvalue()
 
 
 def _is_pct_or_none(x) -> bool:
     if x is None:
         return True
-    return isinstance(x, (int, float)) and not isinstance(x, bool) and not math.isnan(x) and 0.0 <= x <= 100.0
+    return (
+        isinstance(x, (int, float))
+        and not isinstance(x, bool)
+        and not math.isnan(x)
+        and 0.0 <= x <= 100.0
+    )
 
 
 def _fmt(x) -> str:

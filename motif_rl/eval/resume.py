@@ -43,7 +43,9 @@ def pair_filename(robot: str, task: str) -> str:
     return f"{robot}__{task}.json"
 
 
-def claim_output_dir(out_dir: str | os.PathLike, identity: Mapping, overwrite: bool = False) -> bool:
+def claim_output_dir(
+    out_dir: str | os.PathLike, identity: Mapping, overwrite: bool = False
+) -> bool:
     """Prepare ``out_dir`` for the run described by ``identity`` (JSON-able facts).
 
     Returns True when it resumes an earlier run with the same identity, False for a
@@ -64,7 +66,9 @@ def claim_output_dir(out_dir: str | os.PathLike, identity: Mapping, overwrite: b
                 "choose another --out or pass --overwrite to replace them"
             )
     elif has_results and not overwrite:
-        raise OutputDirInUse(f"{out_dir} already holds evaluation results of an unknown run; choose another --out or pass --overwrite")
+        raise OutputDirInUse(
+            f"{out_dir} already holds evaluation results of an unknown run; choose another --out or pass --overwrite"
+        )
     if overwrite:
         for sub in (PAIRS_DIR, ERRORS_DIR):
             shutil.rmtree(out_dir / sub, ignore_errors=True)
@@ -74,18 +78,26 @@ def claim_output_dir(out_dir: str | os.PathLike, identity: Mapping, overwrite: b
     return False
 
 
-def save_pair(out_dir: str | os.PathLike, episodes: Iterable[EpisodeRecord], few: bool) -> PairResult:
+def save_pair(
+    out_dir: str | os.PathLike, episodes: Iterable[EpisodeRecord], few: bool
+) -> PairResult:
     """Record a finished pair (all its episodes); refuse if that pair is already finished."""
     episodes = list(episodes)
     result = summarize_pair(episodes, few)
     path = Path(out_dir) / PAIRS_DIR / pair_filename(result.robot, result.task)
-    payload = {"pair": result.pair, "result": result.to_dict(), "episodes": [e.to_dict() for e in episodes]}
+    payload = {
+        "pair": result.pair,
+        "result": result.to_dict(),
+        "episodes": [e.to_dict() for e in episodes],
+    }
     _write_new(path, dumps_json(payload))
     (Path(out_dir) / ERRORS_DIR / pair_filename(result.robot, result.task)).unlink(missing_ok=True)
     return result
 
 
-def save_pair_error(out_dir: str | os.PathLike, robot: str, task: str, seed: int | None, message: str) -> dict:
+def save_pair_error(
+    out_dir: str | os.PathLike, robot: str, task: str, seed: int | None, message: str
+) -> dict:
     """Record that a pair's env crashed or hung (it stays unfinished and is retried on resume)."""
     entry = {"pair": pair_key(robot, task), "seed": seed, "message": str(message)}
     atomic_write_text(Path(out_dir) / ERRORS_DIR / pair_filename(robot, task), dumps_json(entry))
@@ -104,9 +116,13 @@ def finished_pairs(out_dir: str | os.PathLike) -> dict[str, tuple[PairResult, li
             result = PairResult.from_dict(data["pair"], data["result"])
             episodes = [EpisodeRecord.from_dict(e) for e in data["episodes"]]
         except (KeyError, TypeError, ValueError) as err:
-            raise ResultsError(f"{path}: not a finished-pair file ({err}); delete it to re-run that pair") from err
+            raise ResultsError(
+                f"{path}: not a finished-pair file ({err}); delete it to re-run that pair"
+            ) from err
         if path.name != pair_filename(result.robot, result.task):
-            raise ResultsError(f"{path}: holds pair {result.pair}, which does not match its file name")
+            raise ResultsError(
+                f"{path}: holds pair {result.pair}, which does not match its file name"
+            )
         done[result.pair] = (result, episodes)
     return done
 
@@ -117,7 +133,9 @@ def pair_errors(out_dir: str | os.PathLike) -> list[dict]:
     return [_read_json(p) for p in sorted(folder.glob("*.json"))] if folder.is_dir() else []
 
 
-def pending_pairs(out_dir: str | os.PathLike, pairs: Iterable[tuple[str, str]]) -> list[tuple[str, str]]:
+def pending_pairs(
+    out_dir: str | os.PathLike, pairs: Iterable[tuple[str, str]]
+) -> list[tuple[str, str]]:
     """The ``pairs`` not finished yet in ``out_dir`` (in the given order)."""
     done = finished_pairs(out_dir)
     return [(r, t) for r, t in pairs if pair_key(r, t) not in done]
@@ -126,12 +144,16 @@ def pending_pairs(out_dir: str | os.PathLike, pairs: Iterable[tuple[str, str]]) 
 def _write_new(path: Path, text: str) -> None:
     """Atomically create ``path``; FileExistsError if it exists (finished results are never replaced)."""
     if path.exists():
-        raise FileExistsError(f"{path} already exists: that pair is finished and its results are kept")
+        raise FileExistsError(
+            f"{path} already exists: that pair is finished and its results are kept"
+        )
     tmp = atomic_write_text(path.with_name(f".{path.name}.new"), text)
     try:
         os.link(tmp, path)  # atomic, and fails if ``path`` appeared meanwhile
     except FileExistsError:
-        raise FileExistsError(f"{path} already exists: that pair is finished and its results are kept") from None
+        raise FileExistsError(
+            f"{path} already exists: that pair is finished and its results are kept"
+        ) from None
     except OSError:  # a filesystem without hard links: checked above, replace is still atomic
         os.replace(tmp, path)
     finally:
@@ -149,7 +171,11 @@ def _diff(previous, identity) -> str:
     if not isinstance(previous, Mapping):
         return "unreadable identity"
     keys = sorted(set(previous) | set(identity))
-    changed = [f"{k}: {previous.get(k)!r} -> {identity.get(k)!r}" for k in keys if previous.get(k) != identity.get(k)]
+    changed = [
+        f"{k}: {previous.get(k)!r} -> {identity.get(k)!r}"
+        for k in keys
+        if previous.get(k) != identity.get(k)
+    ]
     return "; ".join(changed[:4]) or "different identity"
 
 
@@ -167,7 +193,11 @@ def rebuild_results(
         raise ResultsError(f"{out_dir}: no finished pairs under {PAIRS_DIR}/ yet")
     episodes = [e for _, eps in done.values() for e in eps] if include_episodes else None
     results = build_results(
-        [r for r, _ in done.values()], allocation, metadata=metadata, episodes=episodes, errors=pair_errors(out_dir)
+        [r for r, _ in done.values()],
+        allocation,
+        metadata=metadata,
+        episodes=episodes,
+        errors=pair_errors(out_dir),
     )
     write_results(out_dir, results)
     return results

@@ -73,7 +73,9 @@ class EvalRequest:
             import torch
 
             if not torch.cuda.is_available():
-                raise ValueError(f"--num-envs {self.num_envs} needs CUDA (ManiSkill's GPU sim, physx_cuda); on a CPU use --num-envs 1 and more --workers")
+                raise ValueError(
+                    f"--num-envs {self.num_envs} needs CUDA (ManiSkill's GPU sim, physx_cuda); on a CPU use --num-envs 1 and more --workers"
+                )
         if self.video < 0 or self.video > self.episodes:
             raise ValueError(f"--video must be in [0, episodes={self.episodes}], got {self.video}")
         if self.seed < 0:
@@ -85,8 +87,16 @@ class EvalRequest:
         """What must match for a rerun to resume this output dir."""
         from motif_rl.eval.policies import describe_policy
 
-        gpu_sim = {"sim_backend": "physx_cuda"} if self.num_envs > 1 else {}  # GPU physics differs from CPU physics
-        return {**describe_policy(self.policy), "episodes": self.episodes, "seed": self.seed, "obs": self.obs, **gpu_sim}
+        gpu_sim = (
+            {"sim_backend": "physx_cuda"} if self.num_envs > 1 else {}
+        )  # GPU physics differs from CPU physics
+        return {
+            **describe_policy(self.policy),
+            "episodes": self.episodes,
+            "seed": self.seed,
+            "obs": self.obs,
+            **gpu_sim,
+        }
 
 
 def _resolve(target: str):
@@ -114,22 +124,33 @@ def rollout_pair(request: EvalRequest, robot: str, task: str) -> list[EpisodeRec
     def make_env(*args, **kwargs):
         # InitTracker adds `is_init`: chunked actors re-plan on it (a no-op for the others).
         return TransformedEnv(make_pair_env(*args, **kwargs), InitTracker())
+
     records: list[EpisodeRecord] = []
 
     def record(td, seed: int) -> EpisodeRecord:
         nxt = td["next"]
         return EpisodeRecord(
-            robot=robot, task=task, seed=seed,
+            robot=robot,
+            task=task,
+            seed=seed,
             success_once=bool(nxt[keys.SUCCESS_ONCE][..., -1, :].any()),
             success_at_end=bool(nxt[keys.SUCCESS][..., -1, :].any()),
-            length=int(td.shape[-1]), episode_return=float(nxt[keys.REWARD].sum()),
+            length=int(td.shape[-1]),
+            episode_return=float(nxt[keys.REWARD].sum()),
         )
 
     # Videos: the first `video` episodes, stepped by hand so each frame can be rendered.
     if request.video:
         from motif_rl.eval.video import write_video
 
-        env = make_env(robot, task, obs=request.obs, ignore_terminations=True, episode_seeds=seeds[: request.video], render_mode="rgb_array")
+        env = make_env(
+            robot,
+            task,
+            obs=request.obs,
+            ignore_terminations=True,
+            episode_seeds=seeds[: request.video],
+            render_mode="rgb_array",
+        )
         policy = load_policy(request.policy, robot, env)
         steps = env.pair_spec.max_episode_steps
         for seed in seeds[: request.video]:
@@ -151,18 +172,33 @@ def rollout_pair(request: EvalRequest, robot: str, task: str) -> list[EpisodeRec
         # round is filled up with further eval seeds whose episodes are not recorded.
         n = request.num_envs
         fill = [eval_seed(request.seed, request.episodes + i) for i in range(-len(rest) % n)]
-        env = make_env(robot, task, obs=request.obs, ignore_terminations=True, episode_seeds=rest + fill, **({"num_envs": n} if n > 1 else {}))
+        env = make_env(
+            robot,
+            task,
+            obs=request.obs,
+            ignore_terminations=True,
+            episode_seeds=rest + fill,
+            **({"num_envs": n} if n > 1 else {}),
+        )
         steps = env.pair_spec.max_episode_steps
         policy = load_policy(request.policy, robot, env)
         if n > 1 and isinstance(policy, torch.nn.Module):
             policy = policy.to(env.device)  # act where the GPU sim is
-        collector = Collector(env, policy, frames_per_batch=steps * n, total_frames=steps * (len(rest) + len(fill)), exploration_type=ExplorationType.DETERMINISTIC)
+        collector = Collector(
+            env,
+            policy,
+            frames_per_batch=steps * n,
+            total_frames=steps * (len(rest) + len(fill)),
+            exploration_type=ExplorationType.DETERMINISTIC,
+        )
         try:
             for batch in collector:  # (n, T)
                 for i in range(min(n, len(rest) - (len(records) - request.video))):
                     seed = int(batch[keys.EPISODE_SEED][i, 0])
                     if seed != rest[len(records) - request.video]:
-                        raise RuntimeError(f"{robot}/{task}: collector batch is not one whole episode (seed {seed})")
+                        raise RuntimeError(
+                            f"{robot}/{task}: collector batch is not one whole episode (seed {seed})"
+                        )
                     records.append(record(batch[i], seed))
         finally:
             collector.shutdown()
@@ -177,11 +213,23 @@ def _pair_worker(request_dict: dict, robot: str, task: str, few: bool) -> None:
     try:
         save_pair(request.out, rollout_pair(request, robot, task), few=few)
     except Exception as err:  # reported with the pair; the parent carries on with the others
-        save_pair_error(request.out, robot, task, None, f"{type(err).__name__}: {err}\n{traceback.format_exc(limit=5)}")
+        save_pair_error(
+            request.out,
+            robot,
+            task,
+            None,
+            f"{type(err).__name__}: {err}\n{traceback.format_exc(limit=5)}",
+        )
         raise SystemExit(1) from None
 
 
-def evaluate_pairs(request: EvalRequest, todo: list[tuple[str, str]], allocation: dict, progress: bool = True, total: int | None = None) -> None:
+def evaluate_pairs(
+    request: EvalRequest,
+    todo: list[tuple[str, str]],
+    allocation: dict,
+    progress: bool = True,
+    total: int | None = None,
+) -> None:
     """Evaluate the pairs ``todo`` into ``request.out``, each in its own process (``request.workers``
     at a time); ``total``: pairs of the whole run, for the progress bar."""
     from tqdm import tqdm
@@ -198,7 +246,11 @@ def evaluate_pairs(request: EvalRequest, todo: list[tuple[str, str]], allocation
     while todo or running:
         while todo and len(running) < request.workers:
             robot, task = todo.pop(0)
-            proc = ctx.Process(target=_pair_worker, args=(asdict(request), robot, task, is_few(allocation, robot, task)), daemon=True)
+            proc = ctx.Process(
+                target=_pair_worker,
+                args=(asdict(request), robot, task, is_few(allocation, robot, task)),
+                daemon=True,
+            )
             proc.start()
             running[(robot, task)] = (proc, time.monotonic())
         time.sleep(0.2)
@@ -209,7 +261,13 @@ def evaluate_pairs(request: EvalRequest, todo: list[tuple[str, str]], allocation
             if timed_out and proc.is_alive():
                 proc.kill()
                 proc.join()
-                save_pair_error(out, robot, task, None, f"hung: no result after {request.pair_timeout_s:.0f} s, worker stopped")
+                save_pair_error(
+                    out,
+                    robot,
+                    task,
+                    None,
+                    f"hung: no result after {request.pair_timeout_s:.0f} s, worker stopped",
+                )
             elif proc.exitcode not in (0, 1):  # 1: the worker saved its own error
                 save_pair_error(out, robot, task, None, f"worker died (exit code {proc.exitcode})")
             del running[(robot, task)]
@@ -228,7 +286,9 @@ def run_evaluation(request: EvalRequest, progress: bool = True) -> dict:
     check_pairs(allocation, request.pairs)
     out = Path(request.out)
     claim_output_dir(out, request.identity(), overwrite=request.overwrite)
-    evaluate_pairs(request, pending_pairs(out, request.pairs), allocation, progress, total=len(request.pairs))
+    evaluate_pairs(
+        request, pending_pairs(out, request.pairs), allocation, progress, total=len(request.pairs)
+    )
     return write_reports(request, allocation)
 
 
@@ -241,7 +301,13 @@ def write_reports(request: EvalRequest, allocation: dict) -> dict:
     out = Path(request.out)
     described = describe_policy(request.policy)
     method = request.metadata.get("method") or described.get("stage") or described["policy"]
-    metadata = {**request.metadata, "method": method, "policy": request.policy, "episodes": request.episodes, "seed": request.seed}
+    metadata = {
+        **request.metadata,
+        "method": method,
+        "policy": request.policy,
+        "episodes": request.episodes,
+        "seed": request.seed,
+    }
     results = rebuild_results(out, allocation, metadata)
     write_run_report(out, results)
     return results

@@ -70,7 +70,16 @@ def _metric_view(res: Mapping, metric: str) -> Mapping:
 def detail_table(runs: Sequence[Run], metric: str = "success_once") -> str:
     """Tables 9-13 layout for one or more runs (rows: method x shots x robot)."""
     robots, tasks = table_axes([r for _, _, r in runs])
-    head = ["Method", "Shots", "Robot", *tasks, "Global", "Cross-Emb. Global", "Transfer", "Cross-Emb. Transfer"]
+    head = [
+        "Method",
+        "Shots",
+        "Robot",
+        *tasks,
+        "Global",
+        "Cross-Emb. Global",
+        "Transfer",
+        "Cross-Emb. Transfer",
+    ]
     lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
     for label, shots, res in runs:
         agg = _metric_view(res, metric)
@@ -80,22 +89,39 @@ def detail_table(runs: Sequence[Run], metric: str = "success_once") -> str:
             for task in tasks:
                 entry = res["pairs"].get(f"{robot}/{task}")
                 text = pct(None if entry is None else entry[metric])
-                cells.append(f"**{text}**" if _few(res, robot, task) and entry is not None else text)
+                cells.append(
+                    f"**{text}**" if _few(res, robot, task) and entry is not None else text
+                )
             row = per_robot.get(robot, {})
             first = i == 0
-            lines.append("| " + " | ".join([
-                label if first else "", _shots(shots) if first else "", robot_label(robot), *cells,
-                pct(row.get("global")), pct(agg.get("cross_emb_global")) if first else "",
-                pct(row.get("transfer")), pct(agg.get("cross_emb_transfer")) if first else "",
-            ]) + " |")
+            lines.append(
+                "| "
+                + " | ".join(
+                    [
+                        label if first else "",
+                        _shots(shots) if first else "",
+                        robot_label(robot),
+                        *cells,
+                        pct(row.get("global")),
+                        pct(agg.get("cross_emb_global")) if first else "",
+                        pct(row.get("transfer")),
+                        pct(agg.get("cross_emb_transfer")) if first else "",
+                    ]
+                )
+                + " |"
+            )
     return "\n".join(lines) + "\n"
 
 
 def summary_table(runs: Sequence[Run], metric: str = "success_once") -> str:
     """Table 1 layout: a row per method; Transfer and Global columns per shot count."""
-    shots_list = sorted({s for _, s, _ in runs if s is not None}) + ([None] if any(s is None for _, s, _ in runs) else [])
+    shots_list = sorted({s for _, s, _ in runs if s is not None}) + (
+        [None] if any(s is None for _, s, _ in runs) else []
+    )
     methods = list(dict.fromkeys(label for label, _, _ in runs))
-    head = ["Method"] + [f"{_shots(s)}-Shot {name}" for s in shots_list for name in ("Transfer", "Global")]
+    head = ["Method"] + [
+        f"{_shots(s)}-Shot {name}" for s in shots_list for name in ("Transfer", "Global")
+    ]
     lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
     table = {(label, s): _metric_view(res, metric) for label, s, res in runs}
     for method in methods:
@@ -109,14 +135,32 @@ def summary_table(runs: Sequence[Run], metric: str = "success_once") -> str:
 
 def pair_table(res: Mapping) -> str:
     """Per-pair rates with 95% Wilson intervals, episode counts and mean lengths."""
-    head = ["Pair", "Split", "Episodes", "success_once [95% CI]", "success_at_end [95% CI]", "Mean length", "Mean return"]
+    head = [
+        "Pair",
+        "Split",
+        "Episodes",
+        "success_once [95% CI]",
+        "success_at_end [95% CI]",
+        "Mean length",
+        "Mean return",
+    ]
     lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
     for key, p in res["pairs"].items():
-        lines.append("| " + " | ".join([
-            key, "Few" if p["few"] else "Full", str(p["episodes"]),
-            _with_ci(p["success_once"], p.get("ci95_once")), _with_ci(p["success_at_end"], p.get("ci95_at_end")),
-            _num(p.get("mean_length"), 1), _num(p.get("mean_return"), 3),
-        ]) + " |")
+        lines.append(
+            "| "
+            + " | ".join(
+                [
+                    key,
+                    "Few" if p["few"] else "Full",
+                    str(p["episodes"]),
+                    _with_ci(p["success_once"], p.get("ci95_once")),
+                    _with_ci(p["success_at_end"], p.get("ci95_at_end")),
+                    _num(p.get("mean_length"), 1),
+                    _num(p.get("mean_return"), 3),
+                ]
+            )
+            + " |"
+        )
     return "\n".join(lines) + "\n"
 
 
@@ -131,7 +175,10 @@ def run_report_markdown(res: Mapping, title: str = "Evaluation results") -> str:
     if facts:
         out += [f"Run: {facts}", ""]
     if not res.get("complete", True):
-        out += [f"**Incomplete**: not evaluated yet: {', '.join(res.get('missing_pairs', []))}. Means run over the pairs present.", ""]
+        out += [
+            f"**Incomplete**: not evaluated yet: {', '.join(res.get('missing_pairs', []))}. Means run over the pairs present.",
+            "",
+        ]
     out += [
         f"- Global: {pct(res['global'])}{_ci_text(ci.get('global'))}",
         f"- Transfer: {pct(res['transfer'])}{_ci_text(ci.get('transfer'))}",

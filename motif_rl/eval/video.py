@@ -20,11 +20,24 @@ def label_frames(frames: list[np.ndarray], success: bool) -> np.ndarray:
     """(T, H, W, 3) uint8 frames with an outcome-coloured border."""
     video = np.stack(frames).astype(np.uint8, copy=True)
     color = GREEN if success else RED
-    video[:, :BORDER], video[:, -BORDER:], video[:, :, :BORDER], video[:, :, -BORDER:] = color, color, color, color
+    video[:, :BORDER], video[:, -BORDER:], video[:, :, :BORDER], video[:, :, -BORDER:] = (
+        color,
+        color,
+        color,
+        color,
+    )
     return video
 
 
-def write_video(out_dir: str | os.PathLike, robot: str, task: str, seed: int, frames: list[np.ndarray], success: bool, fps: int = 20) -> Path:
+def write_video(
+    out_dir: str | os.PathLike,
+    robot: str,
+    task: str,
+    seed: int,
+    frames: list[np.ndarray],
+    success: bool,
+    fps: int = 20,
+) -> Path:
     """Write the labelled MP4 atomically and return its path."""
     import imageio
 

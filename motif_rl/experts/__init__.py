@@ -66,7 +66,11 @@ def run_expert(env, seed: int, task: str | None = None) -> ExpertResult:
     except ExpertFailure as err:
         return ExpertResult(False, planner.elapsed_steps, str(err))
     success = bool(planner.last_info.get("success", False))
-    return ExpertResult(success, planner.elapsed_steps, "" if success else "task not solved at the end of the expert")
+    return ExpertResult(
+        success,
+        planner.elapsed_steps,
+        "" if success else "task not solved at the end of the expert",
+    )
 
 
 __all__ = [

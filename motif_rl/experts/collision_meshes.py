@@ -58,7 +58,9 @@ def ensure_convex_collision_meshes(urdf_path: str | os.PathLike) -> list[Path]:
         if target.exists():
             continue
         if not mesh_path.exists():
-            raise FileNotFoundError(f"{urdf_path} names collision mesh {mesh_path}, which does not exist")
+            raise FileNotFoundError(
+                f"{urdf_path} names collision mesh {mesh_path}, which does not exist"
+            )
         if not os.access(mesh_path.parent, os.W_OK):
             raise PermissionError(
                 f"mplib needs {target}, but {mesh_path.parent} is not writable; point MS_ASSET_DIR "

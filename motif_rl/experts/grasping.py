@@ -38,7 +38,9 @@ def top_down_grasp(
     sides). Reachable means the pre-grasp pose has a plan and the grasp has an IK solution.
     """
     obb = get_actor_obb(actor)
-    info = compute_grasp_info_by_obb(obb, approaching=DOWN, target_closing=planner.closing_direction, depth=0.0)
+    info = compute_grasp_info_by_obb(
+        obb, approaching=DOWN, target_closing=planner.closing_direction, depth=0.0
+    )
     center = actor_position(actor) if center is None else center
     base = planner.grasp_pose(DOWN, info["closing"], center)
     radial = center - planner.base_pose.p
@@ -49,7 +51,9 @@ def top_down_grasp(
             if tilt > 0 and abs(axis_of(pose, planner.closing_index) @ tilt_axis) < 0.7:
                 continue
             pose = planner.tilted(pose, tilt)
-            if planner.reachable(backed_off(planner, pose, pre_distance), method="auto") and planner.reachable(pose, method="ik"):
+            if planner.reachable(
+                backed_off(planner, pose, pre_distance), method="auto"
+            ) and planner.reachable(pose, method="ik"):
                 return pose
     raise ExpertFailure(f"no reachable grasp of {actor.name}")
 
@@ -69,7 +73,9 @@ def above(pose: sapien.Pose, height: float) -> sapien.Pose:
     return sapien.Pose(pose.p + UP * height, pose.q)
 
 
-def pick(planner: EmbodimentPlanner, grasp: sapien.Pose, pre_distance: float = 0.05, lift: float = 0.1) -> sapien.Pose:
+def pick(
+    planner: EmbodimentPlanner, grasp: sapien.Pose, pre_distance: float = 0.05, lift: float = 0.1
+) -> sapien.Pose:
     """Reach the pre-grasp pose, move in, close the gripper, lift; returns the lift pose."""
     planner.move_to(backed_off(planner, grasp, pre_distance), what="pre-grasp")
     planner.move_to(grasp, method="screw", what="grasp", refine_steps=SETTLE_STEPS)
@@ -81,7 +87,13 @@ def tcp_pose(planner: EmbodimentPlanner) -> sapien.Pose:
     return planner.base_env.agent.tcp.pose.sp
 
 
-def place_and_release(planner: EmbodimentPlanner, held, target: np.ndarray, pre_height: float = 0.05, retreat: float = 0.05) -> None:
+def place_and_release(
+    planner: EmbodimentPlanner,
+    held,
+    target: np.ndarray,
+    pre_height: float = 0.05,
+    retreat: float = 0.05,
+) -> None:
     """Carry the grasped actor ``held`` until its centre is at ``target`` (from above), open, retreat."""
     tcp = tcp_pose(planner)
     place = sapien.Pose(tcp.p + (target - actor_position(held)), tcp.q)

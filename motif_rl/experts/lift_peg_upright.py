@@ -23,7 +23,11 @@ TILT = np.pi / 5  # wrist tilt that lets the peg swing down (rad)
 TILT_IF_LEANING = np.radians(15.0)
 LOWER = 0.13  # how far the hanging peg is lowered before release (m): its foot presses on the table
 STRAIGHTEN_TRIES = 3  # closed-loop corrections of the standing peg's lean before release
-STRAIGHTEN_FRACTIONS = (1.0, 0.75, 0.5)  # parts of a correction tried when the whole has no screw path
+STRAIGHTEN_FRACTIONS = (
+    1.0,
+    0.75,
+    0.5,
+)  # parts of a correction tried when the whole has no screw path
 STRAIGHTEN_TOL = 0.003  # TCP corrections shorter than this (m) are skipped: the peg is upright
 RETREAT = 0.05  # back-off along the approach axis after release (m)
 
@@ -77,12 +81,21 @@ def solve(planner: EmbodimentPlanner) -> None:
     grasp = sapien.Pose(grasp.p + along * GRASP_OFFSET, grasp.q)
     planner.move_to(above(grasp, 0.05), what="pre-grasp")
     planner.move_to(grasp, method="screw", what="grasp", refine_steps=8)
-    planner.close_gripper(t=10, gripper_state=spec.gripper_closed + LOOSE_GRIP * (spec.gripper_open - spec.gripper_closed))
+    planner.close_gripper(
+        t=10,
+        gripper_state=spec.gripper_closed + LOOSE_GRIP * (spec.gripper_open - spec.gripper_closed),
+    )
     lifted = planner.move_to(above(grasp, LIFT), what="lift", tilt=True)
     tilted = lowered = None
     if np.arccos(min(1.0, peg_axis(env.peg)[2])) > TILT_IF_LEANING:
         # Tilt the wrist so the long end (at -along) drops first; the other way if unreachable.
-        signs = sorted((1.0, -1.0), key=lambda s: (rotate_about(closing, s * TILT, sapien.Pose()).to_transformation_matrix()[:3, :3] @ -along)[2])
+        signs = sorted(
+            (1.0, -1.0),
+            key=lambda s: (
+                rotate_about(closing, s * TILT, sapien.Pose()).to_transformation_matrix()[:3, :3]
+                @ -along
+            )[2],
+        )
         for sign in signs:
             tilted = rotate_about(closing, sign * TILT, lifted)
             lowered = sapien.Pose(tilted.p - np.array([0, 0, LOWER]), tilted.q)
@@ -94,7 +107,9 @@ def solve(planner: EmbodimentPlanner) -> None:
         planner.move_to(tilted, method="screw", what="tilt")
         planner.move_to(lowered, method="screw", what="lower")
     else:  # the peg hangs (nearly) vertically in the loose grip already: just lower it
-        planner.move_to(sapien.Pose(lifted.p - np.array([0, 0, LOWER]), lifted.q), what="lower", tilt=True)
+        planner.move_to(
+            sapien.Pose(lifted.p - np.array([0, 0, LOWER]), lifted.q), what="lower", tilt=True
+        )
     straighten(planner, env.peg, env.peg_half_length)
     planner.open_gripper()
     planner.hold(4)

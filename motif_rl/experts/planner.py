@@ -77,7 +77,9 @@ class EmbodimentPlanner(TwoFingerGripperMotionPlanningSolver):
             )
         self.MOVE_GROUP = spec.tcp_link
         self.OPEN = spec.gripper_open
-        self.CLOSED = spec.gripper_closed + GRIP_FRACTION * (spec.gripper_open - spec.gripper_closed)
+        self.CLOSED = spec.gripper_closed + GRIP_FRACTION * (
+            spec.gripper_open - spec.gripper_closed
+        )
         self.stop_on_success = stop_on_success
         ensure_convex_collision_meshes(base.agent.urdf_path)
         super().__init__(
@@ -179,7 +181,9 @@ class EmbodimentPlanner(TwoFingerGripperMotionPlanningSolver):
         target = np.concatenate([pose.p, pose.q])
         qpos = self.robot.get_qpos().cpu().numpy()[0]
         if method == "ik":
-            status, _ = self.planner.IK(self.planner.transform_goal_to_wrt_base(target), qpos.copy())
+            status, _ = self.planner.IK(
+                self.planner.transform_goal_to_wrt_base(target), qpos.copy()
+            )
             return {} if status == "Success" else None
         step = self.base_env.control_timestep
         try:
@@ -199,7 +203,12 @@ class EmbodimentPlanner(TwoFingerGripperMotionPlanningSolver):
         return None
 
     def move_to(
-        self, pose: sapien.Pose, method: str = "auto", refine_steps: int = 0, what: str = "pose", tilt: bool = False
+        self,
+        pose: sapien.Pose,
+        method: str = "auto",
+        refine_steps: int = 0,
+        what: str = "pose",
+        tilt: bool = False,
     ) -> sapien.Pose:
         """Plan to ``pose`` and execute it; :class:`ExpertFailure` if no plan exists.
 

@@ -9,7 +9,9 @@ from motif_rl.experts.grasping import DOWN, above, actor_position
 from motif_rl.experts.planner import TILTS, EmbodimentPlanner, ExpertFailure
 
 
-def push_to(planner: EmbodimentPlanner, obj, goal, half_size: float, gap: float = 0.03, short: float = 0.03) -> None:
+def push_to(
+    planner: EmbodimentPlanner, obj, goal, half_size: float, gap: float = 0.03, short: float = 0.03
+) -> None:
     """Push ``obj`` (a box of ``half_size``) in the plane until its centre reaches ``goal``.
 
     The closed gripper, pointing down, is lowered ``gap`` behind the object's face (on the
@@ -33,10 +35,16 @@ def push_to(planner: EmbodimentPlanner, obj, goal, half_size: float, gap: float 
     for tilt in TILTS:
         q = planner.tilted(straight, tilt).q
         first, last = sapien.Pose(start, q), sapien.Pose(end, q)
-        if planner.reachable(first, "ik") and planner.reachable(last, "ik") and planner.reachable(above(first, 0.08), "auto"):
+        if (
+            planner.reachable(first, "ik")
+            and planner.reachable(last, "ik")
+            and planner.reachable(above(first, 0.08), "auto")
+        ):
             break
     else:
-        raise ExpertFailure(f"no reachable push from {np.round(start, 3).tolist()} to {np.round(end, 3).tolist()}")
+        raise ExpertFailure(
+            f"no reachable push from {np.round(start, 3).tolist()} to {np.round(end, 3).tolist()}"
+        )
     planner.close_gripper()
     planner.move_to(above(first, 0.08), what="pre-push")
     planner.move_to(first, method="screw", what="push start")

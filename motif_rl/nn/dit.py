@@ -80,10 +80,17 @@ class Attention(nn.Module):
         k, v = self.kv(source).chunk(2, dim=-1)
         return self._heads(k), self._heads(v)
 
-    def forward(self, x: torch.Tensor, kv: tuple[torch.Tensor, torch.Tensor] | None = None, mask: torch.Tensor | None = None) -> torch.Tensor:
+    def forward(
+        self,
+        x: torch.Tensor,
+        kv: tuple[torch.Tensor, torch.Tensor] | None = None,
+        mask: torch.Tensor | None = None,
+    ) -> torch.Tensor:
         q = self._heads(self.q(x))
         k, v = kv if kv is not None else self.keys_values(x)
-        h = F.scaled_dot_product_attention(q, k, v, attn_mask=mask, dropout_p=self.dropout if self.training else 0.0)
+        h = F.scaled_dot_product_attention(
+            q, k, v, attn_mask=mask, dropout_p=self.dropout if self.training else 0.0
+        )
         B, _, N, _ = h.shape
         return self.out(h.transpose(1, 2).reshape(B, N, -1))
 
@@ -93,7 +100,12 @@ class Attention(nn.Module):
         k, v = _linear(self.kv, source).chunk(2, dim=-1)
         return self._heads(k), self._heads(v)
 
-    def infer(self, x: torch.Tensor, kv: tuple[torch.Tensor, torch.Tensor], mask: torch.Tensor | None = None) -> torch.Tensor:
+    def infer(
+        self,
+        x: torch.Tensor,
+        kv: tuple[torch.Tensor, torch.Tensor],
+        mask: torch.Tensor | None = None,
+    ) -> torch.Tensor:
         """:meth:`forward` without dropout: queries ``x`` (B, N_q, D), ``kv`` from :meth:`infer_keys_values` or the context cache."""
         h = F.scaled_dot_product_attention(self._heads(_linear(self.q, x)), *kv, attn_mask=mask)
         B, _, N, _ = h.shape
@@ -111,21 +123,44 @@ class DiTBlock(nn.Module):
         self.cross_attn = Attention(dim, num_heads, dropout, cross=True)
         self.norm3 = nn.LayerNorm(dim, elementwise_affine=False, eps=1e-6)
         hidden = int(dim * mlp_ratio)
-        self.mlp = nn.Sequential(nn.Linear(dim, hidden), nn.GELU(approximate="tanh"), nn.Dropout(dropout), nn.Linear(hidden, dim), nn.Dropout(dropout))
+        self.mlp = nn.Sequential(
+            nn.Linear(dim, hidden),
+            nn.GELU(approximate="tanh"),
+            nn.Dropout(dropout),
+            nn.Linear(hidden, dim),
+            nn.Dropout(dropout),
+        )
         self.ada = nn.Sequential(nn.SiLU(), nn.Linear(dim, 9 * dim))
         nn.init.zeros_(self.ada[1].weight)
         nn.init.zeros_(self.ada[1].bias)
 
-    def forward(self, x: torch.Tensor, cond: torch.Tensor, context_kv: tuple[torch.Tensor, torch.Tensor], context_mask: torch.Tensor | None, context_any: torch.Tensor | None) -> torch.Tensor:
+    def forward(
+        self,
+        x: torch.Tensor,
+        cond: torch.Tensor,
+        context_kv: tuple[torch.Tensor, torch.Tensor],
+        context_mask: torch.Tensor | None,
+        context_any: torch.Tensor | None,
+    ) -> torch.Tensor:
         s1, c1, g1, s2, c2, g2, s3, c3, g3 = self.ada(cond).chunk(9, dim=-1)
         x = x + g1[:, None] * self.self_attn(_modulate(self.norm1(x), s1, c1))
         cross = self.cross_attn(_modulate(self.norm2(x), s2, c2), kv=context_kv, mask=context_mask)
         if context_any is not None:
-            cross = cross * context_any[:, None, None]  # samples without any real context token get none
+            cross = (
+                cross * context_any[:, None, None]
+            )  # samples without any real context token get none
         x = x + g2[:, None] * cross
         return x + g3[:, None] * self.mlp(_modulate(self.norm3(x), s3, c3))
 
-    def infer(self, x: torch.Tensor, mod: tuple[torch.Tensor, ...], context_kv: tuple[torch.Tensor, torch.Tensor], context_mask: torch.Tensor | None, context_any: torch.Tensor | None, n_out: int | None = None) -> torch.Tensor:
+    def infer(
+        self,
+        x: torch.Tensor,
+        mod: tuple[torch.Tensor, ...],
+        context_kv: tuple[torch.Tensor, torch.Tensor],
+        context_mask: torch.Tensor | None,
+        context_any: torch.Tensor | None,
+        n_out: int | None = None,
+    ) -> torch.Tensor:
         """:meth:`forward` for inference: ``mod`` = this flow step's (shift1, 1 + scale1, gate1, ...)
         9 x (D,) from :meth:`DiT.time_modulation`; ``n_out``: compute only the last ``n_out``
         tokens' outputs (B, n_out, D) (their keys/values still come from all N tokens)."""
@@ -136,11 +171,17 @@ class DiTBlock(nn.Module):
         if n_out is not None:
             x, h = x[:, -n_out:], h[:, -n_out:]
         x = torch.addcmul(x, g1, self.self_attn.infer(h, kv))
-        cross = self.cross_attn.infer(F.layer_norm(x, D, c2, s2, self.norm2.eps), context_kv, context_mask)
+        cross = self.cross_attn.infer(
+            F.layer_norm(x, D, c2, s2, self.norm2.eps), context_kv, context_mask
+        )
         if context_any is not None:
             cross = cross * context_any[:, None, None]
         x = torch.addcmul(x, g2, cross)
-        fc1, act, fc2 = self.mlp[0], self.mlp[1], self.mlp[3]  # Linear, GELU(tanh), (Dropout), Linear, (Dropout)
+        fc1, act, fc2 = (
+            self.mlp[0],
+            self.mlp[1],
+            self.mlp[3],
+        )  # Linear, GELU(tanh), (Dropout), Linear, (Dropout)
         h = _linear(fc1, F.layer_norm(x, D, c3, s3, self.norm3.eps))
         h = gelu_tanh_(h) if isinstance(act, nn.GELU) and act.approximate == "tanh" else act(h)
         return torch.addcmul(x, g3, _linear(fc2, h))
@@ -153,11 +194,15 @@ class DiT(nn.Module):
     The context must already be in the trunk's width ``D`` (the caller projects it).
     """
 
-    def __init__(self, dim: int, depth: int, num_heads: int, mlp_ratio: float = 4.0, dropout: float = 0.0):
+    def __init__(
+        self, dim: int, depth: int, num_heads: int, mlp_ratio: float = 4.0, dropout: float = 0.0
+    ):
         super().__init__()
         if depth < 1:
             raise ValueError(f"DiT depth must be >= 1, got {depth}")
-        self.blocks = nn.ModuleList(DiTBlock(dim, num_heads, mlp_ratio, dropout) for _ in range(depth))
+        self.blocks = nn.ModuleList(
+            DiTBlock(dim, num_heads, mlp_ratio, dropout) for _ in range(depth)
+        )
         self.norm_out = nn.LayerNorm(dim, elementwise_affine=False, eps=1e-6)
         self.ada_out = nn.Sequential(nn.SiLU(), nn.Linear(dim, 2 * dim))
         nn.init.zeros_(self.ada_out[1].weight)
@@ -167,7 +212,13 @@ class DiT(nn.Module):
         """Per-block cross-attention keys/values of ``context`` (B, N_c, D): compute once, reuse per step."""
         return [blk.cross_attn.keys_values(context) for blk in self.blocks]
 
-    def forward(self, x: torch.Tensor, cond: torch.Tensor, context: torch.Tensor | list, context_mask: torch.Tensor | None = None) -> torch.Tensor:
+    def forward(
+        self,
+        x: torch.Tensor,
+        cond: torch.Tensor,
+        context: torch.Tensor | list,
+        context_mask: torch.Tensor | None = None,
+    ) -> torch.Tensor:
         cache = context if isinstance(context, list) else self.context_cache(context)
         attn_mask = _key_mask(context_mask, x.shape[1])
         context_any = context_mask.bool().any(-1).to(x.dtype) if context_mask is not None else None
@@ -177,7 +228,9 @@ class DiT(nn.Module):
         return _modulate(self.norm_out(x), shift, scale)
 
     # -- inference fast path ---------------------------------------------------------------------
-    def time_modulation(self, cond: torch.Tensor) -> list[tuple[list[tuple[torch.Tensor, ...]], tuple[torch.Tensor, torch.Tensor]]]:
+    def time_modulation(
+        self, cond: torch.Tensor
+    ) -> list[tuple[list[tuple[torch.Tensor, ...]], tuple[torch.Tensor, torch.Tensor]]]:
         """cond (S, D), one row per flow step -> per step: (per block its 9 adaLN terms (D,) with the
         scales as 1 + scale, the final layer's (shift, 1 + scale)). One ada Linear per block for
         all S steps; for a batch whose samples share the flow time (sampling)."""
@@ -190,10 +243,14 @@ class DiT(nn.Module):
             per_block.append(t)
         out = F.linear(c, self.ada_out[1].weight, self.ada_out[1].bias).view(S, 2, D)
         out[:, 1] += 1
-        return [([tuple(t[s].unbind(0)) for t in per_block], (out[s, 0], out[s, 1])) for s in range(S)]
+        return [
+            ([tuple(t[s].unbind(0)) for t in per_block], (out[s, 0], out[s, 1])) for s in range(S)
+        ]
 
     @staticmethod
-    def inference_masks(context_mask: torch.Tensor | None, dtype: torch.dtype) -> tuple[torch.Tensor | None, torch.Tensor | None]:
+    def inference_masks(
+        context_mask: torch.Tensor | None, dtype: torch.dtype
+    ) -> tuple[torch.Tensor | None, torch.Tensor | None]:
         """context_mask (B, N_c) -> (key mask (B, 1, 1, N_c), context_any (B,)) for :meth:`infer`;
         (None, None) when every context token is real (the masks would change nothing)."""
         if context_mask is None:
@@ -204,7 +261,15 @@ class DiT(nn.Module):
         any_ = mask.any(-1)
         return (mask | ~any_[:, None])[:, None, None, :], any_.to(dtype)
 
-    def infer(self, x: torch.Tensor, step: tuple, cache: list[tuple[torch.Tensor, torch.Tensor]], context_mask: torch.Tensor | None = None, context_any: torch.Tensor | None = None, n_out: int | None = None) -> torch.Tensor:
+    def infer(
+        self,
+        x: torch.Tensor,
+        step: tuple,
+        cache: list[tuple[torch.Tensor, torch.Tensor]],
+        context_mask: torch.Tensor | None = None,
+        context_any: torch.Tensor | None = None,
+        n_out: int | None = None,
+    ) -> torch.Tensor:
         """:meth:`forward` for inference: x (B, N, D), ``step`` one entry of :meth:`time_modulation`,
         ``cache`` from :meth:`context_cache`, masks from :meth:`inference_masks` ->
         (B, n_out or N, D): with ``n_out`` only the last ``n_out`` tokens are produced."""

@@ -55,7 +55,9 @@ class LocalAttentionTransformer(nn.Module):
             norm_first=True,
         )
         # enable_nested_tensor only matters with padding masks; off avoids a torch warning.
-        self.layers = nn.TransformerEncoder(layer, num_layers, norm=nn.LayerNorm(d_model), enable_nested_tensor=False)
+        self.layers = nn.TransformerEncoder(
+            layer, num_layers, norm=nn.LayerNorm(d_model), enable_nested_tensor=False
+        )
 
     def forward(self, x: torch.Tensor) -> torch.Tensor:
         mask = local_attention_mask(x.shape[1], self.neighborhood, device=x.device)

@@ -39,12 +39,16 @@ class PerceiverAttention(nn.Module):
         B, L, _ = x.shape
         return x.view(B, L, self.heads, self.dim_head).transpose(1, 2)
 
-    def forward(self, context: torch.Tensor, latents: torch.Tensor, mask: torch.Tensor) -> torch.Tensor:
+    def forward(
+        self, context: torch.Tensor, latents: torch.Tensor, mask: torch.Tensor
+    ) -> torch.Tensor:
         x, lat = self.norm_context(context), self.norm_latents(latents)
         q = self._split(self.to_q(lat))  # (B, h, M, dh)
         k, v = self.to_kv(torch.cat([x, lat], dim=1)).chunk(2, dim=-1)  # (B, N + M, h*dh) each
         keep = torch.cat([mask, mask.new_ones(lat.shape[:2])], dim=1)  # (B, N + M) True = attend
-        out = F.scaled_dot_product_attention(q, self._split(k), self._split(v), attn_mask=keep[:, None, None, :])
+        out = F.scaled_dot_product_attention(
+            q, self._split(k), self._split(v), attn_mask=keep[:, None, None, :]
+        )
         B, _, M, _ = out.shape
         return self.to_out(out.transpose(1, 2).reshape(B, M, self.heads * self.dim_head))
 
@@ -56,18 +60,38 @@ class PerceiverResampler(nn.Module):
     ``mask`` True marks real context tokens; masked tokens get no attention weight.
     """
 
-    def __init__(self, context_dim: int, out_dim: int, *, dim: int = 512, depth: int = 6, heads: int = 8, dim_head: int = 64, num_latents: int = 16, ff_mult: int = 4):
+    def __init__(
+        self,
+        context_dim: int,
+        out_dim: int,
+        *,
+        dim: int = 512,
+        depth: int = 6,
+        heads: int = 8,
+        dim_head: int = 64,
+        num_latents: int = 16,
+        ff_mult: int = 4,
+    ):
         super().__init__()
         if min(context_dim, out_dim, dim, depth, heads, dim_head, num_latents, ff_mult) < 1:
-            raise ValueError(f"bad perceiver sizes: context_dim={context_dim}, out_dim={out_dim}, dim={dim}, depth={depth}, heads={heads}, dim_head={dim_head}, num_latents={num_latents}, ff_mult={ff_mult}")
+            raise ValueError(
+                f"bad perceiver sizes: context_dim={context_dim}, out_dim={out_dim}, dim={dim}, depth={depth}, heads={heads}, dim_head={dim_head}, num_latents={num_latents}, ff_mult={ff_mult}"
+            )
         self.num_latents, self.out_dim = num_latents, out_dim
         self.context_proj = nn.Linear(context_dim, dim) if context_dim != dim else nn.Identity()
         self.latents = nn.Parameter(torch.randn(num_latents, dim) * dim**-0.5)
         self.layers = nn.ModuleList(
-            nn.ModuleList([
-                PerceiverAttention(dim, heads, dim_head),
-                nn.Sequential(nn.LayerNorm(dim), nn.Linear(dim, ff_mult * dim), nn.GELU(), nn.Linear(ff_mult * dim, dim)),
-            ])
+            nn.ModuleList(
+                [
+                    PerceiverAttention(dim, heads, dim_head),
+                    nn.Sequential(
+                        nn.LayerNorm(dim),
+                        nn.Linear(dim, ff_mult * dim),
+                        nn.GELU(),
+                        nn.Linear(ff_mult * dim, dim),
+                    ),
+                ]
+            )
             for _ in range(depth)
         )
         self.norm = nn.LayerNorm(dim)

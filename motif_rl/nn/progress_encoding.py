@@ -14,7 +14,9 @@ import torch
 from torch import nn
 
 
-def sinusoidal_features(p: torch.Tensor, dim: int, scale: float = 1000.0, max_period: float = 10000.0) -> torch.Tensor:
+def sinusoidal_features(
+    p: torch.Tensor, dim: int, scale: float = 1000.0, max_period: float = 10000.0
+) -> torch.Tensor:
     """``p`` (...,) -> (..., dim): [cos(scale p w_k), sin(scale p w_k)], w_k geometric in [1/max_period, 1].
 
     The same form as Transformer / DiT timestep embeddings with ``t = scale * p``.
@@ -22,7 +24,9 @@ def sinusoidal_features(p: torch.Tensor, dim: int, scale: float = 1000.0, max_pe
     if dim % 2:
         raise ValueError(f"sinusoidal feature dim must be even, got {dim}")
     half = dim // 2
-    freqs = torch.exp(-math.log(max_period) * torch.arange(half, dtype=torch.float32, device=p.device) / half)
+    freqs = torch.exp(
+        -math.log(max_period) * torch.arange(half, dtype=torch.float32, device=p.device) / half
+    )
     angles = (scale * p.float()).unsqueeze(-1) * freqs  # (..., half)
     return torch.cat([torch.cos(angles), torch.sin(angles)], dim=-1)
 
@@ -33,7 +37,9 @@ class ProgressPositionalEncoding(nn.Module):
     ``Linear(sinusoidal(p))`` + a learned embedding of the step index ``0..max_len-1``.
     """
 
-    def __init__(self, d_model: int, max_len: int, num_frequencies: int = 64, scale: float = 1000.0):
+    def __init__(
+        self, d_model: int, max_len: int, num_frequencies: int = 64, scale: float = 1000.0
+    ):
         super().__init__()
         self.num_frequencies = num_frequencies
         self.scale = scale
@@ -45,7 +51,9 @@ class ProgressPositionalEncoding(nn.Module):
             raise ValueError(f"progress must be (B, T), got shape {tuple(progress.shape)}")
         T = progress.shape[1]
         if T > self.index_embedding.num_embeddings:
-            raise ValueError(f"window of {T} steps is longer than this encoding's max_len {self.index_embedding.num_embeddings}")
+            raise ValueError(
+                f"window of {T} steps is longer than this encoding's max_len {self.index_embedding.num_embeddings}"
+            )
         feats = sinusoidal_features(progress, 2 * self.num_frequencies, scale=self.scale)
         index = torch.arange(T, device=progress.device)
         return self.progress_proj(feats) + self.index_embedding(index)  # (B, T, d_model)

@@ -22,7 +22,9 @@ def time_buckets(tau: torch.Tensor, num_buckets: int) -> torch.Tensor:
 def bucket_sinusoid(bucket: torch.Tensor, dim: int, max_period: float = 10000.0) -> torch.Tensor:
     """(B,) integer buckets -> (B, dim) [cos, sin] features at geometric frequencies."""
     half = dim // 2
-    freqs = torch.exp(-math.log(max_period) * torch.arange(half, device=bucket.device, dtype=torch.float32) / half)
+    freqs = torch.exp(
+        -math.log(max_period) * torch.arange(half, device=bucket.device, dtype=torch.float32) / half
+    )
     args = bucket.float()[:, None] * freqs[None]
     emb = torch.cat([torch.cos(args), torch.sin(args)], dim=-1)
     if dim % 2:

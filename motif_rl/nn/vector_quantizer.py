@@ -85,7 +85,9 @@ class VectorQuantizer(nn.Module):
 
     def forward(self, z_e: torch.Tensor):
         if z_e.shape[-1] != self.dim:
-            raise ValueError(f"VectorQuantizer expects last dim {self.dim}, got shape {tuple(z_e.shape)}")
+            raise ValueError(
+                f"VectorQuantizer expects last dim {self.dim}, got shape {tuple(z_e.shape)}"
+            )
         flat = z_e.reshape(-1, self.dim)
         if self.training:
             self._maintain(flat.detach())

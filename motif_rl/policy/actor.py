@@ -49,7 +49,11 @@ def with_init_tracker(env):
 def check_conditioning(expected: dict, conditioning: Conditioning, where) -> None:
     """Refuse a Stage II predictor / Stage I tokenizer other than the one the policy was trained with."""
     got = conditioning.fingerprint()
-    for key, what in (("codebook_sha256", "Stage I tokenizer (codebook)"), ("predictor_sha256", "Stage II predictor"), ("context_sha256", "Stage II context encoders")):
+    for key, what in (
+        ("codebook_sha256", "Stage I tokenizer (codebook)"),
+        ("predictor_sha256", "Stage II predictor"),
+        ("context_sha256", "Stage II context encoders"),
+    ):
         if key in expected and got.get(key) != expected[key]:
             raise CheckpointError(
                 f"the policy {where} was trained with another {what} than the one given "
@@ -77,7 +81,9 @@ class ChunkedActor(TensorDictModuleBase):
 
     def forward(self, tensordict: TensorDictBase) -> TensorDictBase:
         if keys.IS_INIT not in tensordict.keys():
-            raise KeyError(f"the chunked actor needs {keys.IS_INIT!r} to know when an episode starts: wrap the env with torchrl's InitTracker (motif_rl.policy.with_init_tracker(env))")
+            raise KeyError(
+                f"the chunked actor needs {keys.IS_INIT!r} to know when an episode starts: wrap the env with torchrl's InitTracker (motif_rl.policy.with_init_tracker(env))"
+            )
         if tensordict.ndim <= 1:
             return self.wrapper(tensordict)
         flat = self.wrapper(tensordict.reshape(-1))
@@ -85,32 +91,67 @@ class ChunkedActor(TensorDictModuleBase):
         return tensordict
 
 
-def make_actor(policy: MotifFlowPolicy, flow: FlowMatching, conditioning: Conditioning, stats: NormalizationStats, robot: str, motif: str, n_action_steps: int = 8, noise_seed: int = 0) -> ChunkedActor:
+def make_actor(
+    policy: MotifFlowPolicy,
+    flow: FlowMatching,
+    conditioning: Conditioning,
+    stats: NormalizationStats,
+    robot: str,
+    motif: str,
+    n_action_steps: int = 8,
+    noise_seed: int = 0,
+) -> ChunkedActor:
     """Compose the frozen conditioning and the flow policy into the chunk-executing actor for ``robot``."""
     if robot not in policy.shapes.robots:
-        raise UnknownRobotError(f"this policy has no projector for robot {robot!r}; it knows {', '.join(policy.shapes.robots)}")
+        raise UnknownRobotError(
+            f"this policy has no projector for robot {robot!r}; it knows {', '.join(policy.shapes.robots)}"
+        )
     if motif == "ground_truth":
-        raise ValueError("a policy trained with policy.motif=ground_truth needs the FUTURE pose window, which a rollout does not have: it is an offline upper bound (compare its validation loss); deploy a motif=predicted or motif=none policy")
+        raise ValueError(
+            "a policy trained with policy.motif=ground_truth needs the FUTURE pose window, which a rollout does not have: it is an offline upper bound (compare its validation loss); deploy a motif=predicted or motif=none policy"
+        )
     H = policy.shapes.action_horizon
     if not 1 <= n_action_steps <= H:
         raise ValueError(f"n_action_steps must be in [1, H_a={H}], got {n_action_steps}")
     policy.eval()
-    proprio_in, sampler, action_out = make_policy_modules(policy, flow, robot, stats.action_normalizer(), stats.proprio_normalizer(), noise_seed)
+    proprio_in, sampler, action_out = make_policy_modules(
+        policy, flow, robot, stats.action_normalizer(), stats.proprio_normalizer(), noise_seed
+    )
     seq = TensorDictSequential(proprio_in, conditioning.module(motif), sampler, action_out)
-    return ChunkedActor(MultiStepActorWrapper(seq, n_steps=H, action_keys=[keys.ACTION], chunk_keys=[keys.POLICY_ACTION_CHUNK], replan_interval=n_action_steps))
+    return ChunkedActor(
+        MultiStepActorWrapper(
+            seq,
+            n_steps=H,
+            action_keys=[keys.ACTION],
+            chunk_keys=[keys.POLICY_ACTION_CHUNK],
+            replan_interval=n_action_steps,
+        )
+    )
 
 
 def policy_from_checkpoint(ckpt) -> tuple[MotifFlowPolicy, PolicyStageConfig]:
     """The Stage III model of a loaded checkpoint (its weights, eval mode) and its ``policy`` config."""
     if ckpt.manifest.get("stage") != "policy" or "policy" not in ckpt.config:
-        raise CheckpointError(f"{ckpt.path} is a {ckpt.manifest.get('stage')!r} checkpoint, not a Stage III policy checkpoint")
+        raise CheckpointError(
+            f"{ckpt.path} is a {ckpt.manifest.get('stage')!r} checkpoint, not a Stage III policy checkpoint"
+        )
     pcfg = from_dict(PolicyStageConfig, ckpt.config["policy"], prefix="policy.")
-    policy = MotifFlowPolicy(pcfg.model, PolicyShapes(**ckpt.manifest["shapes"]), pcfg.flow.num_buckets)
+    policy = MotifFlowPolicy(
+        pcfg.model, PolicyShapes(**ckpt.manifest["shapes"]), pcfg.flow.num_buckets
+    )
     load_state_checked(policy, ckpt.submodule_state("policy"), "policy", ckpt.path)
     return policy.eval(), pcfg
 
 
-def load_actor(ckpt_dir: str | Path, robot: str, *, conditioning: Conditioning | None = None, env=None, n_action_steps: int | None = None, device: str | torch.device = "cpu") -> ChunkedActor:
+def load_actor(
+    ckpt_dir: str | Path,
+    robot: str,
+    *,
+    conditioning: Conditioning | None = None,
+    env=None,
+    n_action_steps: int | None = None,
+    device: str | torch.device = "cpu",
+) -> ChunkedActor:
     """The deployed actor of a Stage III checkpoint for ``robot``.
 
     conditioning: the frozen Stage II/I modules (default: loaded from the predictor checkpoint
@@ -122,19 +163,36 @@ def load_actor(ckpt_dir: str | Path, robot: str, *, conditioning: Conditioning |
     policy, pcfg = policy_from_checkpoint(ckpt)
     shapes = policy.shapes
     if robot not in shapes.robots:
-        raise UnknownRobotError(f"the policy {ckpt.path} has no projector for robot {robot!r}; it knows {', '.join(shapes.robots)}")
+        raise UnknownRobotError(
+            f"the policy {ckpt.path} has no projector for robot {robot!r}; it knows {', '.join(shapes.robots)}"
+        )
     spec = get_embodiment(robot)
     if env is not None:
         a = env.action_spec.shape[-1]
         if a != spec.action_dim:
-            raise ValueError(f"the env's actions are {a}-D but {robot}'s action space (the policy's decoder) is {spec.action_dim}-D: pass the env of {robot} ({spec.control_mode})")
+            raise ValueError(
+                f"the env's actions are {a}-D but {robot}'s action space (the policy's decoder) is {spec.action_dim}-D: pass the env of {robot} ({spec.control_mode})"
+            )
     if conditioning is None:
         path = ckpt.manifest.get("conditioning", {}).get("predictor_checkpoint")
         if not path or not Path(path).exists():
-            raise CheckpointError(f"the policy {ckpt.path} records the predictor checkpoint {path!r}, which is not there: pass conditioning=... (or the Stage II checkpoint it was trained with)")
+            raise CheckpointError(
+                f"the policy {ckpt.path} records the predictor checkpoint {path!r}, which is not there: pass conditioning=... (or the Stage II checkpoint it was trained with)"
+            )
         conditioning = load_conditioning(path)
     check_conditioning(ckpt.manifest.get("conditioning", {}), conditioning, ckpt.path)
-    stats = NormalizationStats.from_state_dict(ckpt.manifest["dataset"]["robots"], ckpt.normalization)
-    actor = make_actor(policy, FlowMatching.from_config(pcfg.flow), conditioning, stats, robot, pcfg.motif, n_action_steps or pcfg.actor.n_action_steps, pcfg.actor.noise_seed)
+    stats = NormalizationStats.from_state_dict(
+        ckpt.manifest["dataset"]["robots"], ckpt.normalization
+    )
+    actor = make_actor(
+        policy,
+        FlowMatching.from_config(pcfg.flow),
+        conditioning,
+        stats,
+        robot,
+        pcfg.motif,
+        n_action_steps or pcfg.actor.n_action_steps,
+        pcfg.actor.noise_seed,
+    )
     conditioning.to(device)
     return actor.to(device)

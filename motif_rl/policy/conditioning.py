@@ -33,10 +33,16 @@ def codebook_fingerprint(tokenizer) -> str:
 class Conditioning:
     """Frozen Stage I/II modules + where they came from."""
 
-    context: nn.Module  # motif_rl.encoders.ContextEncoder: obs keys -> (CONTEXT_TOKENS, CONTEXT_MASK)
+    context: (
+        nn.Module
+    )  # motif_rl.encoders.ContextEncoder: obs keys -> (CONTEXT_TOKENS, CONTEXT_MASK)
     predictor: nn.Module | None  # motif_rl.predictor.MotifPredictor (None = not needed / not given)
-    tokenizer: nn.Module | None  # motif_rl.tokenizer.MotifTokenizer (codebook, and encoder for ground_truth)
-    source: dict = field(default_factory=dict)  # provenance: predictor checkpoint path, fingerprints
+    tokenizer: (
+        nn.Module | None
+    )  # motif_rl.tokenizer.MotifTokenizer (codebook, and encoder for ground_truth)
+    source: dict = field(
+        default_factory=dict
+    )  # provenance: predictor checkpoint path, fingerprints
 
     def __post_init__(self):
         for m in (self.context, self.predictor, self.tokenizer):
@@ -77,14 +83,22 @@ class Conditioning:
         parts: list[TensorDictModule] = [make_context_module(self.context)]
         if motif == "predicted":
             if self.predictor is None or self.tokenizer is None:
-                raise ValueError("policy.motif=predicted needs the Stage II predictor and the Stage I tokenizer (give --predictor CKPT)")
+                raise ValueError(
+                    "policy.motif=predicted needs the Stage II predictor and the Stage I tokenizer (give --predictor CKPT)"
+                )
             from motif_rl.predictor.modules import make_predictor_module
 
-            parts += [make_predictor_module(self.predictor), make_codebook_module(self.tokenizer, in_key=keys.MOTIF_PRED)]
+            parts += [
+                make_predictor_module(self.predictor),
+                make_codebook_module(self.tokenizer, in_key=keys.MOTIF_PRED),
+            ]
         elif motif == "ground_truth":
             if self.tokenizer is None:
                 raise ValueError("policy.motif=ground_truth needs the Stage I tokenizer")
-            parts += [make_encoder_module(self.tokenizer), make_codebook_module(self.tokenizer, in_key=keys.MOTIF_Z_E)]
+            parts += [
+                make_encoder_module(self.tokenizer),
+                make_codebook_module(self.tokenizer, in_key=keys.MOTIF_Z_E),
+            ]
         elif motif != "none":
             raise ValueError(f"unknown motif mode {motif!r}: 'predicted', 'none' or 'ground_truth'")
         return TensorDictSequential(*parts)
@@ -102,9 +116,16 @@ def load_conditioning(predictor_checkpoint: str | Path) -> Conditioning:
     try:
         from motif_rl.predictor.pretrained import load_predictor
     except ImportError as err:
-        raise RuntimeError(f"cannot load the Stage II checkpoint {predictor_checkpoint}: motif_rl.predictor.pretrained.load_predictor is not available ({err})") from None
+        raise RuntimeError(
+            f"cannot load the Stage II checkpoint {predictor_checkpoint}: motif_rl.predictor.pretrained.load_predictor is not available ({err})"
+        ) from None
     context, predictor, tokenizer, ckpt = load_predictor(predictor_checkpoint)
-    return Conditioning(context=context, predictor=predictor, tokenizer=tokenizer, source={"predictor_checkpoint": str(Path(ckpt.path).resolve())})
+    return Conditioning(
+        context=context,
+        predictor=predictor,
+        tokenizer=tokenizer,
+        source={"predictor_checkpoint": str(Path(ckpt.path).resolve())},
+    )
 
 
 @torch.no_grad()

@@ -41,11 +41,26 @@ class PolicyModelConfig:
     time_frequency_dim: int = 256  # sinusoid features of the flow-time bucket before its MLP
 
     def __post_init__(self):
-        for name in ("hidden_size", "num_layers", "num_heads", "state_tokens", "projector_hidden", "time_frequency_dim"):
-            _check(getattr(self, name) >= 1, f"policy.model.{name} must be >= 1, got {getattr(self, name)}")
-        _check(self.hidden_size % self.num_heads == 0, f"policy.model.hidden_size={self.hidden_size} must be divisible by num_heads={self.num_heads}")
+        for name in (
+            "hidden_size",
+            "num_layers",
+            "num_heads",
+            "state_tokens",
+            "projector_hidden",
+            "time_frequency_dim",
+        ):
+            _check(
+                getattr(self, name) >= 1,
+                f"policy.model.{name} must be >= 1, got {getattr(self, name)}",
+            )
+        _check(
+            self.hidden_size % self.num_heads == 0,
+            f"policy.model.hidden_size={self.hidden_size} must be divisible by num_heads={self.num_heads}",
+        )
         _check(self.mlp_ratio > 0, f"policy.model.mlp_ratio must be > 0, got {self.mlp_ratio}")
-        _check(0.0 <= self.dropout < 1.0, f"policy.model.dropout must be in [0, 1), got {self.dropout}")
+        _check(
+            0.0 <= self.dropout < 1.0, f"policy.model.dropout must be in [0, 1), got {self.dropout}"
+        )
 
 
 @dataclass
@@ -56,26 +71,47 @@ class FlowConfig:
     beta_beta: float = 1.0  # beta of the Beta distribution of u (paper: 1.0)
     noise_scale: float = 0.999  # s: tau never reaches 1 (pure data) during training (paper: 0.999)
     num_buckets: int = 1000  # flow-time buckets of the time embedding (paper: 1000)
-    inference_steps: int = 4  # ODE integration steps from tau=0 (noise) to tau=1 (actions) (paper: 4)
+    inference_steps: int = (
+        4  # ODE integration steps from tau=0 (noise) to tau=1 (actions) (paper: 4)
+    )
     integrator: str = "euler"  # "euler" (paper) or "rk4" (4 velocity calls per step)
 
     def __post_init__(self):
-        _check(self.beta_alpha > 0 and self.beta_beta > 0, f"policy.flow.beta_alpha/beta_beta must be > 0, got {self.beta_alpha}, {self.beta_beta}")
-        _check(0.0 < self.noise_scale <= 1.0, f"policy.flow.noise_scale must be in (0, 1], got {self.noise_scale}")
-        _check(self.num_buckets >= 1, f"policy.flow.num_buckets must be >= 1, got {self.num_buckets}")
-        _check(self.inference_steps >= 1, f"policy.flow.inference_steps must be >= 1, got {self.inference_steps}")
-        _check(self.integrator in INTEGRATORS, f"policy.flow.integrator must be one of {INTEGRATORS}, got {self.integrator!r}")
+        _check(
+            self.beta_alpha > 0 and self.beta_beta > 0,
+            f"policy.flow.beta_alpha/beta_beta must be > 0, got {self.beta_alpha}, {self.beta_beta}",
+        )
+        _check(
+            0.0 < self.noise_scale <= 1.0,
+            f"policy.flow.noise_scale must be in (0, 1], got {self.noise_scale}",
+        )
+        _check(
+            self.num_buckets >= 1, f"policy.flow.num_buckets must be >= 1, got {self.num_buckets}"
+        )
+        _check(
+            self.inference_steps >= 1,
+            f"policy.flow.inference_steps must be >= 1, got {self.inference_steps}",
+        )
+        _check(
+            self.integrator in INTEGRATORS,
+            f"policy.flow.integrator must be one of {INTEGRATORS}, got {self.integrator!r}",
+        )
 
 
 @dataclass
 class ActorConfig:
     """How a chunk is executed in the env."""
 
-    n_action_steps: int = 8  # actions executed from each chunk before re-planning (of H_a=16; paper DP setting)
+    n_action_steps: int = (
+        8  # actions executed from each chunk before re-planning (of H_a=16; paper DP setting)
+    )
     noise_seed: int = 0  # seed of the fixed initial noise used under DETERMINISTIC exploration
 
     def __post_init__(self):
-        _check(self.n_action_steps >= 1, f"policy.actor.n_action_steps must be >= 1, got {self.n_action_steps}")
+        _check(
+            self.n_action_steps >= 1,
+            f"policy.actor.n_action_steps must be >= 1, got {self.n_action_steps}",
+        )
 
 
 def _policy_train_defaults() -> TrainConfig:
@@ -90,10 +126,15 @@ class PolicyStageConfig:
     model: PolicyModelConfig = field(default_factory=PolicyModelConfig)  # network sizes
     flow: FlowConfig = field(default_factory=FlowConfig)  # flow objective and integrator
     actor: ActorConfig = field(default_factory=ActorConfig)  # rollout-time chunk execution
-    train: TrainConfig = field(default_factory=_policy_train_defaults)  # optimisation (batch 64, 60 epochs)
+    train: TrainConfig = field(
+        default_factory=_policy_train_defaults
+    )  # optimisation (batch 64, 60 epochs)
 
     def __post_init__(self):
-        _check(self.motif in MOTIF_MODES, f"policy.motif must be one of {MOTIF_MODES}, got {self.motif!r}")
+        _check(
+            self.motif in MOTIF_MODES,
+            f"policy.motif must be one of {MOTIF_MODES}, got {self.motif!r}",
+        )
 
 
 def paper_policy_config() -> PolicyStageConfig:
@@ -108,7 +149,14 @@ def cpu_policy_config() -> PolicyStageConfig:
     step by step, see docs/policy.md); the Stage I cpu preset does the same.
     """
     return PolicyStageConfig(
-        model=PolicyModelConfig(hidden_size=128, num_layers=4, num_heads=4, dropout=0.0, projector_hidden=128, time_frequency_dim=128),
+        model=PolicyModelConfig(
+            hidden_size=128,
+            num_layers=4,
+            num_heads=4,
+            dropout=0.0,
+            projector_hidden=128,
+            time_frequency_dim=128,
+        ),
         train=TrainConfig(batch_size=64, epochs=4, lr=1e-3, num_threads=1),
     )
 

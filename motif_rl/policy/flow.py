@@ -27,10 +27,14 @@ from torch import nn
 
 from motif_rl.nn.time_embedding import time_buckets
 
-VelocityFn = Callable[[torch.Tensor, torch.Tensor], torch.Tensor]  # (x_tau (B, ...), tau (B,)) -> v (B, ...)
+VelocityFn = Callable[
+    [torch.Tensor, torch.Tensor], torch.Tensor
+]  # (x_tau (B, ...), tau (B,)) -> v (B, ...)
 
 
-def masked_mse(pred: torch.Tensor, target: torch.Tensor, step_mask: torch.Tensor, dim_mask: torch.Tensor) -> torch.Tensor:
+def masked_mse(
+    pred: torch.Tensor, target: torch.Tensor, step_mask: torch.Tensor, dim_mask: torch.Tensor
+) -> torch.Tensor:
     """Mean of (pred - target)^2 over real entries: pred/target (B, H, A), step_mask (B, H), dim_mask (B, A)."""
     w = (step_mask.bool()[:, :, None] & dim_mask.bool()[:, None, :]).to(pred.dtype)
     return ((pred - target).pow(2) * w).sum() / w.sum().clamp_min(1.0)
@@ -39,7 +43,15 @@ def masked_mse(pred: torch.Tensor, target: torch.Tensor, step_mask: torch.Tensor
 class FlowMatching(nn.Module):
     """Time sampling, interpolation, target, masked loss and integration of a velocity field."""
 
-    def __init__(self, alpha: float = 1.5, beta: float = 1.0, noise_scale: float = 0.999, num_buckets: int = 1000, steps: int = 4, integrator: str = "euler"):
+    def __init__(
+        self,
+        alpha: float = 1.5,
+        beta: float = 1.0,
+        noise_scale: float = 0.999,
+        num_buckets: int = 1000,
+        steps: int = 4,
+        integrator: str = "euler",
+    ):
         super().__init__()
         if integrator not in ("euler", "rk4"):
             raise ValueError(f"integrator must be 'euler' or 'rk4', got {integrator!r}")
@@ -50,7 +62,14 @@ class FlowMatching(nn.Module):
 
     @classmethod
     def from_config(cls, cfg) -> FlowMatching:  # cfg: policy.config.FlowConfig
-        return cls(cfg.beta_alpha, cfg.beta_beta, cfg.noise_scale, cfg.num_buckets, cfg.inference_steps, cfg.integrator)
+        return cls(
+            cfg.beta_alpha,
+            cfg.beta_beta,
+            cfg.noise_scale,
+            cfg.num_buckets,
+            cfg.inference_steps,
+            cfg.integrator,
+        )
 
     # -- training --------------------------------------------------------------------------------
     def sample_tau(self, batch_size: int, device=None) -> torch.Tensor:
@@ -74,12 +93,25 @@ class FlowMatching(nn.Module):
         """u = x1 - x0 (data minus noise)."""
         return x1 - x0
 
-    def loss(self, velocity: torch.Tensor, x0: torch.Tensor, x1: torch.Tensor, step_mask: torch.Tensor, dim_mask: torch.Tensor) -> torch.Tensor:
+    def loss(
+        self,
+        velocity: torch.Tensor,
+        x0: torch.Tensor,
+        x1: torch.Tensor,
+        step_mask: torch.Tensor,
+        dim_mask: torch.Tensor,
+    ) -> torch.Tensor:
         """L_3: masked MSE between predicted velocity (B, H, A) and x1 - x0."""
         return masked_mse(velocity, self.target_velocity(x0, x1), step_mask, dim_mask)
 
     # -- inference -------------------------------------------------------------------------------
-    def integrate(self, velocity_fn: VelocityFn, x0: torch.Tensor, steps: int | None = None, integrator: str | None = None) -> torch.Tensor:
+    def integrate(
+        self,
+        velocity_fn: VelocityFn,
+        x0: torch.Tensor,
+        steps: int | None = None,
+        integrator: str | None = None,
+    ) -> torch.Tensor:
         """x_1 = x_0 + int_0^1 v(x_tau, tau) dtau with ``steps`` uniform steps (Euler or RK4)."""
         steps = steps or self.steps
         integrator = integrator or self.integrator

@@ -47,6 +47,14 @@ class FlowPolicyLoss(LossModule):
         tau = self.flow.sample_tau(x1.shape[0], device=x1.device)
         x_tau = self.flow.interpolate(x0, x1, tau)
         motif = tensordict.get(k.motif) if self.policy.uses_motifs else None
-        v = self.policy(x_tau, tau, tensordict.get(k.proprio), tensordict.get(k.robot_id).reshape(-1), motif, tensordict.get(k.context), tensordict.get(k.context_mask, None))
+        v = self.policy(
+            x_tau,
+            tau,
+            tensordict.get(k.proprio),
+            tensordict.get(k.robot_id).reshape(-1),
+            motif,
+            tensordict.get(k.context),
+            tensordict.get(k.context_mask, None),
+        )
         loss = self.flow.loss(v, x0, x1, tensordict.get(k.action_chunk_mask), dim_mask)
         return TensorDict({"loss_flow": loss, "tau_mean": tau.mean().detach()}, batch_size=[])

@@ -33,7 +33,9 @@ from motif_rl.policy.flow import FlowMatching
 from motif_rl.policy.projectors import EmbodimentProjectors
 
 STATE, MOTIF, ACTION = 0, 1, 2  # token types
-_STEP_MODULATION: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()  # policy -> (key, weight versions, steps); kept off the module (not copied, pickled or saved)
+_STEP_MODULATION: weakref.WeakKeyDictionary = (
+    weakref.WeakKeyDictionary()
+)  # policy -> (key, weight versions, steps); kept off the module (not copied, pickled or saved)
 
 
 @dataclass
@@ -57,9 +59,15 @@ class MotifFlowPolicy(nn.Module):
         self.cfg, self.shapes = cfg, shapes
         D = cfg.hidden_size
         self.uses_motifs = shapes.num_motifs > 0
-        self.projectors = EmbodimentProjectors(shapes.robots, D, cfg.projector_hidden, cfg.state_tokens)
-        self.motif_encoder = nn.Linear(shapes.motif_dim, D) if self.uses_motifs else None  # f_k, shared
-        self.context_proj = nn.Sequential(nn.LayerNorm(shapes.context_dim), nn.Linear(shapes.context_dim, D))
+        self.projectors = EmbodimentProjectors(
+            shapes.robots, D, cfg.projector_hidden, cfg.state_tokens
+        )
+        self.motif_encoder = (
+            nn.Linear(shapes.motif_dim, D) if self.uses_motifs else None
+        )  # f_k, shared
+        self.context_proj = nn.Sequential(
+            nn.LayerNorm(shapes.context_dim), nn.Linear(shapes.context_dim, D)
+        )
         self.time_embedding = FlowTimeEmbedding(D, num_buckets, cfg.time_frequency_dim)
         self.type_embedding = nn.Parameter(torch.zeros(3, D))
         self.motif_position = nn.Parameter(torch.randn(max(shapes.num_motifs, 1), D) * 0.02)
@@ -71,16 +79,26 @@ class MotifFlowPolicy(nn.Module):
     def _check(self, proprio, robot_id, motif, context, context_mask) -> None:
         s = self.shapes
         if proprio.shape[-1] != s.proprio_dim_max:
-            raise ValueError(f"proprio has {proprio.shape[-1]} dims, this policy expects {s.proprio_dim_max} (zero-padded to P_max with PROPRIO_DIM_MASK)")
+            raise ValueError(
+                f"proprio has {proprio.shape[-1]} dims, this policy expects {s.proprio_dim_max} (zero-padded to P_max with PROPRIO_DIM_MASK)"
+            )
         if context.shape[-1] != s.context_dim:
-            raise ValueError(f"context_tokens have width {context.shape[-1]}, this policy was built for {s.context_dim}: use the Stage II encoders it was trained with")
+            raise ValueError(
+                f"context_tokens have width {context.shape[-1]}, this policy was built for {s.context_dim}: use the Stage II encoders it was trained with"
+            )
         if context_mask is not None and context_mask.shape != context.shape[:2]:
-            raise ValueError(f"context_mask {tuple(context_mask.shape)} does not match context_tokens {tuple(context.shape)}")
+            raise ValueError(
+                f"context_mask {tuple(context_mask.shape)} does not match context_tokens {tuple(context.shape)}"
+            )
         if self.uses_motifs:
             if motif is None:
-                raise ValueError("this policy is motif-conditioned but no motif tokens (motif_z_q) were given")
+                raise ValueError(
+                    "this policy is motif-conditioned but no motif tokens (motif_z_q) were given"
+                )
             if motif.shape[1:] != (s.num_motifs, s.motif_dim):
-                raise ValueError(f"motif tokens have shape {tuple(motif.shape)}, this policy expects (B, {s.num_motifs}, {s.motif_dim}): the tokenizer differs from the one it was trained with")
+                raise ValueError(
+                    f"motif tokens have shape {tuple(motif.shape)}, this policy expects (B, {s.num_motifs}, {s.motif_dim}): the tokenizer differs from the one it was trained with"
+                )
         self.projectors.check_robots(robot_id)
 
     # -- pieces ----------------------------------------------------------------------------------
@@ -89,7 +107,9 @@ class MotifFlowPolicy(nn.Module):
         self._check(proprio, robot_id, motif, context, context_mask)
         prefix = [self.projectors.encode_state(proprio, robot_id) + self.type_embedding[STATE]]
         if self.uses_motifs:
-            prefix.append(self.motif_encoder(motif) + self.type_embedding[MOTIF] + self.motif_position)
+            prefix.append(
+                self.motif_encoder(motif) + self.type_embedding[MOTIF] + self.motif_position
+            )
         cache = self.dit.context_cache(self.context_proj(context))
         return torch.cat(prefix, dim=1), cache, context_mask, robot_id
 
@@ -97,21 +117,49 @@ class MotifFlowPolicy(nn.Module):
         prefix, cache, context_mask, robot_id = prepared
         s = self.shapes
         if x_tau.shape[1:] != (s.action_horizon, s.action_dim_max):
-            raise ValueError(f"action chunk has shape {tuple(x_tau.shape)}, this policy expects (B, {s.action_horizon}, {s.action_dim_max}) (H_a x A_max, zero-padded)")
-        actions = self.projectors.encode_actions(x_tau, robot_id) + self.type_embedding[ACTION] + self.action_position
-        h = self.dit(torch.cat([prefix, actions], dim=1), self.time_embedding(tau), cache, context_mask)
+            raise ValueError(
+                f"action chunk has shape {tuple(x_tau.shape)}, this policy expects (B, {s.action_horizon}, {s.action_dim_max}) (H_a x A_max, zero-padded)"
+            )
+        actions = (
+            self.projectors.encode_actions(x_tau, robot_id)
+            + self.type_embedding[ACTION]
+            + self.action_position
+        )
+        h = self.dit(
+            torch.cat([prefix, actions], dim=1), self.time_embedding(tau), cache, context_mask
+        )
         return self.projectors.decode_actions(h[:, -s.action_horizon :], robot_id, s.action_dim_max)
 
-    def forward(self, x_tau, tau, proprio, robot_id, motif, context, context_mask=None) -> torch.Tensor:
-        return self.velocity(x_tau, tau, self.prepare(proprio, robot_id, motif, context, context_mask))
+    def forward(
+        self, x_tau, tau, proprio, robot_id, motif, context, context_mask=None
+    ) -> torch.Tensor:
+        return self.velocity(
+            x_tau, tau, self.prepare(proprio, robot_id, motif, context, context_mask)
+        )
 
     @torch.no_grad()
-    def sample(self, flow: FlowMatching, proprio, robot_id, motif, context, context_mask=None, noise: torch.Tensor | None = None, action_dim_mask: torch.Tensor | None = None) -> torch.Tensor:
+    def sample(
+        self,
+        flow: FlowMatching,
+        proprio,
+        robot_id,
+        motif,
+        context,
+        context_mask=None,
+        noise: torch.Tensor | None = None,
+        action_dim_mask: torch.Tensor | None = None,
+    ) -> torch.Tensor:
         """An action chunk (B, H_a, A_max) in normalised units, integrated from ``noise`` (default N(0, I))."""
         s = self.shapes
         B = proprio.shape[0]
         prepared = self.prepare(proprio, robot_id, motif, context, context_mask)
-        x0 = noise if noise is not None else torch.randn(B, s.action_horizon, s.action_dim_max, device=proprio.device, dtype=proprio.dtype)
+        x0 = (
+            noise
+            if noise is not None
+            else torch.randn(
+                B, s.action_horizon, s.action_dim_max, device=proprio.device, dtype=proprio.dtype
+            )
+        )
         if action_dim_mask is not None:
             x0 = x0 * action_dim_mask[:, None, :].to(x0.dtype)
         return flow.integrate(lambda x, t: self.velocity(x, t, prepared), x0)
@@ -136,35 +184,67 @@ class MotifFlowPolicy(nn.Module):
         else:
             versions = tuple((id(p), p._version, p.data_ptr()) for p in params)
         cached = _STEP_MODULATION.get(self)
-        if versions is not None and cached is not None and cached[0] == key and cached[1] == versions:
+        if (
+            versions is not None
+            and cached is not None
+            and cached[0] == key
+            and cached[1] == versions
+        ):
             return cached[2]
         taus: list[torch.Tensor] = []
-        flow.integrate(lambda x, t: (taus.append(t), torch.zeros_like(x))[1], torch.zeros(1, 1, dtype=dtype, device=device))
+        flow.integrate(
+            lambda x, t: (taus.append(t), torch.zeros_like(x))[1],
+            torch.zeros(1, 1, dtype=dtype, device=device),
+        )
         steps = self.dit.time_modulation(self.time_embedding(torch.cat(taus)))
         if versions is not None:
             _STEP_MODULATION[self] = (key, versions, steps)
         return steps
 
     @torch.no_grad()
-    def sample_fast(self, flow: FlowMatching, proprio, robot_id, motif, context, context_mask=None, noise: torch.Tensor | None = None, action_dim_mask: torch.Tensor | None = None) -> torch.Tensor:
+    def sample_fast(
+        self,
+        flow: FlowMatching,
+        proprio,
+        robot_id,
+        motif,
+        context,
+        context_mask=None,
+        noise: torch.Tensor | None = None,
+        action_dim_mask: torch.Tensor | None = None,
+    ) -> torch.Tensor:
         """:meth:`sample` for deployment (same arguments, same chunk (B, H_a, A_max) up to float rounding).
 
         Every sample of the batch shares the flow time (as in :meth:`sample`). Runs under
         ``torch.inference_mode`` and returns an ordinary tensor (a clone), so callers may still
         modify it in place. In train mode (dropout active) this is :meth:`sample`."""
         if self.training:
-            return self.sample(flow, proprio, robot_id, motif, context, context_mask, noise, action_dim_mask)
+            return self.sample(
+                flow, proprio, robot_id, motif, context, context_mask, noise, action_dim_mask
+            )
         with torch.inference_mode():
-            chunk = self._sample_fast(flow, proprio, robot_id, motif, context, context_mask, noise, action_dim_mask)
+            chunk = self._sample_fast(
+                flow, proprio, robot_id, motif, context, context_mask, noise, action_dim_mask
+            )
         return chunk.clone()
 
-    def _sample_fast(self, flow, proprio, robot_id, motif, context, context_mask, noise, action_dim_mask) -> torch.Tensor:
+    def _sample_fast(
+        self, flow, proprio, robot_id, motif, context, context_mask, noise, action_dim_mask
+    ) -> torch.Tensor:
         s = self.shapes
         B, H = proprio.shape[0], s.action_horizon
-        prefix, cache, context_mask, robot_id = self.prepare(proprio, robot_id, motif, context, context_mask)
-        x0 = noise if noise is not None else torch.randn(B, H, s.action_dim_max, device=proprio.device, dtype=proprio.dtype)
+        prefix, cache, context_mask, robot_id = self.prepare(
+            proprio, robot_id, motif, context, context_mask
+        )
+        x0 = (
+            noise
+            if noise is not None
+            else torch.randn(B, H, s.action_dim_max, device=proprio.device, dtype=proprio.dtype)
+        )
         if x0.shape != (B, H, s.action_dim_max):
-            raise ValueError(f"noise has shape {tuple(x0.shape)}, this policy expects ({B}, {H}, {s.action_dim_max}) (B x H_a x A_max)")
+            raise ValueError(
+                f"noise has shape {tuple(x0.shape)}, this policy expects ({B}, {H}, {s.action_dim_max}) (B x H_a x A_max)"
+            )
         if action_dim_mask is not None:
             x0 = x0 * action_dim_mask[:, None, :].to(x0.dtype)
         attn_mask, context_any = self.dit.inference_masks(context_mask, x0.dtype)
@@ -175,8 +255,17 @@ class MotifFlowPolicy(nn.Module):
         def velocity(x_tau, tau):
             step = next(steps, None)
             if step is None:
-                raise RuntimeError("flow.integrate evaluated the velocity more often than its dry run did: sample_fast needs a fixed-step integrator")
-            h = self.dit.infer(torch.cat([prefix, encode(x_tau) + action_bias], dim=1), step, cache, attn_mask, context_any, n_out=H)
+                raise RuntimeError(
+                    "flow.integrate evaluated the velocity more often than its dry run did: sample_fast needs a fixed-step integrator"
+                )
+            h = self.dit.infer(
+                torch.cat([prefix, encode(x_tau) + action_bias], dim=1),
+                step,
+                cache,
+                attn_mask,
+                context_any,
+                n_out=H,
+            )
             return decode(h)
 
         return flow.integrate(velocity, x0)
@@ -188,11 +277,15 @@ class MotifFlowPolicy(nn.Module):
         rid = robot_id.reshape(-1)
         a_max = self.shapes.action_dim_max
         if rid.numel() == 0 or not bool((rid == rid[0]).all()):
-            return (lambda x: self.projectors.encode_actions(x, robot_id)), (lambda h: self.projectors.decode_actions(h, robot_id, a_max))
+            return (lambda x: self.projectors.encode_actions(x, robot_id)), (
+                lambda h: self.projectors.decode_actions(h, robot_id, a_max)
+            )
         name = list_embodiments()[int(rid[0])]  # a known robot: prepare() checked
         a = get_embodiment(name).action_dim
         enc, dec = self.projectors.action_encoders[name], self.projectors.action_decoders[name]
-        return (lambda x: _run_fast(enc, x[..., :a])), (lambda h: F.pad(_run_fast(dec, h), (0, a_max - a)))
+        return (lambda x: _run_fast(enc, x[..., :a])), (
+            lambda h: F.pad(_run_fast(dec, h), (0, a_max - a))
+        )
 
 
 def _run_fast(seq: nn.Module, x: torch.Tensor) -> torch.Tensor:

@@ -1,9 +1,9 @@
 """TensorDict wrappers of the Stage III pieces used by the actor (in/out keys from ``motif_rl.keys``).
 
-    PROPRIO (B, P_r) raw          --ProprioInput-->  POLICY_PROPRIO (B, P_max) normalised, padded
-    POLICY_PROPRIO, ROBOT_ID, MOTIF_Z_Q, CONTEXT_TOKENS, CONTEXT_MASK
-                                  --FlowSampler-->   ACTION_CHUNK (B, H_a, A_max) normalised
-    ACTION_CHUNK, ROBOT_ID        --ActionOutput-->  POLICY_ACTION_CHUNK (B, H_a, A_r) in the env's units
+PROPRIO (B, P_r) raw          --ProprioInput-->  POLICY_PROPRIO (B, P_max) normalised, padded
+POLICY_PROPRIO, ROBOT_ID, MOTIF_Z_Q, CONTEXT_TOKENS, CONTEXT_MASK
+                              --FlowSampler-->   ACTION_CHUNK (B, H_a, A_max) normalised
+ACTION_CHUNK, ROBOT_ID        --ActionOutput-->  POLICY_ACTION_CHUNK (B, H_a, A_r) in the env's units
 """
 
 from __future__ import annotations
@@ -34,13 +34,25 @@ class ProprioInput(nn.Module):
 
     def forward(self, proprio: torch.Tensor, robot_id: torch.Tensor) -> torch.Tensor:
         if proprio.shape[-1] != self.p:
-            raise ValueError(f"proprio has {proprio.shape[-1]} dims but this actor drives {self.robot} ({self.p}-D proprio): use the env of the robot the actor was loaded for")
+            raise ValueError(
+                f"proprio has {proprio.shape[-1]} dims but this actor drives {self.robot} ({self.p}-D proprio): use the env of the robot the actor was loaded for"
+            )
         if (robot_id.reshape(-1) != self.rid).any():
-            other = sorted({list_embodiments()[int(r)] for r in robot_id.reshape(-1).tolist() if 0 <= int(r) < len(list_embodiments())})
-            raise ValueError(f"this actor was loaded for robot {self.robot} but the observation comes from {', '.join(other) or 'an unknown robot'}: load_actor(ckpt, robot=...) for that robot")
+            other = sorted(
+                {
+                    list_embodiments()[int(r)]
+                    for r in robot_id.reshape(-1).tolist()
+                    if 0 <= int(r) < len(list_embodiments())
+                }
+            )
+            raise ValueError(
+                f"this actor was loaded for robot {self.robot} but the observation comes from {', '.join(other) or 'an unknown robot'}: load_actor(ckpt, robot=...) for that robot"
+            )
         padded = torch.nn.functional.pad(proprio.float(), (0, self.p_max - self.p))
         rid = robot_id.reshape(-1).long()
-        return self.normalizer.normalize(padded, rid) * (torch.arange(self.p_max, device=proprio.device) < self.p)
+        return self.normalizer.normalize(padded, rid) * (
+            torch.arange(self.p_max, device=proprio.device) < self.p
+        )
 
 
 class FlowSampler(nn.Module):
@@ -52,13 +64,17 @@ class FlowSampler(nn.Module):
     same chunk up to float rounding; kept for comparisons and the latency benchmark).
     """
 
-    def __init__(self, policy: MotifFlowPolicy, flow: FlowMatching, robot: str, noise_seed: int = 0):
+    def __init__(
+        self, policy: MotifFlowPolicy, flow: FlowMatching, robot: str, noise_seed: int = 0
+    ):
         super().__init__()
         self.policy, self.flow = policy, flow
         s = policy.shapes
         self.a = get_embodiment(robot).action_dim
         gen = torch.Generator().manual_seed(noise_seed)
-        self.register_buffer("fixed_noise", torch.randn(s.action_horizon, s.action_dim_max, generator=gen))
+        self.register_buffer(
+            "fixed_noise", torch.randn(s.action_horizon, s.action_dim_max, generator=gen)
+        )
         self.register_buffer("dim_mask", torch.arange(s.action_dim_max) < self.a)
         self.fast = True  # a plain attribute, not state
 
@@ -71,7 +87,16 @@ class FlowSampler(nn.Module):
             noise = torch.randn(B, *self.fixed_noise.shape, device=proprio.device)
         mask = self.dim_mask.expand(B, -1)
         sample = self.policy.sample_fast if self.fast else self.policy.sample
-        return sample(self.flow, proprio, robot_id.reshape(-1), motif, context, context_mask, noise=noise, action_dim_mask=mask)
+        return sample(
+            self.flow,
+            proprio,
+            robot_id.reshape(-1),
+            motif,
+            context,
+            context_mask,
+            noise=noise,
+            action_dim_mask=mask,
+        )
 
 
 class ActionOutput(nn.Module):
@@ -84,19 +109,46 @@ class ActionOutput(nn.Module):
     def forward(self, chunk: torch.Tensor, robot_id: torch.Tensor) -> torch.Tensor:
         out = self.normalizer.denormalize(chunk, robot_id.reshape(-1).long())[..., : self.a]
         if not torch.isfinite(out).all():
-            raise NonFiniteActionError(f"the policy produced non-finite actions for {self.robot} (NaN/inf in {int((~torch.isfinite(out)).sum())} entries); not stepping the env. Check the checkpoint's weights and the observation for NaNs")
+            raise NonFiniteActionError(
+                f"the policy produced non-finite actions for {self.robot} (NaN/inf in {int((~torch.isfinite(out)).sum())} entries); not stepping the env. Check the checkpoint's weights and the observation for NaNs"
+            )
         return out
 
 
-def make_policy_modules(policy: MotifFlowPolicy, flow: FlowMatching, robot: str, action_norm: EmbodimentNormalizer, proprio_norm: EmbodimentNormalizer, noise_seed: int = 0) -> list[TensorDictModule]:
+def make_policy_modules(
+    policy: MotifFlowPolicy,
+    flow: FlowMatching,
+    robot: str,
+    action_norm: EmbodimentNormalizer,
+    proprio_norm: EmbodimentNormalizer,
+    noise_seed: int = 0,
+) -> list[TensorDictModule]:
     """[ProprioInput, FlowSampler, ActionOutput] as TensorDictModules."""
     motif_key = [keys.MOTIF_Z_Q] if policy.uses_motifs else []
     sampler = FlowSampler(policy, flow, robot, noise_seed)
     sampler_fn = sampler if policy.uses_motifs else _NoMotif(sampler)
     return [
-        TensorDictModule(ProprioInput(robot, proprio_norm, policy.shapes.proprio_dim_max), in_keys=[keys.PROPRIO, keys.ROBOT_ID], out_keys=[keys.POLICY_PROPRIO]),
-        TensorDictModule(sampler_fn, in_keys=[keys.POLICY_PROPRIO, keys.ROBOT_ID, *motif_key, keys.CONTEXT_TOKENS, keys.CONTEXT_MASK], out_keys=[keys.ACTION_CHUNK]),
-        TensorDictModule(ActionOutput(robot, action_norm), in_keys=[keys.ACTION_CHUNK, keys.ROBOT_ID], out_keys=[keys.POLICY_ACTION_CHUNK]),
+        TensorDictModule(
+            ProprioInput(robot, proprio_norm, policy.shapes.proprio_dim_max),
+            in_keys=[keys.PROPRIO, keys.ROBOT_ID],
+            out_keys=[keys.POLICY_PROPRIO],
+        ),
+        TensorDictModule(
+            sampler_fn,
+            in_keys=[
+                keys.POLICY_PROPRIO,
+                keys.ROBOT_ID,
+                *motif_key,
+                keys.CONTEXT_TOKENS,
+                keys.CONTEXT_MASK,
+            ],
+            out_keys=[keys.ACTION_CHUNK],
+        ),
+        TensorDictModule(
+            ActionOutput(robot, action_norm),
+            in_keys=[keys.ACTION_CHUNK, keys.ROBOT_ID],
+            out_keys=[keys.POLICY_ACTION_CHUNK],
+        ),
     ]
 
 

@@ -31,11 +31,17 @@ class UnknownRobotError(KeyError):
 class EmbodimentProjectors(nn.Module):
     """State encoders, action encoders and action decoders, one set per robot name."""
 
-    def __init__(self, robots: list[str], hidden_size: int, projector_hidden: int, state_tokens: int = 1):
+    def __init__(
+        self, robots: list[str], hidden_size: int, projector_hidden: int, state_tokens: int = 1
+    ):
         super().__init__()
         if not robots:
             raise ValueError("a policy needs at least one robot")
-        self.hidden_size, self.projector_hidden, self.state_tokens = hidden_size, projector_hidden, state_tokens
+        self.hidden_size, self.projector_hidden, self.state_tokens = (
+            hidden_size,
+            projector_hidden,
+            state_tokens,
+        )
         self.state_encoders = nn.ModuleDict()
         self.action_encoders = nn.ModuleDict()
         self.action_decoders = nn.ModuleDict()
@@ -61,8 +67,13 @@ class EmbodimentProjectors(nn.Module):
     def check_robots(self, robot_id: torch.Tensor) -> None:
         unknown = sorted({int(r) for r in robot_id.unique().tolist()} - set(self._by_id))
         if unknown:
-            names = [list_embodiments()[r] if 0 <= r < len(list_embodiments()) else f"id {r}" for r in unknown]
-            raise UnknownRobotError(f"this policy has no projector for robot(s) {', '.join(names)}; it knows {', '.join(self.robots)}. Train (or fine-tune) it with data of that robot so it gets its own projectors")
+            names = [
+                list_embodiments()[r] if 0 <= r < len(list_embodiments()) else f"id {r}"
+                for r in unknown
+            ]
+            raise UnknownRobotError(
+                f"this policy has no projector for robot(s) {', '.join(names)}; it knows {', '.join(self.robots)}. Train (or fine-tune) it with data of that robot so it gets its own projectors"
+            )
 
     def _groups(self, robot_id: torch.Tensor):
         """(name, index tensor or None for 'whole batch') per robot present."""
@@ -101,7 +112,9 @@ class EmbodimentProjectors(nn.Module):
             out[idx] = y
         return out
 
-    def decode_actions(self, tokens: torch.Tensor, robot_id: torch.Tensor, a_max: int) -> torch.Tensor:
+    def decode_actions(
+        self, tokens: torch.Tensor, robot_id: torch.Tensor, a_max: int
+    ) -> torch.Tensor:
         """(B, H_a, D) trunk outputs -> (B, H_a, A_max) velocity, zero in padded dims."""
         B, H, _ = tokens.shape
         out = tokens.new_zeros(B, H, a_max)

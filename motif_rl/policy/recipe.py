@@ -40,7 +40,9 @@ def _merge(base: dict, top: dict) -> dict:
     return out
 
 
-def load_policy_recipe(name: str, overrides: list[str] | tuple[str, ...] = ()) -> tuple[RecipeConfig, PolicyStageConfig]:
+def load_policy_recipe(
+    name: str, overrides: list[str] | tuple[str, ...] = ()
+) -> tuple[RecipeConfig, PolicyStageConfig]:
     """(recipe config, policy section) for ``motif-rl train policy --recipe NAME key=value ...``."""
     from motif_rl.config.recipes import load_recipe, read_recipe_dict
 

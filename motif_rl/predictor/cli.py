@@ -23,18 +23,48 @@ def cmd_train_predictor(args) -> int:
         from motif_rl.predictor.train import train_predictor
 
         cfg, pcfg = loaded
-        tokenizer = args.tokenizer or pcfg.tokenizer_checkpoint or str(Path("runs") / cfg.name / "tokenizer")
+        tokenizer = (
+            args.tokenizer
+            or pcfg.tokenizer_checkpoint
+            or str(Path("runs") / cfg.name / "tokenizer")
+        )
         out = Path(args.out) if args.out else Path("runs") / cfg.name / "predictor"
-        return train_predictor(cfg, pcfg, out, tokenizer_checkpoint=tokenizer, resume=args.resume, progress=not args.no_progress)
+        return train_predictor(
+            cfg,
+            pcfg,
+            out,
+            tokenizer_checkpoint=tokenizer,
+            resume=args.resume,
+            progress=not args.no_progress,
+        )
 
-    return run_stage_command(args, "predictor", load, train, extra_options=("tokenizer",), done_note=lambda final: f" (held-out metrics: {final.parent.parent / 'eval.json'})")
+    return run_stage_command(
+        args,
+        "predictor",
+        load,
+        train,
+        extra_options=("tokenizer",),
+        done_note=lambda final: f" (held-out metrics: {final.parent.parent / 'eval.json'})",
+    )
 
 
 def add_train_predictor_parser(train_subparsers) -> None:
     """Add ``predictor`` to the ``motif-rl train`` sub-commands."""
-    p = train_subparsers.add_parser("predictor", help="Stage II: the multimodal motif predictor (perceiver over frozen encoders)")
-    tokenizer = lambda q: q.add_argument("--tokenizer", default=None, help="the frozen Stage I checkpoint or run dir (default: predictor.tokenizer_checkpoint, else runs/<recipe>/tokenizer)")  # noqa: E731
-    add_stage_arguments(p, "runs/<recipe>/predictor", "predictor.train.epochs=1 predictor.encoders.language=minilm", extra=tokenizer)
+    p = train_subparsers.add_parser(
+        "predictor",
+        help="Stage II: the multimodal motif predictor (perceiver over frozen encoders)",
+    )
+    tokenizer = lambda q: q.add_argument(  # noqa: E731
+        "--tokenizer",
+        default=None,
+        help="the frozen Stage I checkpoint or run dir (default: predictor.tokenizer_checkpoint, else runs/<recipe>/tokenizer)",
+    )
+    add_stage_arguments(
+        p,
+        "runs/<recipe>/predictor",
+        "predictor.train.epochs=1 predictor.encoders.language=minilm",
+        extra=tokenizer,
+    )
     p.set_defaults(func=cmd_train_predictor)
 
 

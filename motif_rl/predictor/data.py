@@ -27,7 +27,13 @@ class StageIIWindowSource:
 
         sampler = self._samplers.get(batch_size)
         if sampler is None:
-            sampler = self._samplers[batch_size] = StageIIWindows(self.dataset, batch_size, window=self.window, ktc=self.ktc, include_rgb=self.include_rgb)
+            sampler = self._samplers[batch_size] = StageIIWindows(
+                self.dataset,
+                batch_size,
+                window=self.window,
+                ktc=self.ktc,
+                include_rgb=self.include_rgb,
+            )
         sampler.buffer.set_rng(generator)
         return sampler.sample()
 
@@ -43,7 +49,9 @@ def check_cameras(dataset, cameras: list[str], folder) -> None:
         )
 
 
-def make_stage2_sources(data: DataConfig, cameras: list[str] | None, progress: bool = True) -> tuple[StageIIWindowSource, StageIIWindowSource]:
+def make_stage2_sources(
+    data: DataConfig, cameras: list[str] | None, progress: bool = True
+) -> tuple[StageIIWindowSource, StageIIWindowSource]:
     """(train, held-out) Stage II sources; ``cameras`` = image keys the vision encoder needs (None = no vision)."""
     from motif_rl.data.buffer import load_demonstrations
     from motif_rl.data.split import SplitSpec
@@ -51,8 +59,15 @@ def make_stage2_sources(data: DataConfig, cameras: list[str] | None, progress: b
 
     folder = synthetic_dataset_dir(data) if data.source == "synthetic" else Path(data.dataset_dir)
     if data.source == "demos" and not folder.is_dir():
-        raise RuntimeError(f"data.dataset_dir={str(folder)!r} does not exist: generate demonstrations (`motif-rl demos generate`) or use data.source=synthetic")
-    spec = SplitSpec(allocation=data.allocation, shots=data.shots, full_demos=data.full_demos, val_fraction=data.val_fraction)
+        raise RuntimeError(
+            f"data.dataset_dir={str(folder)!r} does not exist: generate demonstrations (`motif-rl demos generate`) or use data.source=synthetic"
+        )
+    spec = SplitSpec(
+        allocation=data.allocation,
+        shots=data.shots,
+        full_demos=data.full_demos,
+        val_fraction=data.val_fraction,
+    )
     want_rgb = bool(cameras)
     train_ds = load_demonstrations(folder, spec, subset="train", progress=progress)
     if want_rgb:
@@ -60,4 +75,9 @@ def make_stage2_sources(data: DataConfig, cameras: list[str] | None, progress: b
     train = StageIIWindowSource(train_ds, data.window_size, data.ktc, want_rgb)
     if data.val_fraction == 0:
         return train, train
-    return train, StageIIWindowSource(load_demonstrations(folder, spec, subset="val", progress=progress), data.window_size, data.ktc, want_rgb)
+    return train, StageIIWindowSource(
+        load_demonstrations(folder, spec, subset="val", progress=progress),
+        data.window_size,
+        data.ktc,
+        want_rgb,
+    )

@@ -26,9 +26,18 @@ class MotifPredictorLoss(nn.Module):
         super().__init__()
         from motif_rl.tokenizer.modules import make_encoder_module
 
-        if predictor.num_tokens != tokenizer.cfg.num_tokens or predictor.latent_dim != tokenizer.cfg.latent_dim:
-            raise ValueError(f"predictor outputs (M={predictor.num_tokens}, d_e={predictor.latent_dim}) but the tokenizer has (M={tokenizer.cfg.num_tokens}, d_e={tokenizer.cfg.latent_dim})")
-        self.context, self.predictor, self.tokenizer = context, predictor, tokenizer.requires_grad_(False).eval()
+        if (
+            predictor.num_tokens != tokenizer.cfg.num_tokens
+            or predictor.latent_dim != tokenizer.cfg.latent_dim
+        ):
+            raise ValueError(
+                f"predictor outputs (M={predictor.num_tokens}, d_e={predictor.latent_dim}) but the tokenizer has (M={tokenizer.cfg.num_tokens}, d_e={tokenizer.cfg.latent_dim})"
+            )
+        self.context, self.predictor, self.tokenizer = (
+            context,
+            predictor,
+            tokenizer.requires_grad_(False).eval(),
+        )
         self.context_module = make_context_module(context)
         self.predictor_module = make_predictor_module(predictor)
         self.target_module = make_encoder_module(tokenizer)
@@ -45,4 +54,6 @@ class MotifPredictorLoss(nn.Module):
         z_hat = self.predictor_module(self.context_module(td)).get(keys.MOTIF_PRED)  # (B, M, d_e)
         sq = (z_hat - z.detach()).pow(2)
         self.last_batch = td
-        return TensorDict({"loss_pred": sq.sum(-1).mean(), "mse": sq.mean().detach()}, batch_size=[])
+        return TensorDict(
+            {"loss_pred": sq.sum(-1).mean(), "mse": sq.mean().detach()}, batch_size=[]
+        )

@@ -45,7 +45,17 @@ def _group_metrics(sq: torch.Tensor, hit: torch.Tensor, codes: torch.Tensor) -> 
 
 
 @torch.no_grad()
-def evaluate_predictor(loss_module, source, allocation: dict, *, num_windows: int = 2048, batch_size: int = 256, seed: int = 0, device="cpu", progress: bool = False) -> dict[str, dict[str, float]]:
+def evaluate_predictor(
+    loss_module,
+    source,
+    allocation: dict,
+    *,
+    num_windows: int = 2048,
+    batch_size: int = 256,
+    seed: int = 0,
+    device="cpu",
+    progress: bool = False,
+) -> dict[str, dict[str, float]]:
     """``{"all": {...}, "full": {...}, "few": {...}}`` over ``num_windows`` windows of ``source``."""
     from tqdm import tqdm
 
@@ -61,26 +71,39 @@ def evaluate_predictor(loss_module, source, allocation: dict, *, num_windows: in
         loss_module(batch)
         td = loss_module.last_batch
         z, z_hat = td.get(keys.MOTIF_Z_E), td.get(keys.MOTIF_PRED)
-        _, code_hat = tokenizer.quantizer.quantize(z_hat)  # quantised prediction z~_q -> codes (B, M)
+        _, code_hat = tokenizer.quantizer.quantize(
+            z_hat
+        )  # quantised prediction z~_q -> codes (B, M)
         _, code = tokenizer.quantizer.quantize(z)
         sqs.append((z_hat - z).pow(2).cpu())
         hits.append((code_hat == code).cpu())
         codes.append(code.cpu())
         kind.append(table[td.get(keys.ROBOT_ID).cpu(), td.get(keys.TASK_ID).cpu()])
     loss_module.train(was_training)
-    sq, hit, code, kind = torch.cat(sqs)[:num_windows], torch.cat(hits)[:num_windows], torch.cat(codes)[:num_windows], torch.cat(kind)[:num_windows]
+    sq, hit, code, kind = (
+        torch.cat(sqs)[:num_windows],
+        torch.cat(hits)[:num_windows],
+        torch.cat(codes)[:num_windows],
+        torch.cat(kind)[:num_windows],
+    )
     out = {"all": _group_metrics(sq, hit, code)}
     for k, name in enumerate(kinds[:2]):
         sel = kind == k
-        out[name] = _group_metrics(sq[sel], hit[sel], code[sel]) if bool(sel.any()) else {"windows": 0}
+        out[name] = (
+            _group_metrics(sq[sel], hit[sel], code[sel]) if bool(sel.any()) else {"windows": 0}
+        )
     return out
 
 
 def format_metrics(metrics: dict[str, dict[str, float]]) -> str:
-    lines = [f"{'group':<6} {'windows':>8} {'loss_pred':>10} {'mse':>10} {'code_acc':>9} {'majority':>9}"]
+    lines = [
+        f"{'group':<6} {'windows':>8} {'loss_pred':>10} {'mse':>10} {'code_acc':>9} {'majority':>9}"
+    ]
     for group, m in metrics.items():
         if m.get("windows", 0) == 0:
             lines.append(f"{group:<6} {0:>8}")
             continue
-        lines.append(f"{group:<6} {m['windows']:>8} {m['loss_pred']:>10.4f} {m['mse']:>10.5f} {m['code_accuracy']:>9.3f} {m['majority_code_accuracy']:>9.3f}")
+        lines.append(
+            f"{group:<6} {m['windows']:>8} {m['loss_pred']:>10.4f} {m['mse']:>10.5f} {m['code_accuracy']:>9.3f} {m['majority_code_accuracy']:>9.3f}"
+        )
     return "\n".join(lines)

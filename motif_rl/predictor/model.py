@@ -20,7 +20,16 @@ class MotifPredictor(nn.Module):
     def __init__(self, cfg, context_dim: int, latent_dim: int):
         super().__init__()
         self.num_tokens, self.latent_dim = cfg.num_latents, latent_dim
-        self.resampler = PerceiverResampler(context_dim, latent_dim, dim=cfg.dim, depth=cfg.depth, heads=cfg.heads, dim_head=cfg.dim_head, num_latents=cfg.num_latents, ff_mult=cfg.ff_mult)
+        self.resampler = PerceiverResampler(
+            context_dim,
+            latent_dim,
+            dim=cfg.dim,
+            depth=cfg.depth,
+            heads=cfg.heads,
+            dim_head=cfg.dim_head,
+            num_latents=cfg.num_latents,
+            ff_mult=cfg.ff_mult,
+        )
 
     def forward(self, context: torch.Tensor, mask: torch.Tensor) -> torch.Tensor:
         return self.resampler(context, mask)

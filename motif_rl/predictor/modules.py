@@ -18,11 +18,19 @@ from motif_rl.predictor.model import MotifPredictor
 
 def make_predictor_module(predictor: MotifPredictor) -> TensorDictModule:
     """CONTEXT_TOKENS (B, N_c, D_c), CONTEXT_MASK (B, N_c) -> MOTIF_PRED (B, M, d_e)."""
-    return TensorDictModule(predictor, in_keys=[keys.CONTEXT_TOKENS, keys.CONTEXT_MASK], out_keys=[keys.MOTIF_PRED])
+    return TensorDictModule(
+        predictor, in_keys=[keys.CONTEXT_TOKENS, keys.CONTEXT_MASK], out_keys=[keys.MOTIF_PRED]
+    )
 
 
-def make_motif_inference(context: ContextEncoder, predictor: MotifPredictor, tokenizer) -> TensorDictSequential:
+def make_motif_inference(
+    context: ContextEncoder, predictor: MotifPredictor, tokenizer
+) -> TensorDictSequential:
     """Observation -> context -> z-hat -> nearest Stage I codebook entries (MOTIF_Z_Q, MOTIF_CODES)."""
     from motif_rl.tokenizer.modules import make_codebook_module
 
-    return TensorDictSequential(make_context_module(context), make_predictor_module(predictor), make_codebook_module(tokenizer, in_key=keys.MOTIF_PRED))
+    return TensorDictSequential(
+        make_context_module(context),
+        make_predictor_module(predictor),
+        make_codebook_module(tokenizer, in_key=keys.MOTIF_PRED),
+    )

@@ -32,11 +32,15 @@ def load_predictor(path: str | Path, vision_weights: str | None = None, vision_m
 
     ckpt = load_checkpoint(path)
     if ckpt.manifest.get("stage") != "predictor" or "predictor" not in ckpt.config:
-        raise CheckpointError(f"{ckpt.path} is a {ckpt.manifest.get('stage')!r} checkpoint, not a predictor checkpoint")
+        raise CheckpointError(
+            f"{ckpt.path} is a {ckpt.manifest.get('stage')!r} checkpoint, not a predictor checkpoint"
+        )
     pcfg = from_dict(PredictorStageConfig, ckpt.config["predictor"], prefix="predictor.")
     if vision_weights is not None:
         pcfg = replace(pcfg, encoders=replace(pcfg.encoders, vision_weights=vision_weights))
-    tcfg = from_dict(TokenizerModelConfig, ckpt.config["tokenizer"]["model"], prefix="tokenizer.model.")
+    tcfg = from_dict(
+        TokenizerModelConfig, ckpt.config["tokenizer"]["model"], prefix="tokenizer.model."
+    )
     tokenizer = MotifTokenizer(tcfg, ckpt.config["data"]["window_size"])
     load_state_checked(tokenizer, ckpt.submodule_state("tokenizer"), "tokenizer", ckpt.path)
     tokenizer.requires_grad_(False).eval()
@@ -48,7 +52,11 @@ def load_predictor(path: str | Path, vision_weights: str | None = None, vision_m
         ident = parts["language"]
         texts = {int(i): t for i, t in ident["instructions"].items()}
         kwargs["texts"] = texts
-        kwargs["language_cache"] = (context_state[LANGUAGE_PREFIX + "table"], context_state[LANGUAGE_PREFIX + "table_mask"], ident)
+        kwargs["language_cache"] = (
+            context_state[LANGUAGE_PREFIX + "table"],
+            context_state[LANGUAGE_PREFIX + "table_mask"],
+            ident,
+        )
     if vision_model is not None:
         kwargs["vision_model"] = vision_model
     context = build_context_encoder(pcfg.encoders, **kwargs)
@@ -57,7 +65,9 @@ def load_predictor(path: str | Path, vision_weights: str | None = None, vision_m
     if vision.get("params_sha256"):
         now = context.parts["vision"].image_encoder.identity()["params_sha256"]
         if now != vision["params_sha256"]:
-            raise CheckpointError(f"the vision weights loaded from {pcfg.encoders.vision_weights!r} are not the ones {ckpt.path} was trained with (sha256 {now[:12]}... vs {vision['params_sha256'][:12]}...): point vision_weights at the original weights")
+            raise CheckpointError(
+                f"the vision weights loaded from {pcfg.encoders.vision_weights!r} are not the ones {ckpt.path} was trained with (sha256 {now[:12]}... vs {vision['params_sha256'][:12]}...): point vision_weights at the original weights"
+            )
     predictor = MotifPredictor(pcfg.model, pcfg.encoders.context_dim, tcfg.latent_dim)
     load_state_checked(predictor, ckpt.submodule_state("predictor"), "predictor", ckpt.path)
     return context.eval(), predictor.eval(), tokenizer, ckpt

@@ -37,9 +37,13 @@ def preset_of(name: str) -> str:
     return "paper"
 
 
-def load_predictor_recipe(name: str, overrides: list[str] | tuple[str, ...] = ()) -> tuple[RecipeConfig, PredictorStageConfig]:
+def load_predictor_recipe(
+    name: str, overrides: list[str] | tuple[str, ...] = ()
+) -> tuple[RecipeConfig, PredictorStageConfig]:
     """(recipe config, predictor section) of recipe ``name`` with dotted overrides applied."""
-    if "predictor" in {f.name for f in dataclasses.fields(RecipeConfig)}:  # wired into the shared schema
+    if "predictor" in {
+        f.name for f in dataclasses.fields(RecipeConfig)
+    }:  # wired into the shared schema
         from motif_rl.config.recipes import load_recipe
 
         cfg = load_recipe(name, overrides)

@@ -50,16 +50,26 @@ def load_frozen_tokenizer(path: str | Path, cfg: RecipeConfig, pcfg: PredictorSt
     from motif_rl.tokenizer.pretrained import load_tokenizer
 
     if not str(path):
-        raise CheckpointError("no tokenizer checkpoint: pass --tokenizer RUN_OR_CHECKPOINT_DIR (a Stage I run, e.g. runs/cpu/tokenizer) or set predictor.tokenizer_checkpoint")
+        raise CheckpointError(
+            "no tokenizer checkpoint: pass --tokenizer RUN_OR_CHECKPOINT_DIR (a Stage I run, e.g. runs/cpu/tokenizer) or set predictor.tokenizer_checkpoint"
+        )
     tokenizer, _, ckpt = load_tokenizer(path, window_size=cfg.data.window_size)
     m, want = tokenizer.cfg, cfg.tokenizer.model
-    bad = [f"{what}: {have} in the checkpoint, {exp} in this recipe ({key})" for what, have, exp, key in (
-        ("d_e", m.latent_dim, want.latent_dim, "tokenizer.model.latent_dim"),
-        ("M", m.num_tokens, want.num_tokens, "tokenizer.model.num_tokens"),
-        ("M", m.num_tokens, pcfg.model.num_latents, "predictor.model.num_latents"),
-    ) if have != exp]
+    bad = [
+        f"{what}: {have} in the checkpoint, {exp} in this recipe ({key})"
+        for what, have, exp, key in (
+            ("d_e", m.latent_dim, want.latent_dim, "tokenizer.model.latent_dim"),
+            ("M", m.num_tokens, want.num_tokens, "tokenizer.model.num_tokens"),
+            ("M", m.num_tokens, pcfg.model.num_latents, "predictor.model.num_latents"),
+        )
+        if have != exp
+    ]
     if bad:
-        raise CheckpointError(f"tokenizer checkpoint {ckpt.path} does not fit this recipe:\n  " + "\n  ".join(bad) + "\nuse the tokenizer trained with this recipe, or override those keys to the checkpoint's values")
+        raise CheckpointError(
+            f"tokenizer checkpoint {ckpt.path} does not fit this recipe:\n  "
+            + "\n  ".join(bad)
+            + "\nuse the tokenizer trained with this recipe, or override those keys to the checkpoint's values"
+        )
     tokenizer.requires_grad_(False).eval()
     return tokenizer, ckpt
 
@@ -70,14 +80,18 @@ def frozen_fingerprints(tokenizer, context) -> dict[str, str]:
     for name, part in context.parts.items():
         image = getattr(part, "image_encoder", None)
         if image is not None and getattr(image, "frozen", False):
-            out[f"context.{name}.backbone"] = state_sha256(image.backbone.module)  # = identity()["params_sha256"]
+            out[f"context.{name}.backbone"] = state_sha256(
+                image.backbone.module
+            )  # = identity()["params_sha256"]
     return out
 
 
 def check_frozen(before: dict[str, str], tokenizer, context) -> None:
     changed = [k for k, v in frozen_fingerprints(tokenizer, context).items() if before.get(k) != v]
     if changed:
-        raise FrozenModuleChangedError(f"frozen modules changed during Stage II training: {changed} (their weights must stay as loaded; is something calling requires_grad_(True) on them?)")
+        raise FrozenModuleChangedError(
+            f"frozen modules changed during Stage II training: {changed} (their weights must stay as loaded; is something calling requires_grad_(True) on them?)"
+        )
 
 
 def run_config(cfg: RecipeConfig, pcfg: PredictorStageConfig, tokenizer) -> dict:
@@ -108,11 +122,15 @@ def train_predictor(
     out_dir = Path(out_dir)
     if tcfg.num_threads:
         torch.set_num_threads(tcfg.num_threads)
-    dist_ctx = DistContext.from_env(resolve_device(cfg.device), amp=tcfg.amp)  # one process, or this rank of a torchrun job
+    dist_ctx = DistContext.from_env(
+        resolve_device(cfg.device), amp=tcfg.amp
+    )  # one process, or this rank of a torchrun job
     device = dist_ctx.device
     ckpts = CheckpointManager(out_dir, keep=tcfg.keep_checkpoints)
     if not resume and ckpts.latest() is not None:
-        raise FileExistsError(f"{out_dir} already holds checkpoints ({ckpts.latest().name}): pass --resume to continue it, or --out a new folder")
+        raise FileExistsError(
+            f"{out_dir} already holds checkpoints ({ckpts.latest().name}): pass --resume to continue it, or --out a new folder"
+        )
 
     # 1. The frozen Stage I tokenizer (target encoder E_phi + codebook C).
     tok_path = tokenizer_checkpoint or pcfg.tokenizer_checkpoint
@@ -120,7 +138,17 @@ def train_predictor(
 
     # 2. Data: observation at t + pose window from t; held-out windows for validation and metrics.
     enc = pcfg.encoders
-    train_src, val_src = sources if sources is not None else dist_ctx.main_first(lambda: make_stage2_sources(cfg.data, enc.cameras if enc.vision != "none" else None, progress=progress and dist_ctx.is_main))
+    train_src, val_src = (
+        sources
+        if sources is not None
+        else dist_ctx.main_first(
+            lambda: make_stage2_sources(
+                cfg.data,
+                enc.cameras if enc.vision != "none" else None,
+                progress=progress and dist_ctx.is_main,
+            )
+        )
+    )
     generator = seed_everything(cfg.seed)
 
     # 3. Context encoders, resampler, loss. Stage I and pretrained backbones are fingerprinted.
@@ -134,7 +162,9 @@ def train_predictor(
     schedule_steps = tcfg.epochs * steps_per_epoch(train_src.num_windows, tcfg.batch_size, dist_ctx)
     total_steps = min(schedule_steps, tcfg.max_steps) if tcfg.max_steps else schedule_steps
     params = [p for p in loss_module.parameters() if p.requires_grad]
-    optimizer = torch.optim.AdamW(params, lr=tcfg.lr, betas=tuple(tcfg.betas), weight_decay=tcfg.weight_decay)
+    optimizer = torch.optim.AdamW(
+        params, lr=tcfg.lr, betas=tuple(tcfg.betas), weight_decay=tcfg.weight_decay
+    )
     scheduler = warmup_cosine_scheduler(optimizer, schedule_steps, tcfg.warmup_ratio)
     config = run_config(cfg, pcfg, tokenizer)
 
@@ -142,24 +172,51 @@ def train_predictor(
         check_frozen(fingerprints, tokenizer, context)
         state = {f"context.{k}": v for k, v in context.checkpoint_state().items()}
         state.update({f"predictor.{k}": v for k, v in predictor.state_dict().items()})
-        state.update({f"tokenizer.{k}": v for k, v in tokenizer.state_dict().items()})  # frozen copy: self-contained inference
+        state.update(
+            {f"tokenizer.{k}": v for k, v in tokenizer.state_dict().items()}
+        )  # frozen copy: self-contained inference
         manifest = run_manifest(
-            "predictor", cfg, step=step, total_steps=total_steps, num_train_windows=train_src.num_windows,
+            "predictor",
+            cfg,
+            step=step,
+            total_steps=total_steps,
+            num_train_windows=train_src.num_windows,
             encoders=context.identity(),
-            tokenizer={"checkpoint": str(tok_ckpt.path), "params_sha256": fingerprints["tokenizer"], "step": tok_ckpt.manifest.get("step")},
+            tokenizer={
+                "checkpoint": str(tok_ckpt.path),
+                "params_sha256": fingerprints["tokenizer"],
+                "step": tok_ckpt.manifest.get("step"),
+            },
             frozen_sha256=fingerprints,
             **dist_ctx.manifest_fields(tcfg.batch_size, tcfg.lr),
         )
-        return ckpts.save(step, config=config, model_state=state, normalization={"pose_mean": tokenizer.pose_mean, "pose_std": tokenizer.pose_std}, manifest=manifest, train_state=train_state)
+        return ckpts.save(
+            step,
+            config=config,
+            model_state=state,
+            normalization={"pose_mean": tokenizer.pose_mean, "pose_std": tokenizer.pose_std},
+            manifest=manifest,
+            train_state=train_state,
+        )
 
     def load_weights(ckpt, path) -> None:
         if ckpt.manifest["tokenizer"]["params_sha256"] != fingerprints["tokenizer"]:
-            raise CheckpointError(f"--resume: {path} was trained against another tokenizer (weights hash differs from {tok_ckpt.path}); resume with the same --tokenizer")
+            raise CheckpointError(
+                f"--resume: {path} was trained against another tokenizer (weights hash differs from {tok_ckpt.path}); resume with the same --tokenizer"
+            )
         context.load_checkpoint_state(ckpt.submodule_state("context"), str(path))
         load_state_checked(predictor, ckpt.submodule_state("predictor"), "predictor", path)
 
     def validate() -> dict[str, float]:
-        val = evaluate_predictor(loss_module, val_src, cfg.data.allocation, num_windows=tcfg.val_batches * tcfg.batch_size, batch_size=tcfg.batch_size, seed=cfg.seed + 2, device=device)
+        val = evaluate_predictor(
+            loss_module,
+            val_src,
+            cfg.data.allocation,
+            num_windows=tcfg.val_batches * tcfg.batch_size,
+            batch_size=tcfg.batch_size,
+            seed=cfg.seed + 2,
+            device=device,
+        )
         return {f"val/{g}/{k}": v for g, m in val.items() for k, v in m.items() if k != "windows"}
 
     # 5-6. Resume (weights, optimiser, scheduler, step, RNGs; same config and same tokenizer
@@ -192,8 +249,23 @@ def train_predictor(
     if not dist_ctx.is_main:
         dist_ctx.barrier()
         return final
-    metrics = evaluate_predictor(loss_module, val_src, cfg.data.allocation, num_windows=pcfg.eval_windows, batch_size=min(256, max(2, pcfg.eval_windows)), seed=cfg.seed + 5, device=device, progress=progress)
-    report = {"checkpoint": str(final), "held_out": val_src is not train_src, "train_seconds": time.perf_counter() - t0, "steps": total_steps, "metrics": metrics}
+    metrics = evaluate_predictor(
+        loss_module,
+        val_src,
+        cfg.data.allocation,
+        num_windows=pcfg.eval_windows,
+        batch_size=min(256, max(2, pcfg.eval_windows)),
+        seed=cfg.seed + 5,
+        device=device,
+        progress=progress,
+    )
+    report = {
+        "checkpoint": str(final),
+        "held_out": val_src is not train_src,
+        "train_seconds": time.perf_counter() - t0,
+        "steps": total_steps,
+        "metrics": metrics,
+    }
     tmp = out_dir / f".eval.json.tmp-{os.getpid()}"
     tmp.write_text(json.dumps(report, indent=2) + "\n")
     os.replace(tmp, out_dir / "eval.json")

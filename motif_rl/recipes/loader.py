@@ -47,7 +47,9 @@ def load_run_recipe(name: str, overrides: list[str] | tuple[str, ...] = ()):
     cfg = apply_overrides(cfg, other_words)
     if cfg.run.method != "diffusion-policy":
         if dp_words or section:
-            raise ConfigError(f"recipe {name!r}: baseline_dp.* settings only apply to run.method=diffusion-policy (this recipe trains run.method={cfg.run.method})")
+            raise ConfigError(
+                f"recipe {name!r}: baseline_dp.* settings only apply to run.method=diffusion-policy (this recipe trains run.method={cfg.run.method})"
+            )
         return cfg, None
     if wired:  # RecipeConfig carries the section itself
         return cfg, apply_overrides(getattr(cfg, DP_SECTION), dp_words)
@@ -56,7 +58,9 @@ def load_run_recipe(name: str, overrides: list[str] | tuple[str, ...] = ()):
 
     base = cpu_dp_config() if _preset_of(name) == "cpu" else DiffusionPolicyConfig()
     try:
-        dp = from_dict(DiffusionPolicyConfig, _merge(to_dict(base), section), prefix=DP_SECTION + ".")
+        dp = from_dict(
+            DiffusionPolicyConfig, _merge(to_dict(base), section), prefix=DP_SECTION + "."
+        )
     except ConfigError as err:
         raise ConfigError(f"recipe {name!r}: {err}") from None
     return cfg, apply_overrides(dp, dp_words)

@@ -54,7 +54,9 @@ class ReferenceTrajectory:
     reason: str = ""
 
     @classmethod
-    def from_poses(cls, poses: torch.Tensor, success: bool, reason: str = "") -> ReferenceTrajectory:
+    def from_poses(
+        cls, poses: torch.Tensor, success: bool, reason: str = ""
+    ) -> ReferenceTrajectory:
         T = max(poses.shape[0] - 1, 1)
         return cls(poses, torch.arange(poses.shape[0], dtype=torch.float32) / T, success, reason)
 
@@ -106,11 +108,18 @@ class ExpertReference:
 
             env = self._envs.get(task)
             if env is None:
-                env = self._envs[task] = _recorder_class()(make_maniskill_env(self.robot, task, obs="state"))
+                env = self._envs[task] = _recorder_class()(
+                    make_maniskill_env(self.robot, task, obs="state")
+                )
             result = run_expert(env, seed=seed, task=task)
             if not result.success:
-                print(f"[oracle] {self.robot}/{task} seed {seed}: the expert failed ({result.reason}); its attempt is the reference", flush=True)
-            self._cache[(task, seed)] = ReferenceTrajectory.from_poses(torch.stack(env.poses), result.success, result.reason)
+                print(
+                    f"[oracle] {self.robot}/{task} seed {seed}: the expert failed ({result.reason}); its attempt is the reference",
+                    flush=True,
+                )
+            self._cache[(task, seed)] = ReferenceTrajectory.from_poses(
+                torch.stack(env.poses), result.success, result.reason
+            )
         return self._cache[(task, seed)]
 
     def close(self) -> None:
@@ -140,7 +149,11 @@ class OracleReferenceWindow(TensorDictModuleBase):
         shape = td.batch_size
         seeds = td.get(keys.EPISODE_SEED).reshape(-1).tolist()
         tasks = td.get(keys.TASK_ID).reshape(-1).tolist()
-        init = td.get(keys.IS_INIT).reshape(len(seeds), -1).any(-1).tolist() if keys.IS_INIT in td.keys() else [False] * len(seeds)
+        init = (
+            td.get(keys.IS_INIT).reshape(len(seeds), -1).any(-1).tolist()
+            if keys.IS_INIT in td.keys()
+            else [False] * len(seeds)
+        )
         if len(self._state) != len(seeds):
             self._state = [[None, 0, None] for _ in seeds]
         poses, progress, mask = [], [], []
@@ -169,7 +182,9 @@ class OracleActor(TensorDictModuleBase):
     def __init__(self, reference: OracleReferenceWindow, actor):
         super().__init__()
         self.reference, self.actor = reference, actor
-        self.in_keys = list(dict.fromkeys([*reference.in_keys, *(k for k in actor.in_keys if k not in WINDOW_KEYS)]))
+        self.in_keys = list(
+            dict.fromkeys([*reference.in_keys, *(k for k in actor.in_keys if k not in WINDOW_KEYS)])
+        )
         self.out_keys = list(actor.out_keys)
 
     def forward(self, td: TensorDictBase) -> TensorDictBase:
@@ -192,7 +207,9 @@ def write_oracle_checkpoint(policy_checkpoint: str | Path, out_dir: str | Path) 
     src = resolve_checkpoint(policy_checkpoint).resolve()
     manifest = json.loads((src / MANIFEST_FILE).read_text())
     if manifest.get("stage") != "policy" or manifest.get("motif") != "ground_truth":
-        raise CheckpointError(f"{src} is not a policy.motif=ground_truth Stage III checkpoint (stage {manifest.get('stage')!r}, motif {manifest.get('motif')!r})")
+        raise CheckpointError(
+            f"{src} is not a policy.motif=ground_truth Stage III checkpoint (stage {manifest.get('stage')!r}, motif {manifest.get('motif')!r})"
+        )
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     for name in (CONFIG_FILE, MODEL_FILE, NORMALIZATION_FILE):
@@ -203,12 +220,21 @@ def write_oracle_checkpoint(policy_checkpoint: str | Path, out_dir: str | Path) 
                 tmp.unlink()
             os.symlink(os.path.relpath(src / name, out.resolve()), tmp)
             os.replace(tmp, link)
-    manifest.update(stage=ORACLE_STAGE, oracle={"policy_checkpoint": str(src), "reference": "the pair's expert (motif_rl.experts) run for each evaluation seed", "module": __name__})
+    manifest.update(
+        stage=ORACLE_STAGE,
+        oracle={
+            "policy_checkpoint": str(src),
+            "reference": "the pair's expert (motif_rl.experts) run for each evaluation seed",
+            "module": __name__,
+        },
+    )
     atomic_write_text(out / MANIFEST_FILE, json.dumps(manifest, indent=2, sort_keys=True))
     return out
 
 
-def load_actor(ckpt_dir: str | Path, robot: str, *, reference=None, device: str | torch.device = "cpu") -> OracleActor:
+def load_actor(
+    ckpt_dir: str | Path, robot: str, *, reference=None, device: str | torch.device = "cpu"
+) -> OracleActor:
     """The oracle actor of a :func:`write_oracle_checkpoint` folder for ``robot`` (the ACTOR_LOADERS signature).
 
     Built like ``motif_rl.policy.load_actor`` (same modules, same fingerprint checks), except that
@@ -233,22 +259,45 @@ def load_actor(ckpt_dir: str | Path, robot: str, *, reference=None, device: str 
 
     manifest = json.loads((resolve_checkpoint(ckpt_dir) / MANIFEST_FILE).read_text())
     if manifest.get("stage") != ORACLE_STAGE:
-        raise CheckpointError(f"{ckpt_dir} is a {manifest.get('stage')!r} checkpoint, not a {ORACLE_STAGE} folder (write_oracle_checkpoint)")
+        raise CheckpointError(
+            f"{ckpt_dir} is a {manifest.get('stage')!r} checkpoint, not a {ORACLE_STAGE} folder (write_oracle_checkpoint)"
+        )
     ckpt = load_checkpoint(manifest["oracle"]["policy_checkpoint"])
     policy, pcfg = policy_from_checkpoint(ckpt)
     if pcfg.motif != "ground_truth":
-        raise CheckpointError(f"{ckpt.path} was trained with policy.motif={pcfg.motif}, the oracle needs a ground_truth policy")
+        raise CheckpointError(
+            f"{ckpt.path} was trained with policy.motif={pcfg.motif}, the oracle needs a ground_truth policy"
+        )
     shapes = policy.shapes
     if robot not in shapes.robots:
-        raise UnknownRobotError(f"the policy {ckpt.path} has no projector for robot {robot!r}; it knows {', '.join(shapes.robots)}")
+        raise UnknownRobotError(
+            f"the policy {ckpt.path} has no projector for robot {robot!r}; it knows {', '.join(shapes.robots)}"
+        )
     conditioning = load_conditioning(ckpt.manifest["conditioning"]["predictor_checkpoint"])
     check_conditioning(ckpt.manifest.get("conditioning", {}), conditioning, ckpt.path)
-    stats = NormalizationStats.from_state_dict(ckpt.manifest["dataset"]["robots"], ckpt.normalization)
+    stats = NormalizationStats.from_state_dict(
+        ckpt.manifest["dataset"]["robots"], ckpt.normalization
+    )
     flow = FlowMatching.from_config(pcfg.flow)
-    proprio_in, sampler, action_out = make_policy_modules(policy, flow, robot, stats.action_normalizer(), stats.proprio_normalizer(), pcfg.actor.noise_seed)
+    proprio_in, sampler, action_out = make_policy_modules(
+        policy,
+        flow,
+        robot,
+        stats.action_normalizer(),
+        stats.proprio_normalizer(),
+        pcfg.actor.noise_seed,
+    )
     seq = TensorDictSequential(proprio_in, conditioning.module("ground_truth"), sampler, action_out)
     H = shapes.action_horizon
-    chunked = ChunkedActor(MultiStepActorWrapper(seq, n_steps=H, action_keys=[keys.ACTION], chunk_keys=[keys.POLICY_ACTION_CHUNK], replan_interval=pcfg.actor.n_action_steps))
+    chunked = ChunkedActor(
+        MultiStepActorWrapper(
+            seq,
+            n_steps=H,
+            action_keys=[keys.ACTION],
+            chunk_keys=[keys.POLICY_ACTION_CHUNK],
+            replan_interval=pcfg.actor.n_action_steps,
+        )
+    )
     data = ckpt.config["data"]
     window = OracleReferenceWindow(robot, int(data["window_size"]), bool(data["ktc"]), reference)
     conditioning.to(device)

@@ -55,7 +55,12 @@ def method_label(cfg: RecipeConfig) -> str:
 
 
 def _pairs(cfg: RecipeConfig) -> list[tuple[str, str]]:
-    return [(r, t) for r, row in cfg.data.allocation.items() for t, kind in row.items() if kind != "none"]
+    return [
+        (r, t)
+        for r, row in cfg.data.allocation.items()
+        for t, kind in row.items()
+        if kind != "none"
+    ]
 
 
 def check_demo_budget(cfg: RecipeConfig) -> None:
@@ -64,8 +69,13 @@ def check_demo_budget(cfg: RecipeConfig) -> None:
     if d.source != "demos" or not r.generate_demos:
         return
     per_pair = d.full_demos + r.demo_extra
-    if any(kind == "few" for row in d.allocation.values() for kind in row.values()) and d.shots > per_pair:
-        raise ValueError(f"data.shots={d.shots}: a Few pair keeps its first K demos, but the run generates data.full_demos + run.demo_extra = {per_pair} per pair; lower K or raise run.demo_extra")
+    if (
+        any(kind == "few" for row in d.allocation.values() for kind in row.values())
+        and d.shots > per_pair
+    ):
+        raise ValueError(
+            f"data.shots={d.shots}: a Few pair keeps its first K demos, but the run generates data.full_demos + run.demo_extra = {per_pair} per pair; lower K or raise run.demo_extra"
+        )
 
 
 class RecipeRun:
@@ -79,18 +89,41 @@ class RecipeRun:
         stages_root: where shared stages live (default ``<run_dir>/../../_stages``).
     """
 
-    def __init__(self, cfg: RecipeConfig, run_dir: Path, progress: bool = True, dp=None, stages_root: Path | None = None):
+    def __init__(
+        self,
+        cfg: RecipeConfig,
+        run_dir: Path,
+        progress: bool = True,
+        dp=None,
+        stages_root: Path | None = None,
+    ):
         if cfg.run.method == "diffusion-policy" and dp is None:
-            raise ValueError("run.method=diffusion-policy needs the baseline's config: load the recipe with motif_rl.recipes.loader.load_run_recipe(name, overrides) and pass dp=")
+            raise ValueError(
+                "run.method=diffusion-policy needs the baseline's config: load the recipe with motif_rl.recipes.loader.load_run_recipe(name, overrides) and pass dp="
+            )
         if cfg.name in (STAGES_DIRNAME, "sweep"):
-            raise ValueError(f"a recipe cannot be named {cfg.name!r}: <runs>/{cfg.name} holds the {'shared stages' if cfg.name == STAGES_DIRNAME else 'sweep reports'}")
+            raise ValueError(
+                f"a recipe cannot be named {cfg.name!r}: <runs>/{cfg.name} holds the {'shared stages' if cfg.name == STAGES_DIRNAME else 'sweep reports'}"
+            )
         check_demo_budget(cfg)
         self.cfg, self.dir, self.progress, self.dp = cfg, Path(run_dir), progress, dp
-        self.stages_root = Path(stages_root) if stages_root is not None else self.dir.parent.parent / STAGES_DIRNAME
+        self.stages_root = (
+            Path(stages_root)
+            if stages_root is not None
+            else self.dir.parent.parent / STAGES_DIRNAME
+        )
         self.dir.mkdir(parents=True, exist_ok=True)
         self.record_path = self.dir / "run.json"
-        self.record = json.loads(self.record_path.read_text()) if self.record_path.exists() else {"steps": {}}
-        self.record.update(recipe=cfg.name, method=method_label(cfg), config=to_dict(cfg), command=shlex.join(["motif-rl", *sys.argv[1:]]), stages_root=str(self.stages_root))
+        self.record = (
+            json.loads(self.record_path.read_text()) if self.record_path.exists() else {"steps": {}}
+        )
+        self.record.update(
+            recipe=cfg.name,
+            method=method_label(cfg),
+            config=to_dict(cfg),
+            command=shlex.join(["motif-rl", *sys.argv[1:]]),
+            stages_root=str(self.stages_root),
+        )
         if dp is not None:
             self.record["baseline_dp"] = to_dict(dp)
         self._save()
@@ -103,7 +136,10 @@ class RecipeRun:
         print(f"[run] == {name} ==", flush=True)
         t0 = time.perf_counter()
         out = fn()
-        self.record["steps"][name] = {"output": str(out), "seconds": round(time.perf_counter() - t0, 1)}
+        self.record["steps"][name] = {
+            "output": str(out),
+            "seconds": round(time.perf_counter() - t0, 1),
+        }
         self._save()
         print(f"[run] {name}: {out} ({time.perf_counter() - t0:.0f} s)", flush=True)
         return out
@@ -115,7 +151,11 @@ class RecipeRun:
         link_stage(self.dir, name, result.folder)
         self.record["steps"][name] = result.record()
         self._save()
-        how = "reused (trained before with the same inputs)" if result.reused else f"{result.seconds:.0f} s"
+        how = (
+            "reused (trained before with the same inputs)"
+            if result.reused
+            else f"{result.seconds:.0f} s"
+        )
         print(f"[run] {name}: {result.output} - {how}", flush=True)
         return result
 
@@ -127,16 +167,31 @@ class RecipeRun:
         d, r = self.cfg.data, self.cfg.run
         pairs, num = _pairs(self.cfg), d.full_demos + r.demo_extra
         root = Path(d.dataset_dir)
-        lock = self.stages_root / ".locks" / f"demos-{hashlib.sha256(str(root.resolve()).encode()).hexdigest()[:12]}.lock"
+        lock = (
+            self.stages_root
+            / ".locks"
+            / f"demos-{hashlib.sha256(str(root.resolve()).encode()).hexdigest()[:12]}.lock"
+        )
         with folder_lock(lock, f"demo generation in {root}"):
             if all(_demos_present(root, robot, task, num, r.demo_seed) for robot, task in pairs):
                 return root
             robots = list(dict.fromkeys(p[0] for p in pairs))
             tasks = list(dict.fromkeys(p[1] for p in pairs))
-            gen = GenerateConfig(out=root, robots=robots, tasks=tasks, num=num, seed=r.demo_seed, workers=r.demo_workers, progress=self.progress)
+            gen = GenerateConfig(
+                out=root,
+                robots=robots,
+                tasks=tasks,
+                num=num,
+                seed=r.demo_seed,
+                workers=r.demo_workers,
+                progress=self.progress,
+            )
             failed = generate(gen)
         if failed:
-            raise RuntimeError("demo generation fell short: " + "; ".join(f"{a}/{b}: {e}" for (a, b), e in failed.items()))
+            raise RuntimeError(
+                "demo generation fell short: "
+                + "; ".join(f"{a}/{b}: {e}" for (a, b), e in failed.items())
+            )
         return root
 
     def render(self) -> StageResult | None:
@@ -151,8 +206,13 @@ class RecipeRun:
         lacking = missing_cameras(src, _pairs(self.cfg), cameras)
         if not lacking:
             return None
-        print(f"[run] the vision encoder needs {cameras}; {', '.join(lacking)} lack them: rendering", flush=True)
-        spec = StageSpec("render", {"source": str(src), "pairs": sorted(f"{r}/{t}" for r, t in _pairs(self.cfg))})
+        print(
+            f"[run] the vision encoder needs {cameras}; {', '.join(lacking)} lack them: rendering",
+            flush=True,
+        )
+        spec = StageSpec(
+            "render", {"source": str(src), "pairs": sorted(f"{r}/{t}" for r, t in _pairs(self.cfg))}
+        )
         # The render folder is shared by every K; each run renders (under the lock) what its split needs.
         folder = spec.folder(self.stages_root)
         t0 = time.perf_counter()
@@ -168,26 +228,58 @@ class RecipeRun:
         from motif_rl.train.tokenizer import train_tokenizer
 
         spec, scfg = recipe_stage(self.cfg, "tokenizer")
-        return self._stage("tokenizer", spec, lambda out, resume: train_tokenizer(scfg, out, resume=resume, progress=self.progress))
+        return self._stage(
+            "tokenizer",
+            spec,
+            lambda out, resume: train_tokenizer(scfg, out, resume=resume, progress=self.progress),
+        )
 
     def predictor(self, tokenizer: StageResult, data) -> StageResult:
         from motif_rl.predictor.train import train_predictor
 
         spec, scfg = recipe_stage(self.cfg, "predictor", tokenizer.spec.hash, data)
-        return self._stage("predictor", spec, lambda out, resume: train_predictor(scfg, scfg.predictor, out, tokenizer_checkpoint=tokenizer.output, resume=resume, progress=self.progress))
+        return self._stage(
+            "predictor",
+            spec,
+            lambda out, resume: train_predictor(
+                scfg,
+                scfg.predictor,
+                out,
+                tokenizer_checkpoint=tokenizer.output,
+                resume=resume,
+                progress=self.progress,
+            ),
+        )
 
     def policy(self, predictor: StageResult, data) -> StageResult:
         from motif_rl.policy.conditioning import load_conditioning
         from motif_rl.policy.train import train_policy
 
         spec, scfg = recipe_stage(self.cfg, "policy", predictor.spec.hash, data)
-        return self._stage("policy", spec, lambda out, resume: train_policy(scfg, scfg.policy, load_conditioning(predictor.output), out, resume=resume, progress=self.progress))
+        return self._stage(
+            "policy",
+            spec,
+            lambda out, resume: train_policy(
+                scfg,
+                scfg.policy,
+                load_conditioning(predictor.output),
+                out,
+                resume=resume,
+                progress=self.progress,
+            ),
+        )
 
     def baseline_dp(self) -> StageResult:
         from motif_rl.baselines.train import train_diffusion_policy
 
         spec, scfg = recipe_stage(self.cfg, "baseline_dp", extra={"baseline_dp": to_dict(self.dp)})
-        return self._stage("baseline_dp", spec, lambda out, resume: train_diffusion_policy(scfg, self.dp, out, resume=resume, progress=self.progress))
+        return self._stage(
+            "baseline_dp",
+            spec,
+            lambda out, resume: train_diffusion_policy(
+                scfg, self.dp, out, resume=resume, progress=self.progress
+            ),
+        )
 
     def evaluate(self, policy: StageResult) -> Path:
         """``motif-rl eval`` of the trained policy on the recipe's pairs into ``<run>/eval``."""
@@ -203,18 +295,40 @@ class RecipeRun:
 
             policy_dir = str(write_oracle_checkpoint(policy.output, policy.folder / "oracle"))
             extra = {"env_factory": ORACLE_ENV_FACTORY}
-            print("[run] policy.motif=ground_truth: motifs come from the expert's reference trajectory of each evaluation seed (motif_rl.recipes.oracle)", flush=True)
-        metadata = {"method": method_label(self.cfg), "shots": self.cfg.data.shots, "recipe": self.cfg.name, "run_dir": str(self.dir),
-                    "stages": {k: v["hash"] for k, v in self.record["steps"].items() if "hash" in v}}
+            print(
+                "[run] policy.motif=ground_truth: motifs come from the expert's reference trajectory of each evaluation seed (motif_rl.recipes.oracle)",
+                flush=True,
+            )
+        metadata = {
+            "method": method_label(self.cfg),
+            "shots": self.cfg.data.shots,
+            "recipe": self.cfg.name,
+            "run_dir": str(self.dir),
+            "stages": {k: v["hash"] for k, v in self.record["steps"].items() if "hash" in v},
+        }
         request = EvalRequest(
-            policy=policy_dir, pairs=select_pairs(r.eval_pairs, allocation), out=str(self.dir / "eval"), episodes=r.eval_episodes,
-            workers=r.eval_workers, seed=r.eval_seed, video=r.eval_video, obs="rgb" if vision_cameras(self.cfg) else "state",
-            allocation=allocation, metadata=metadata, **extra, **({"num_envs": r.eval_num_envs} if r.eval_num_envs > 1 else {}),
+            policy=policy_dir,
+            pairs=select_pairs(r.eval_pairs, allocation),
+            out=str(self.dir / "eval"),
+            episodes=r.eval_episodes,
+            workers=r.eval_workers,
+            seed=r.eval_seed,
+            video=r.eval_video,
+            obs="rgb" if vision_cameras(self.cfg) else "state",
+            allocation=allocation,
+            metadata=metadata,
+            **extra,
+            **({"num_envs": r.eval_num_envs} if r.eval_num_envs > 1 else {}),
         )
         results = run_evaluation(request, progress=self.progress)
         if results.get("errors"):
-            failed = "; ".join(f"{e.get('pair')}: {str(e.get('message', '')).splitlines()[0]}" for e in results["errors"])
-            raise RuntimeError(f"evaluation failed for {len(results['errors'])} pair(s) ({failed}); details in {request.out}/errors, rerun to retry them")
+            failed = "; ".join(
+                f"{e.get('pair')}: {str(e.get('message', '')).splitlines()[0]}"
+                for e in results["errors"]
+            )
+            raise RuntimeError(
+                f"evaluation failed for {len(results['errors'])} pair(s) ({failed}); details in {request.out}/errors, rerun to retry them"
+            )
         return Path(request.out)
 
     def run(self) -> dict | None:
@@ -225,7 +339,11 @@ class RecipeRun:
             final = self.baseline_dp()
         else:
             rendered = self.render()
-            data = dataclasses.replace(self.cfg.data, dataset_dir=str(rendered.output)) if rendered is not None else None
+            data = (
+                dataclasses.replace(self.cfg.data, dataset_dir=str(rendered.output))
+                if rendered is not None
+                else None
+            )
             tok = self.tokenizer()
             pred = self.predictor(tok, data)
             final = self.policy(pred, data)
@@ -244,6 +362,8 @@ def _demos_present(root: Path, robot: str, task: str, num: int, seed: int) -> bo
         return False
     try:
         meta = read_json(js)
-        return len(meta["episodes"]) >= num and int(meta["motif"]["generation"]["base_seed"]) == seed
+        return (
+            len(meta["episodes"]) >= num and int(meta["motif"]["generation"]["base_seed"]) == seed
+        )
     except (KeyError, ValueError, TypeError):
         return False

@@ -27,7 +27,12 @@ def vision_cameras(cfg: RecipeConfig) -> list[str]:
 
 def allocated_pairs(cfg: RecipeConfig) -> list[tuple[str, str, str]]:
     """(robot, task, kind) of every pair the allocation uses."""
-    return [(r, t, kind) for r, row in cfg.data.allocation.items() for t, kind in row.items() if kind != "none"]
+    return [
+        (r, t, kind)
+        for r, row in cfg.data.allocation.items()
+        for t, kind in row.items()
+        if kind != "none"
+    ]
 
 
 def episodes_needed(cfg: RecipeConfig, kind: str) -> int:
@@ -43,7 +48,9 @@ def _uids(cameras: list[str]) -> list[str]:
     return [by_key[c] for c in cameras]
 
 
-def missing_cameras(dataset_dir: str | Path, pairs: list[tuple[str, str]], cameras: list[str]) -> dict[str, list[str]]:
+def missing_cameras(
+    dataset_dir: str | Path, pairs: list[tuple[str, str]], cameras: list[str]
+) -> dict[str, list[str]]:
     """``{"robot/Task": [camera uids its first episode lacks]}`` for the pairs missing any of ``cameras``."""
     import h5py
 
@@ -53,10 +60,16 @@ def missing_cameras(dataset_dir: str | Path, pairs: list[tuple[str, str]], camer
     for robot, task in pairs:
         h5, _ = pair_paths(dataset_dir, robot, task)
         if not h5.is_file():
-            raise RuntimeError(f"{h5} does not exist: data.dataset_dir has no demos of {robot}/{task} (generate them, or fix data.allocation)")
+            raise RuntimeError(
+                f"{h5} does not exist: data.dataset_dir has no demos of {robot}/{task} (generate them, or fix data.allocation)"
+            )
         with h5py.File(h5, "r") as f:
             groups = sorted(k for k in f.keys() if k.startswith("traj_"))
-            lacking = [uid for uid in _uids(cameras) if not groups or f"{groups[0]}/obs/sensor_data/{uid}/rgb" not in f]
+            lacking = [
+                uid
+                for uid in _uids(cameras)
+                if not groups or f"{groups[0]}/obs/sensor_data/{uid}/rgb" not in f
+            ]
         if lacking:
             missing[f"{robot}/{task}"] = lacking
     return missing
@@ -84,7 +97,10 @@ def render_recipe_dataset(cfg: RecipeConfig, src: str | Path, dst: str | Path) -
         want = min(episodes_needed(cfg, kind), available)
         have = _rendered_count(dst, robot, task)
         if have >= want:
-            print(f"[run] render {robot}/{task}: {have} episodes with RGB already in {dst}", flush=True)
+            print(
+                f"[run] render {robot}/{task}: {have} episodes with RGB already in {dst}",
+                flush=True,
+            )
             continue
         render_pair(src, dst, robot, task, max_episodes=want)
     return dst

@@ -44,13 +44,17 @@ from motif_rl.eval.results import atomic_write_text
 
 STAGES_DIRNAME = "_stages"
 STAGE_FILE = "stage.json"
-SHARED_NAME = "shared-stage"  # the recipe name every stage trains under (names never change weights)
+SHARED_NAME = (
+    "shared-stage"  # the recipe name every stage trains under (names never change weights)
+)
 # Sections a stage reads (beyond seed, device, data); the others are reset to their defaults.
 STAGE_SECTIONS = {
     "tokenizer": ("tokenizer",),
     "predictor": ("tokenizer", "predictor"),
     "policy": ("tokenizer", "predictor", "policy"),
-    "baseline_dp": ("tokenizer",),  # tokenizer kept only because RecipeConfig checks it against data.window_size
+    "baseline_dp": (
+        "tokenizer",
+    ),  # tokenizer kept only because RecipeConfig checks it against data.window_size
 }
 
 
@@ -64,7 +68,9 @@ def normalized_data(data: DataConfig, dataset_dir: str | Path | None = None) -> 
     for synthetic data, whose folder comes from the synthetic_* fields, the default folder name."""
     if data.source == "synthetic":
         return dataclasses.replace(data, dataset_dir=DataConfig().dataset_dir)
-    return dataclasses.replace(data, dataset_dir=str(Path(dataset_dir or data.dataset_dir).resolve()))
+    return dataclasses.replace(
+        data, dataset_dir=str(Path(dataset_dir or data.dataset_dir).resolve())
+    )
 
 
 def stage_config(cfg: RecipeConfig, stage: str, data: DataConfig | None = None) -> RecipeConfig:
@@ -101,7 +107,13 @@ class StageSpec:
         return Path(stages_root) / self.stage / self.hash
 
 
-def recipe_stage(cfg: RecipeConfig, stage: str, upstream: str | None = None, data: DataConfig | None = None, extra: dict | None = None) -> tuple[StageSpec, RecipeConfig]:
+def recipe_stage(
+    cfg: RecipeConfig,
+    stage: str,
+    upstream: str | None = None,
+    data: DataConfig | None = None,
+    extra: dict | None = None,
+) -> tuple[StageSpec, RecipeConfig]:
     """(spec, normalised config) of a training stage of recipe ``cfg``; ``extra`` joins the hashed config
     (e.g. the DP section) without entering the RecipeConfig."""
     scfg = stage_config(cfg, stage, data)
@@ -170,11 +182,20 @@ class StageResult:
 
     def record(self) -> dict:
         """The entry ``run.json`` keeps for this step."""
-        return {"output": str(self.output), "stage_dir": str(self.folder), "hash": self.spec.hash, "upstream": self.spec.upstream,
-                "reused": self.reused, "seconds": round(self.seconds, 1), "metrics": self.metrics}
+        return {
+            "output": str(self.output),
+            "stage_dir": str(self.folder),
+            "hash": self.spec.hash,
+            "upstream": self.spec.upstream,
+            "reused": self.reused,
+            "seconds": round(self.seconds, 1),
+            "metrics": self.metrics,
+        }
 
 
-def run_stage(spec: StageSpec, stages_root: str | Path, train: Callable[[Path, bool], Path]) -> StageResult:
+def run_stage(
+    spec: StageSpec, stages_root: str | Path, train: Callable[[Path, bool], Path]
+) -> StageResult:
     """Reuse the finished stage ``spec`` under ``stages_root``, or run ``train(folder, resume)`` into it.
 
     ``train`` returns the stage's final output (a path inside ``folder``); ``resume`` is True when
@@ -186,14 +207,38 @@ def run_stage(spec: StageSpec, stages_root: str | Path, train: Callable[[Path, b
     with folder_lock(folder / ".lock", f"{spec.stage} {spec.hash}"):
         done = finished_output(folder)
         if done is not None:
-            return StageResult(spec, folder, done, True, time.perf_counter() - t0, read_stage(folder).get("metrics", {}))
-        record = {"stage": spec.stage, "hash": spec.hash, "upstream": spec.upstream, "config": spec.config, "complete": False}
-        atomic_write_text(folder / STAGE_FILE, json.dumps(record, indent=2, sort_keys=True, default=str))
+            return StageResult(
+                spec,
+                folder,
+                done,
+                True,
+                time.perf_counter() - t0,
+                read_stage(folder).get("metrics", {}),
+            )
+        record = {
+            "stage": spec.stage,
+            "hash": spec.hash,
+            "upstream": spec.upstream,
+            "config": spec.config,
+            "complete": False,
+        }
+        atomic_write_text(
+            folder / STAGE_FILE, json.dumps(record, indent=2, sort_keys=True, default=str)
+        )
         output = Path(train(folder, (folder / "checkpoints").exists()))
         metrics = validation_metrics(folder)
-        record.update(complete=True, output=os.path.relpath(output.resolve(), folder.resolve()), metrics=metrics, finished=time.strftime("%Y-%m-%dT%H:%M:%S"))
-        atomic_write_text(folder / STAGE_FILE, json.dumps(record, indent=2, sort_keys=True, default=str))
-    return StageResult(spec, folder, folder / record["output"], False, time.perf_counter() - t0, metrics)
+        record.update(
+            complete=True,
+            output=os.path.relpath(output.resolve(), folder.resolve()),
+            metrics=metrics,
+            finished=time.strftime("%Y-%m-%dT%H:%M:%S"),
+        )
+        atomic_write_text(
+            folder / STAGE_FILE, json.dumps(record, indent=2, sort_keys=True, default=str)
+        )
+    return StageResult(
+        spec, folder, folder / record["output"], False, time.perf_counter() - t0, metrics
+    )
 
 
 def link_stage(run_dir: Path, name: str, folder: Path) -> None:

@@ -36,11 +36,19 @@ def parse_recipes(text: str) -> list[str]:
 
     names = [n.strip() for n in text.split(",") if n.strip()]
     if not names:
-        raise SweepError("--recipes is empty: give comma-separated recipe names, e.g. --recipes sim-interleaved-cpu,no-motif")
+        raise SweepError(
+            "--recipes is empty: give comma-separated recipe names, e.g. --recipes sim-interleaved-cpu,no-motif"
+        )
     known = list_recipes()
-    unknown = [n for n in names if n not in known and not (n.endswith((".yaml", ".yml")) and Path(n).is_file())]
+    unknown = [
+        n
+        for n in names
+        if n not in known and not (n.endswith((".yaml", ".yml")) and Path(n).is_file())
+    ]
     if unknown:
-        raise SweepError(f"unknown recipe(s) {', '.join(unknown)}; known recipes: {', '.join(known)}")
+        raise SweepError(
+            f"unknown recipe(s) {', '.join(unknown)}; known recipes: {', '.join(known)}"
+        )
     if len(set(names)) != len(names):
         raise SweepError(f"--recipes lists a recipe twice: {text}")
     return names
@@ -50,13 +58,17 @@ def parse_shots(text: str) -> list[int]:
     """``"1,3,5"`` -> ``[1, 3, 5]``: distinct integers >= 1."""
     words = [w.strip() for w in text.split(",") if w.strip()]
     if not words:
-        raise SweepError("--shots is empty: give comma-separated shot counts K, e.g. --shots 1,3,5,10,50")
+        raise SweepError(
+            "--shots is empty: give comma-separated shot counts K, e.g. --shots 1,3,5,10,50"
+        )
     shots = []
     for w in words:
         try:
             k = int(w)
         except ValueError:
-            raise SweepError(f"--shots: {w!r} is not an integer shot count (K demos per Few pair), e.g. --shots 1,3,5,10,50") from None
+            raise SweepError(
+                f"--shots: {w!r} is not an integer shot count (K demos per Few pair), e.g. --shots 1,3,5,10,50"
+            ) from None
         if k < 1:
             raise SweepError(f"--shots: K={k} must be >= 1 (K demos per Few pair)")
         shots.append(k)
@@ -80,7 +92,9 @@ class SweepCell:
         return f"{self.recipe} K={self.shots}"
 
 
-def plan_sweep(recipes: list[str], shots: list[int], overrides: list[str], runs_root: str | Path = "runs") -> list[SweepCell]:
+def plan_sweep(
+    recipes: list[str], shots: list[int], overrides: list[str], runs_root: str | Path = "runs"
+) -> list[SweepCell]:
     """Load and check every cell (``overrides`` + ``data.shots=K``) before anything runs."""
     from motif_rl.recipes.loader import load_run_recipe
     from motif_rl.recipes.pipeline import check_demo_budget, run_dir_for
@@ -106,7 +120,9 @@ def sweep_dir_for(cells: list[SweepCell], runs_root: str | Path = "runs") -> Pat
     return Path(runs_root) / "sweep" / digest([str(c.run_dir) for c in cells])
 
 
-def run_sweep(cells: list[SweepCell], out_dir: str | Path, progress: bool = True, plots: bool = True) -> dict:
+def run_sweep(
+    cells: list[SweepCell], out_dir: str | Path, progress: bool = True, plots: bool = True
+) -> dict:
     """Run every cell (in order, resuming), then write the comparison report into ``out_dir``.
 
     Returns the sweep record (``sweep.json``): cells with status ``done`` / ``failed`` and the report files.
@@ -116,7 +132,13 @@ def run_sweep(cells: list[SweepCell], out_dir: str | Path, progress: bool = True
 
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
-    record = {"command": shlex.join(["motif-rl", *sys.argv[1:]]), "cells": [{"recipe": c.recipe, "shots": c.shots, "run_dir": str(c.run_dir), "status": "pending"} for c in cells]}
+    record = {
+        "command": shlex.join(["motif-rl", *sys.argv[1:]]),
+        "cells": [
+            {"recipe": c.recipe, "shots": c.shots, "run_dir": str(c.run_dir), "status": "pending"}
+            for c in cells
+        ],
+    }
     path = out_dir / "sweep.json"
 
     def save() -> None:
@@ -130,8 +152,16 @@ def run_sweep(cells: list[SweepCell], out_dir: str | Path, progress: bool = True
             RecipeRun(cell.cfg, cell.run_dir, progress=progress, dp=cell.dp).run()
             entry.update(status="done", seconds=round(time.perf_counter() - t0, 1))
         except (RuntimeError, ValueError, KeyError, FileExistsError) as err:
-            entry.update(status="failed", error=f"{type(err).__name__}: {err}", seconds=round(time.perf_counter() - t0, 1))
-            print(f"[sweep] {cell.name} failed: {err} (the other cells go on; rerun the sweep to retry it)", file=sys.stderr, flush=True)
+            entry.update(
+                status="failed",
+                error=f"{type(err).__name__}: {err}",
+                seconds=round(time.perf_counter() - t0, 1),
+            )
+            print(
+                f"[sweep] {cell.name} failed: {err} (the other cells go on; rerun the sweep to retry it)",
+                file=sys.stderr,
+                flush=True,
+            )
         save()
     done = [Path(e["run_dir"]) for e in record["cells"] if e["status"] == "done"]
     if not done:

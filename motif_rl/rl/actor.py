@@ -35,14 +35,27 @@ STAGE = "residual"
 class ResidualActor(TensorDictModuleBase):
     """TensorDict actor: the base actor's action plus the residual's bounded correction."""
 
-    def __init__(self, base: TensorDictModuleBase, residual: ResidualMLP, action_map: ResidualAction, layout: ObservationLayout):
+    def __init__(
+        self,
+        base: TensorDictModuleBase,
+        residual: ResidualMLP,
+        action_map: ResidualAction,
+        layout: ObservationLayout,
+    ):
         super().__init__()
         if residual.cfg.obs_dim != layout.dim or residual.cfg.action_dim != action_map.action_dim:
-            raise ValueError(f"residual network ({residual.cfg.obs_dim} -> {residual.cfg.action_dim}) does not fit the layout ({layout.dim} -> {action_map.action_dim})")
+            raise ValueError(
+                f"residual network ({residual.cfg.obs_dim} -> {residual.cfg.action_dim}) does not fit the layout ({layout.dim} -> {action_map.action_dim})"
+            )
         self.base, self.residual, self.action_map, self.layout = base, residual, action_map, layout
         self.chunker = find_chunk_wrapper(base)
         if layout.phase != (self.chunker is not None):
-            raise ValueError("the residual was trained with" + ("" if layout.phase else "out") + " a chunk phase, but this base actor " + ("does not chunk" if layout.phase else "chunks"))
+            raise ValueError(
+                "the residual was trained with"
+                + ("" if layout.phase else "out")
+                + " a chunk phase, but this base actor "
+                + ("does not chunk" if layout.phase else "chunks")
+            )
         for p in self.base.parameters():
             p.requires_grad_(False)
         obs_keys = [keys.PROPRIO, keys.TCP_POSE, keys.TASK_STATE]
@@ -56,7 +69,11 @@ class ResidualActor(TensorDictModuleBase):
         phase = None
         if self.chunker is not None:
             interval = int(self.chunker.replan_interval or self.chunker.n_steps)
-            counter = tensordict.get(self.chunker.counter_key).to(base.dtype).reshape(*tensordict.batch_size, 1)
+            counter = (
+                tensordict.get(self.chunker.counter_key)
+                .to(base.dtype)
+                .reshape(*tensordict.batch_size, 1)
+            )
             phase = (counter - 1) / interval
         obs = self.layout.flatten(tensordict, self.action_map.normalize(base), phase)
         residual = self.residual(obs.to(next(self.residual.parameters()).device)).to(base.device)
@@ -65,12 +82,27 @@ class ResidualActor(TensorDictModuleBase):
         return tensordict
 
 
-def residual_checkpoint_fields(*, residual: ResidualMLP, action_map: ResidualAction, layout: ObservationLayout, config: dict, manifest: dict) -> dict:
+def residual_checkpoint_fields(
+    *,
+    residual: ResidualMLP,
+    action_map: ResidualAction,
+    layout: ObservationLayout,
+    config: dict,
+    manifest: dict,
+) -> dict:
     """The keyword arguments of ``motif_rl.train.checkpoint.save_checkpoint`` for a refined policy."""
     return {
-        "config": {"residual": config, "network": residual.cfg.to_dict(), "layout": layout.to_dict()},
+        "config": {
+            "residual": config,
+            "network": residual.cfg.to_dict(),
+            "layout": layout.to_dict(),
+        },
         "model_state": {f"residual.{k}": v for k, v in residual.state_dict().items()},
-        "normalization": {"action_low": action_map.low, "action_high": action_map.high, "alpha": action_map.alpha},
+        "normalization": {
+            "action_low": action_map.low,
+            "action_high": action_map.high,
+            "alpha": action_map.alpha,
+        },
         "manifest": {"stage": STAGE, **manifest},
     }
 
@@ -82,7 +114,9 @@ def save_residual(path, **fields) -> Path:
     return save_checkpoint(path, **residual_checkpoint_fields(**fields))
 
 
-def load_actor(ckpt_dir: str | Path, robot: str, *, base=None, device: str | torch.device = "cpu") -> ResidualActor:
+def load_actor(
+    ckpt_dir: str | Path, robot: str, *, base=None, device: str | torch.device = "cpu"
+) -> ResidualActor:
     """The refined TorchRL actor of a residual checkpoint (or run dir) for ``robot``.
 
     base: the base actor (default: loaded from the base policy recorded in the checkpoint).
@@ -92,10 +126,14 @@ def load_actor(ckpt_dir: str | Path, robot: str, *, base=None, device: str | tor
 
     ckpt = load_checkpoint(ckpt_dir)
     if ckpt.manifest.get("stage") != STAGE:
-        raise CheckpointError(f"{ckpt.path} is a {ckpt.manifest.get('stage')!r} checkpoint, not a residual RL checkpoint")
+        raise CheckpointError(
+            f"{ckpt.path} is a {ckpt.manifest.get('stage')!r} checkpoint, not a residual RL checkpoint"
+        )
     trained_robot = ckpt.manifest.get("robot")
     if robot != trained_robot:
-        raise CheckpointError(f"the residual {ckpt.path} was trained on {trained_robot!r}; it cannot act for {robot!r} (a residual is specific to its (robot, task) pair)")
+        raise CheckpointError(
+            f"the residual {ckpt.path} was trained on {trained_robot!r}; it cannot act for {robot!r} (a residual is specific to its (robot, task) pair)"
+        )
     net = ResidualMLP(ResidualNetConfig(**ckpt.config["network"]))
     load_state_checked(net, ckpt.submodule_state("residual"), "residual", ckpt.path)
     norm = ckpt.normalization
@@ -104,6 +142,8 @@ def load_actor(ckpt_dir: str | Path, robot: str, *, base=None, device: str | tor
     if base is None:
         spec = ckpt.manifest["base_policy"]
         if spec not in ("hold",) and not Path(spec).exists():
-            raise CheckpointError(f"the residual {ckpt.path} refines the base policy {spec!r}, which is not there any more: restore it (the residual alone is not a policy)")
+            raise CheckpointError(
+                f"the residual {ckpt.path} refines the base policy {spec!r}, which is not there any more: restore it (the residual alone is not a policy)"
+            )
         base = load_policy(spec, robot, None)
     return ResidualActor(base, net.eval(), action_map, layout).to(device)

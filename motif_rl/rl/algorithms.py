@@ -50,22 +50,48 @@ def zero_init_residual(model) -> None:
 
 def make_model(cfg: ResidualConfig, env, tensorboard_log: str | None = None):
     """A fresh SB3 model for ``cfg.algo`` on the (vec) env, with the switched-on residual practices."""
-    common = {"seed": cfg.seed, "device": cfg.device, "tensorboard_log": tensorboard_log, "verbose": 0}
+    common = {
+        "seed": cfg.seed,
+        "device": cfg.device,
+        "tensorboard_log": tensorboard_log,
+        "verbose": 0,
+    }
     if cfg.algo == "sac":
         s = cfg.sac
         model = ProgressiveSAC(
-            "MlpPolicy", env, progressive_steps=cfg.progressive_horizon, learning_rate=s.learning_rate,
-            buffer_size=s.buffer_size, learning_starts=s.learning_starts, batch_size=s.batch_size, gamma=s.gamma,
-            tau=s.tau, train_freq=s.train_freq, gradient_steps=s.gradient_steps, ent_coef=_ent_coef(s.ent_coef),
-            policy_kwargs={"net_arch": list(s.net_arch)}, **common,
+            "MlpPolicy",
+            env,
+            progressive_steps=cfg.progressive_horizon,
+            learning_rate=s.learning_rate,
+            buffer_size=s.buffer_size,
+            learning_starts=s.learning_starts,
+            batch_size=s.batch_size,
+            gamma=s.gamma,
+            tau=s.tau,
+            train_freq=s.train_freq,
+            gradient_steps=s.gradient_steps,
+            ent_coef=_ent_coef(s.ent_coef),
+            policy_kwargs={"net_arch": list(s.net_arch)},
+            **common,
         )
     else:
         p = cfg.ppo
         n_steps = p.n_steps
         model = PPO(
-            "MlpPolicy", env, learning_rate=p.learning_rate, n_steps=n_steps, batch_size=p.batch_size,
-            n_epochs=p.n_epochs, gamma=p.gamma, gae_lambda=p.gae_lambda, clip_range=p.clip_range, ent_coef=p.ent_coef,
-            policy_kwargs={"net_arch": {"pi": list(p.net_arch), "vf": list(p.net_arch)}, "log_std_init": p.log_std_init},
+            "MlpPolicy",
+            env,
+            learning_rate=p.learning_rate,
+            n_steps=n_steps,
+            batch_size=p.batch_size,
+            n_epochs=p.n_epochs,
+            gamma=p.gamma,
+            gae_lambda=p.gae_lambda,
+            clip_range=p.clip_range,
+            ent_coef=p.ent_coef,
+            policy_kwargs={
+                "net_arch": {"pi": list(p.net_arch), "vf": list(p.net_arch)},
+                "log_std_init": p.log_std_init,
+            },
             **common,
         )
     if cfg.zero_init:

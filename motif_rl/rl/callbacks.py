@@ -19,8 +19,13 @@ def read_curve(path: str | Path) -> list[dict]:
         return []
     with open(path) as fh:
         return [
-            {"env_steps": int(r["env_steps"]), "episode_return": float(r["episode_return"]), "episode_length": int(r["episode_length"]),
-             "success_once": int(r["success_once"]), "success_at_end": int(r["success_at_end"])}
+            {
+                "env_steps": int(r["env_steps"]),
+                "episode_return": float(r["episode_return"]),
+                "episode_length": int(r["episode_length"]),
+                "success_once": int(r["success_once"]),
+                "success_at_end": int(r["success_at_end"]),
+            }
             for r in csv.DictReader(fh)
         ]
 
@@ -47,11 +52,15 @@ class CurveCallback(BaseCallback):
     def _on_step(self) -> bool:
         for info, done in zip(self.locals["infos"], self.locals["dones"]):
             if done and "episode" in info:
-                self.rows.append({
-                    "env_steps": int(self.num_timesteps), "episode_return": float(info["episode"]["r"]),
-                    "episode_length": int(info["episode"]["l"]), "success_once": int(bool(info.get("is_success", False))),
-                    "success_at_end": int(bool(info.get("success", False))),
-                })
+                self.rows.append(
+                    {
+                        "env_steps": int(self.num_timesteps),
+                        "episode_return": float(info["episode"]["r"]),
+                        "episode_length": int(info["episode"]["l"]),
+                        "success_once": int(bool(info.get("is_success", False))),
+                        "success_at_end": int(bool(info.get("success", False))),
+                    }
+                )
         return True
 
 

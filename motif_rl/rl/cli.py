@@ -17,7 +17,10 @@ def cmd_residual(args) -> int:
 
     try:
         cfg = ResidualConfig(policy=args.policy, robot=args.robot, task=args.task, algo=args.algo)
-        cfg = apply_overrides(cfg, [*(["steps=" + str(args.steps)] if args.steps is not None else []), *args.overrides])
+        cfg = apply_overrides(
+            cfg,
+            [*(["steps=" + str(args.steps)] if args.steps is not None else []), *args.overrides],
+        )
         from motif_rl.embodiment import get_embodiment
         from motif_rl.envs.spec import list_tasks
 
@@ -26,13 +29,23 @@ def cmd_residual(args) -> int:
             raise KeyError(f"unknown task {cfg.task!r}; available tasks: {', '.join(list_tasks())}")
         out = args.out or f"runs/residual/{cfg.robot}-{cfg.task}-{cfg.algo}"
         report = train_residual(cfg, out, resume=args.resume)
-    except (ConfigError, ResumeError, EvaluationError, PolicyError, CheckpointError, ValueError, KeyError) as err:
+    except (
+        ConfigError,
+        ResumeError,
+        EvaluationError,
+        PolicyError,
+        CheckpointError,
+        ValueError,
+        KeyError,
+    ) as err:
         print(f"error: {err.args[0] if isinstance(err, KeyError) else err}", file=sys.stderr)
         return 1
     from motif_rl.rl.report import report_markdown
 
     print(report_markdown(report))
-    print(f"[residual] refined policy: {report['policy_checkpoint']} (motif-rl eval --policy {out})")
+    print(
+        f"[residual] refined policy: {report['policy_checkpoint']} (motif-rl eval --policy {out})"
+    )
     print(f"[residual] report, curve and TensorBoard logs in {out}")
     return 0
 
@@ -45,12 +58,24 @@ def register(subparsers) -> None:
         "evaluate the refined policy with motif-rl eval's code and seeds, and write a before/after report. "
         "Overrides are dotted key=value words (e.g. alpha=0.2 sac.learning_rate=1e-3 eval_episodes=20).",
     )
-    p.add_argument("--policy", required=True, help="base policy: a policy checkpoint dir (the MOTIF actor) or 'hold'")
+    p.add_argument(
+        "--policy",
+        required=True,
+        help="base policy: a policy checkpoint dir (the MOTIF actor) or 'hold'",
+    )
     p.add_argument("--robot", required=True, help="target robot, e.g. widowxai")
     p.add_argument("--task", required=True, help="target task, e.g. StackCube")
-    p.add_argument("--steps", type=int, default=None, help="training env steps (default: the config's 100000)")
+    p.add_argument(
+        "--steps", type=int, default=None, help="training env steps (default: the config's 100000)"
+    )
     p.add_argument("--algo", default="sac", help="sac (default) or ppo")
-    p.add_argument("--out", default=None, help="run directory (default: runs/residual/<robot>-<task>-<algo>)")
-    p.add_argument("--resume", action="store_true", help="continue the run in --out from its latest checkpoint")
-    p.add_argument("overrides", nargs="*", metavar="key=value", help="config overrides (see docs/residual.md)")
+    p.add_argument(
+        "--out", default=None, help="run directory (default: runs/residual/<robot>-<task>-<algo>)"
+    )
+    p.add_argument(
+        "--resume", action="store_true", help="continue the run in --out from its latest checkpoint"
+    )
+    p.add_argument(
+        "overrides", nargs="*", metavar="key=value", help="config overrides (see docs/residual.md)"
+    )
     p.set_defaults(func=cmd_residual)

@@ -57,9 +57,13 @@ class SACSection:
         if self.learning_starts < 0:
             raise ValueError(f"sac.learning_starts must be >= 0, got {self.learning_starts}")
         if not 0 < self.gamma <= 1 or not 0 < self.tau <= 1:
-            raise ValueError(f"sac.gamma and sac.tau must be in (0, 1], got {self.gamma}, {self.tau}")
+            raise ValueError(
+                f"sac.gamma and sac.tau must be in (0, 1], got {self.gamma}, {self.tau}"
+            )
         if self.learning_rate <= 0 or not self.net_arch or min(self.net_arch) < 1:
-            raise ValueError("sac.learning_rate must be > 0 and sac.net_arch a non-empty list of positive sizes")
+            raise ValueError(
+                "sac.learning_rate must be > 0 and sac.net_arch a non-empty list of positive sizes"
+            )
 
 
 @dataclass
@@ -92,7 +96,9 @@ class PPOSection:
             if getattr(self, name) < 1:
                 raise ValueError(f"ppo.{name} must be >= 1, got {getattr(self, name)}")
         if self.learning_rate <= 0 or not self.net_arch or min(self.net_arch) < 1:
-            raise ValueError("ppo.learning_rate must be > 0 and ppo.net_arch a non-empty list of positive sizes")
+            raise ValueError(
+                "ppo.learning_rate must be > 0 and ppo.net_arch a non-empty list of positive sizes"
+            )
 
 
 @dataclass
@@ -153,21 +159,31 @@ class ResidualConfig:
 
     def __post_init__(self):
         if self.algo not in ALGORITHMS:
-            raise ValueError(f"unknown algorithm algo={self.algo!r}; choose one of {', '.join(ALGORITHMS)}")
+            raise ValueError(
+                f"unknown algorithm algo={self.algo!r}; choose one of {', '.join(ALGORITHMS)}"
+            )
         if self.reward not in REWARD_MODES:
-            raise ValueError(f"unknown reward={self.reward!r}; choose one of {', '.join(REWARD_MODES)}")
+            raise ValueError(
+                f"unknown reward={self.reward!r}; choose one of {', '.join(REWARD_MODES)}"
+            )
         if not self.alpha > 0:
-            raise ValueError(f"alpha must be > 0 (the residual's scale in the normalised action space), got {self.alpha}")
+            raise ValueError(
+                f"alpha must be > 0 (the residual's scale in the normalised action space), got {self.alpha}"
+            )
         if any(not a > 0 for a in self.alpha_per_dim):
             raise ValueError(f"every alpha_per_dim value must be > 0, got {self.alpha_per_dim}")
         if self.alpha > 2 or any(a > 2 for a in self.alpha_per_dim):
-            raise ValueError("alpha > 2 lets the residual exceed the whole action range [-1, 1]; use alpha <= 2 (1 = half the range)")
+            raise ValueError(
+                "alpha > 2 lets the residual exceed the whole action range [-1, 1]; use alpha <= 2 (1 = half the range)"
+            )
         if self.steps < 1:
             raise ValueError(f"steps must be >= 1, got {self.steps}")
         if self.workers < 1 or self.eval_workers < 1 or self.torch_threads < 1:
             raise ValueError("workers, eval_workers and torch_threads must be >= 1")
         if self.num_envs < 1 or self.eval_num_envs < 1:
-            raise ValueError(f"num_envs and eval_num_envs must be >= 1, got {self.num_envs} and {self.eval_num_envs}")
+            raise ValueError(
+                f"num_envs and eval_num_envs must be >= 1, got {self.num_envs} and {self.eval_num_envs}"
+            )
         if self.num_envs > 1 and self.workers > 1:
             raise ValueError(
                 f"num_envs={self.num_envs} steps all training envs in one process on the GPU sim; workers={self.workers} "
@@ -176,18 +192,24 @@ class ResidualConfig:
         require_gpu_sim(self.num_envs, "num_envs", "and workers=N for N SubprocVecEnv processes")
         require_gpu_sim(self.eval_num_envs, "eval_num_envs")
         if self.checkpoint_every < 1:
-            raise ValueError(f"checkpoint_every must be >= 1 env steps, got {self.checkpoint_every}")
+            raise ValueError(
+                f"checkpoint_every must be >= 1 env steps, got {self.checkpoint_every}"
+            )
         if self.eval_episodes < 0 or self.eval_seed < 0 or self.seed < 0:
             raise ValueError("eval_episodes, eval_seed and seed must be >= 0")
         if self.progressive_steps < -1:
-            raise ValueError(f"progressive_steps must be -1 (default), 0 (off) or > 0, got {self.progressive_steps}")
+            raise ValueError(
+                f"progressive_steps must be -1 (default), 0 (off) or > 0, got {self.progressive_steps}"
+            )
         if self.algo == "ppo" and self.progressive_steps > 0:
             raise ValueError(
                 "progressive exploration (progressive_steps > 0) needs an off-policy algorithm: with PPO the executed action "
                 "would not be the one its log-probability was computed for; use algo=sac or progressive_steps=0"
             )
         if self.policy == "random":
-            raise ValueError("a residual needs a deterministic base policy: pass a policy checkpoint or 'hold', not 'random'")
+            raise ValueError(
+                "a residual needs a deterministic base policy: pass a policy checkpoint or 'hold', not 'random'"
+            )
 
     @property
     def progressive_horizon(self) -> int:
@@ -201,9 +223,17 @@ class ResidualConfig:
         if not self.alpha_per_dim:
             return [self.alpha] * action_dim
         if len(self.alpha_per_dim) != action_dim:
-            raise ValueError(f"alpha_per_dim has {len(self.alpha_per_dim)} values but {self.robot}'s actions are {action_dim}-D")
+            raise ValueError(
+                f"alpha_per_dim has {len(self.alpha_per_dim)} values but {self.robot}'s actions are {action_dim}-D"
+            )
         return list(self.alpha_per_dim)
 
     def pair_identity(self) -> dict:
         """What a resumed run must share with the run it resumes (num_envs: GPU vs CPU physics, and SB3's buffers are per env)."""
-        return {"policy": self.policy, "robot": self.robot, "task": self.task, "algo": self.algo, "num_envs": self.num_envs}
+        return {
+            "policy": self.policy,
+            "robot": self.robot,
+            "task": self.task,
+            "algo": self.algo,
+            "num_envs": self.num_envs,
+        }

@@ -30,7 +30,10 @@ from motif_rl.seeds import EVAL_SEED_OFFSET
 def make_residual_action(env, alpha: list[float] | float) -> ResidualAction:
     """ResidualAction from a TorchRL env's action bounds (B, A) and alpha (a number or A numbers)."""
     spec = env.action_spec
-    low, high = spec.space.low.reshape(-1, spec.shape[-1])[0], spec.space.high.reshape(-1, spec.shape[-1])[0]
+    low, high = (
+        spec.space.low.reshape(-1, spec.shape[-1])[0],
+        spec.space.high.reshape(-1, spec.shape[-1])[0],
+    )
     alpha = torch.as_tensor(alpha, dtype=torch.float32).expand(spec.shape[-1]).clone()
     return ResidualAction(low.float().cpu(), high.float().cpu(), alpha)
 
@@ -60,13 +63,25 @@ class ResidualEnv(gym.Env):
 
     metadata = {"render_modes": []}
 
-    def __init__(self, robot: str, task: str, policy: str = "hold", *, alpha=0.1, reward: str = "normalized_dense", ignore_terminations: bool = True, actor=None):
+    def __init__(
+        self,
+        robot: str,
+        task: str,
+        policy: str = "hold",
+        *,
+        alpha=0.1,
+        reward: str = "normalized_dense",
+        ignore_terminations: bool = True,
+        actor=None,
+    ):
         super().__init__()
         from motif_rl.envs import make_env
         from motif_rl.eval.policies import load_policy
 
         self.robot, self.task = robot, task
-        self.pair_env = make_env(robot, task, reward_mode=reward, ignore_terminations=ignore_terminations)
+        self.pair_env = make_env(
+            robot, task, reward_mode=reward, ignore_terminations=ignore_terminations
+        )
         self._env = TransformedEnv(self.pair_env, InitTracker())
         self.base = BaseActor(actor if actor is not None else load_policy(policy, robot, self._env))
         self.residual_action = make_residual_action(self._env, alpha)
@@ -74,7 +89,9 @@ class ResidualEnv(gym.Env):
         self.max_episode_steps = self.pair_env.pair_spec.max_episode_steps
         A = self.layout.action_dim
         self.action_space = gym.spaces.Box(-1.0, 1.0, (A,), dtype=np.float32)
-        self.observation_space = gym.spaces.Box(-np.inf, np.inf, (self.layout.dim,), dtype=np.float32)
+        self.observation_space = gym.spaces.Box(
+            -np.inf, np.inf, (self.layout.dim,), dtype=np.float32
+        )
         self._td = None
         self._base_action = None
         self._obs = None
@@ -115,9 +132,14 @@ class ResidualEnv(gym.Env):
         reward = float(nxt.get(keys.REWARD).reshape(-1)[0])
         terminated = bool(nxt.get(keys.TERMINATED).reshape(-1)[0])
         truncated = bool(nxt.get(keys.TRUNCATED).reshape(-1)[0]) and not terminated
-        info = {"success": bool(nxt.get(keys.SUCCESS).any()), "success_once": bool(nxt.get(keys.SUCCESS_ONCE).any())}
+        info = {
+            "success": bool(nxt.get(keys.SUCCESS).any()),
+            "success_once": bool(nxt.get(keys.SUCCESS_ONCE).any()),
+        }
         self._td = step_mdp(self._td, keep_other=True, exclude_action=True)
-        obs = self._observe()  # also at the last step: SB3 bootstraps from the truncated observation
+        obs = (
+            self._observe()
+        )  # also at the last step: SB3 bootstraps from the truncated observation
         if terminated or truncated:
             info["is_success"] = info["success_once"]  # SB3 logs rollout/success_rate from this
         return obs, reward, terminated, truncated, info

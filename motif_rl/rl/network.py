@@ -35,7 +35,9 @@ class ResidualNetConfig:
 
     def __post_init__(self):
         if self.activation not in ACTIVATIONS:
-            raise ValueError(f"unknown activation {self.activation!r}; choose one of {', '.join(ACTIVATIONS)}")
+            raise ValueError(
+                f"unknown activation {self.activation!r}; choose one of {', '.join(ACTIVATIONS)}"
+            )
         if self.squash not in SQUASHES:
             raise ValueError(f"unknown squash {self.squash!r}; choose one of {', '.join(SQUASHES)}")
 
@@ -74,8 +76,15 @@ def _sb3_parts(model) -> tuple[nn.Sequential, nn.Linear, str, str]:
         policy = model.policy
         if policy.squash_output:
             raise ValueError("residual export expects PPO without squash_output (gSDE off)")
-        return policy.mlp_extractor.policy_net, policy.action_net, _activation_name(policy.mlp_extractor.policy_net), "clip"
-    raise TypeError(f"cannot export a residual from {type(model).__name__}; expected SB3 SAC or PPO")
+        return (
+            policy.mlp_extractor.policy_net,
+            policy.action_net,
+            _activation_name(policy.mlp_extractor.policy_net),
+            "clip",
+        )
+    raise TypeError(
+        f"cannot export a residual from {type(model).__name__}; expected SB3 SAC or PPO"
+    )
 
 
 def _activation_name(body: nn.Sequential) -> str:
@@ -91,8 +100,11 @@ def residual_from_sb3(model) -> ResidualMLP:
     body, head, activation, squash = _sb3_parts(model)
     linears = [m for m in body if isinstance(m, nn.Linear)]
     cfg = ResidualNetConfig(
-        obs_dim=int(model.observation_space.shape[0]), action_dim=int(model.action_space.shape[0]),
-        hidden=[m.out_features for m in linears], activation=activation, squash=squash,
+        obs_dim=int(model.observation_space.shape[0]),
+        action_dim=int(model.action_space.shape[0]),
+        hidden=[m.out_features for m in linears],
+        activation=activation,
+        squash=squash,
     )
     net = ResidualMLP(cfg)
     net.body.load_state_dict({k: v.detach().cpu() for k, v in body.state_dict().items()})

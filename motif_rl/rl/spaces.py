@@ -41,7 +41,9 @@ class ObservationLayout:
     def dim(self) -> int:
         return self.proprio_dim + 7 + 7 * self.num_entities + self.action_dim + int(self.phase)
 
-    def flatten(self, td: TensorDictBase, base_action_normalized: torch.Tensor, phase: torch.Tensor | None) -> torch.Tensor:
+    def flatten(
+        self, td: TensorDictBase, base_action_normalized: torch.Tensor, phase: torch.Tensor | None
+    ) -> torch.Tensor:
         """(B, D) observation from a (B,)-batched TensorDict, the base action (B, A) in [-1, 1] and the phase (B, 1)."""
         parts = [
             td.get(keys.PROPRIO).float(),
@@ -51,7 +53,9 @@ class ObservationLayout:
         ]
         if self.phase:
             if phase is None:
-                raise ValueError("this layout ends with the chunk phase, but the base actor gave none")
+                raise ValueError(
+                    "this layout ends with the chunk phase, but the base actor gave none"
+                )
             parts.append(phase.float())
         return torch.cat(parts, dim=-1)
 
@@ -64,9 +68,13 @@ class ResidualAction(torch.nn.Module):
 
     def __init__(self, low: torch.Tensor, high: torch.Tensor, alpha: torch.Tensor):
         super().__init__()
-        low, high, alpha = (torch.as_tensor(x, dtype=torch.float32).reshape(-1) for x in (low, high, alpha))
+        low, high, alpha = (
+            torch.as_tensor(x, dtype=torch.float32).reshape(-1) for x in (low, high, alpha)
+        )
         if not (low.shape == high.shape == alpha.shape):
-            raise ValueError(f"low {tuple(low.shape)}, high {tuple(high.shape)} and alpha {tuple(alpha.shape)} must all be (A,)")
+            raise ValueError(
+                f"low {tuple(low.shape)}, high {tuple(high.shape)} and alpha {tuple(alpha.shape)} must all be (A,)"
+            )
         if not bool((high > low).all()):
             raise ValueError("the action bounds must satisfy high > low in every dim")
         if not bool((alpha > 0).all()):

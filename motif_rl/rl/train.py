@@ -69,7 +69,9 @@ def _write_json(path: Path, data) -> None:
     os.replace(tmp, path)
 
 
-def prepare_run_dir(cfg: ResidualConfig, out: str | Path, resume: bool) -> tuple[RunPaths, Path | None]:
+def prepare_run_dir(
+    cfg: ResidualConfig, out: str | Path, resume: bool
+) -> tuple[RunPaths, Path | None]:
     """Claim ``out`` for this run, or check it holds the run being resumed; returns (paths, SB3 checkpoint to resume)."""
     paths = RunPaths(Path(out))
     wanted = {**cfg.pair_identity(), "policy": base_policy_spec(cfg.policy)}
@@ -77,12 +79,22 @@ def prepare_run_dir(cfg: ResidualConfig, out: str | Path, resume: bool) -> tuple
         saved = from_dict(ResidualConfig, json.loads(paths.run_file.read_text())["config"])
         have = {**saved.pair_identity(), "policy": base_policy_spec(saved.policy)}
         if not resume:
-            raise ResumeError(f"{paths.root} already holds a residual run ({have['robot']}/{have['task']}, {have['algo']}): pass --resume to continue it, or choose another --out")
+            raise ResumeError(
+                f"{paths.root} already holds a residual run ({have['robot']}/{have['task']}, {have['algo']}): pass --resume to continue it, or choose another --out"
+            )
         if have != wanted:
-            diffs = ", ".join(f"{k}: {have[k]!r} in the run, {wanted[k]!r} asked" for k in have if have[k] != wanted[k])
-            raise ResumeError(f"cannot resume {paths.root} with a different pair/base/algorithm/num_envs ({diffs}); resume with the run's own settings or choose another --out")
+            diffs = ", ".join(
+                f"{k}: {have[k]!r} in the run, {wanted[k]!r} asked"
+                for k in have
+                if have[k] != wanted[k]
+            )
+            raise ResumeError(
+                f"cannot resume {paths.root} with a different pair/base/algorithm/num_envs ({diffs}); resume with the run's own settings or choose another --out"
+            )
     elif resume:
-        raise ResumeError(f"nothing to resume in {paths.root} (no {RUN_FILE}); drop --resume to start a new run there")
+        raise ResumeError(
+            f"nothing to resume in {paths.root} (no {RUN_FILE}); drop --resume to start a new run there"
+        )
     paths.root.mkdir(parents=True, exist_ok=True)
     _write_json(paths.run_file, {"config": to_dict(cfg)})
     latest = paths.sb3 / "LATEST"
@@ -97,7 +109,9 @@ def check_base_policy(policy: str, robot: str) -> None:
     load_policy(policy, robot, None)
 
 
-def _make_residual_env(robot: str, task: str, policy: str, alpha: list[float], reward: str, ignore_terminations: bool):
+def _make_residual_env(
+    robot: str, task: str, policy: str, alpha: list[float], reward: str, ignore_terminations: bool
+):
     """One training env (top-level so SubprocVecEnv can pickle it): ResidualEnv + SB3's Monitor."""
     import torch
     from stable_baselines3.common.monitor import Monitor
@@ -105,7 +119,11 @@ def _make_residual_env(robot: str, task: str, policy: str, alpha: list[float], r
     from motif_rl.rl.env import ResidualEnv
 
     torch.set_num_threads(1)
-    return Monitor(ResidualEnv(robot, task, policy, alpha=alpha, reward=reward, ignore_terminations=ignore_terminations))
+    return Monitor(
+        ResidualEnv(
+            robot, task, policy, alpha=alpha, reward=reward, ignore_terminations=ignore_terminations
+        )
+    )
 
 
 def make_vec_env(cfg: ResidualConfig):
@@ -120,11 +138,29 @@ def make_vec_env(cfg: ResidualConfig):
 
         from motif_rl.rl.vec_env import BatchedResidualVecEnv
 
-        return VecMonitor(BatchedResidualVecEnv(
-            cfg.robot, cfg.task, base_policy_spec(cfg.policy), num_envs=cfg.num_envs, alpha=alpha, reward=cfg.reward,
-            ignore_terminations=cfg.ignore_terminations,
-        ))
-    fns = [partial(_make_residual_env, cfg.robot, cfg.task, base_policy_spec(cfg.policy), alpha, cfg.reward, cfg.ignore_terminations) for _ in range(cfg.workers)]
+        return VecMonitor(
+            BatchedResidualVecEnv(
+                cfg.robot,
+                cfg.task,
+                base_policy_spec(cfg.policy),
+                num_envs=cfg.num_envs,
+                alpha=alpha,
+                reward=cfg.reward,
+                ignore_terminations=cfg.ignore_terminations,
+            )
+        )
+    fns = [
+        partial(
+            _make_residual_env,
+            cfg.robot,
+            cfg.task,
+            base_policy_spec(cfg.policy),
+            alpha,
+            cfg.reward,
+            cfg.ignore_terminations,
+        )
+        for _ in range(cfg.workers)
+    ]
     return SubprocVecEnv(fns, start_method="spawn") if cfg.workers > 1 else DummyVecEnv(fns)
 
 
@@ -139,23 +175,48 @@ def evaluate(cfg: ResidualConfig, policy: str, out: Path, method: str) -> dict:
     from motif_rl.eval.runner import EvalRequest, run_evaluation
 
     request = EvalRequest(
-        policy=policy, pairs=[(cfg.robot, cfg.task)], out=str(out), episodes=cfg.eval_episodes, workers=cfg.eval_workers,
-        num_envs=cfg.eval_num_envs, seed=cfg.eval_seed, metadata={"method": method}, overwrite=True,
+        policy=policy,
+        pairs=[(cfg.robot, cfg.task)],
+        out=str(out),
+        episodes=cfg.eval_episodes,
+        workers=cfg.eval_workers,
+        num_envs=cfg.eval_num_envs,
+        seed=cfg.eval_seed,
+        metadata={"method": method},
+        overwrite=True,
     )
     try:
         return run_evaluation(request, progress=cfg.progress_bar)
     except ResultsError as err:
         errors = "; ".join(str(e.get("message", "")).splitlines()[0] for e in pair_errors(out))
-        raise EvaluationError(f"evaluating {policy} on {cfg.robot}/{cfg.task} failed ({errors or err}); see {out}") from None
+        raise EvaluationError(
+            f"evaluating {policy} on {cfg.robot}/{cfg.task} failed ({errors or err}); see {out}"
+        ) from None
 
 
 class _Saver:
     """Writes both checkpoints (refined policy + SB3 resume state) and the curve, every ``checkpoint_every`` steps."""
 
-    def __init__(self, cfg: ResidualConfig, paths: RunPaths, layout, action_map, manifest: dict, curve, train_seconds: float):
+    def __init__(
+        self,
+        cfg: ResidualConfig,
+        paths: RunPaths,
+        layout,
+        action_map,
+        manifest: dict,
+        curve,
+        train_seconds: float,
+    ):
         from motif_rl.train.checkpoint import CheckpointManager
 
-        self.cfg, self.paths, self.layout, self.action_map, self.manifest, self.curve = cfg, paths, layout, action_map, manifest, curve
+        self.cfg, self.paths, self.layout, self.action_map, self.manifest, self.curve = (
+            cfg,
+            paths,
+            layout,
+            action_map,
+            manifest,
+            curve,
+        )
         self.policy_ckpts = CheckpointManager(paths.root, keep=3)
         self.seconds_before, self.started = train_seconds, time.monotonic()
 
@@ -169,8 +230,11 @@ class _Saver:
 
         step = int(model.num_timesteps)
         fields = residual_checkpoint_fields(
-            residual=residual_from_sb3(model), action_map=self.action_map, layout=self.layout,
-            config=to_dict(self.cfg), manifest={**self.manifest, "step": step, "train_seconds": self.train_seconds()},
+            residual=residual_from_sb3(model),
+            action_map=self.action_map,
+            layout=self.layout,
+            config=to_dict(self.cfg),
+            manifest={**self.manifest, "step": step, "train_seconds": self.train_seconds()},
         )
         policy_dir = self.policy_ckpts.save(step, **fields)
         # SB3's own files for resuming: written into a temp folder, then renamed into place.
@@ -182,7 +246,14 @@ class _Saver:
         model.save(str(tmp / "model.zip"))
         if hasattr(model, "replay_buffer"):
             model.save_replay_buffer(str(tmp / "replay_buffer.pkl"))
-        _write_json(tmp / SB3_STATE, {"step": step, "train_seconds": self.train_seconds(), "policy_checkpoint": str(policy_dir)})
+        _write_json(
+            tmp / SB3_STATE,
+            {
+                "step": step,
+                "train_seconds": self.train_seconds(),
+                "policy_checkpoint": str(policy_dir),
+            },
+        )
         final = self.paths.sb3 / name
         if final.exists():
             shutil.rmtree(final)
@@ -229,19 +300,40 @@ def train_residual(cfg: ResidualConfig, out: str | Path, *, resume: bool = False
             rows = []
         model.tensorboard_log = str(paths.root / "tb")
         allocation = policy_allocation(base)
-        manifest = {"robot": cfg.robot, "task": cfg.task, "base_policy": base, "algo": cfg.algo, **({"allocation": allocation} if allocation else {})}
+        manifest = {
+            "robot": cfg.robot,
+            "task": cfg.task,
+            "base_policy": base,
+            "algo": cfg.algo,
+            **({"allocation": allocation} if allocation else {}),
+        }
         curve = CurveCallback(rows)
         saver = _Saver(cfg, paths, layout, action_map, manifest, curve, seconds)
         remaining = cfg.steps - int(model.num_timesteps)
         if remaining > 0:
             model.learn(
-                total_timesteps=remaining, callback=[curve, PeriodicCheckpoint(cfg.checkpoint_every, saver)],
-                progress_bar=cfg.progress_bar, reset_num_timesteps=sb3_ckpt is None, tb_log_name="residual",
+                total_timesteps=remaining,
+                callback=[curve, PeriodicCheckpoint(cfg.checkpoint_every, saver)],
+                progress_bar=cfg.progress_bar,
+                reset_num_timesteps=sb3_ckpt is None,
+                tb_log_name="residual",
             )
         final = saver(model)
         train_seconds = saver.train_seconds()
     finally:
         env.close()
-    after = evaluate(cfg, str(final), paths.root / "eval_after" / final.name, f"residual-{cfg.algo}") if cfg.eval_episodes else None
-    return write_report(paths.root, cfg, before, after, curve.rows, env_steps=int(model.num_timesteps), train_seconds=train_seconds, policy_checkpoint=str(final))
-
+    after = (
+        evaluate(cfg, str(final), paths.root / "eval_after" / final.name, f"residual-{cfg.algo}")
+        if cfg.eval_episodes
+        else None
+    )
+    return write_report(
+        paths.root,
+        cfg,
+        before,
+        after,
+        curve.rows,
+        env_steps=int(model.num_timesteps),
+        train_seconds=train_seconds,
+        policy_checkpoint=str(final),
+    )

@@ -60,31 +60,57 @@ class BatchedResidualVecEnv(VecEnv):
             ``pair_spec`` (tests pass a fake one; default ``make_env(robot, task, num_envs=N)``).
     """
 
-    def __init__(self, robot: str, task: str, policy: str = "hold", *, num_envs: int | None = None, alpha=0.1,
-                 reward: str = "normalized_dense", ignore_terminations: bool = True, actor=None, env=None):
+    def __init__(
+        self,
+        robot: str,
+        task: str,
+        policy: str = "hold",
+        *,
+        num_envs: int | None = None,
+        alpha=0.1,
+        reward: str = "normalized_dense",
+        ignore_terminations: bool = True,
+        actor=None,
+        env=None,
+    ):
         from motif_rl.eval.policies import load_policy
 
         if env is None:
             if num_envs is None or num_envs < 2:
-                raise ValueError(f"BatchedResidualVecEnv needs num_envs >= 2 (got {num_envs}); one env is motif_rl.rl.env.ResidualEnv")
+                raise ValueError(
+                    f"BatchedResidualVecEnv needs num_envs >= 2 (got {num_envs}); one env is motif_rl.rl.env.ResidualEnv"
+                )
             require_gpu_sim(num_envs, "num_envs", "and workers=N for N SubprocVecEnv processes")
             from motif_rl.envs import make_env
 
-            env = make_env(robot, task, num_envs=num_envs, reward_mode=reward, ignore_terminations=ignore_terminations)
+            env = make_env(
+                robot,
+                task,
+                num_envs=num_envs,
+                reward_mode=reward,
+                ignore_terminations=ignore_terminations,
+            )
         if len(env.batch_size) != 1:
-            raise ValueError(f"the batched env must have batch_size [N], got {list(env.batch_size)}")
+            raise ValueError(
+                f"the batched env must have batch_size [N], got {list(env.batch_size)}"
+            )
         self.robot, self.task = robot, task
         self.pair_env = env
         self._env = TransformedEnv(env, InitTracker())
         self.device = env.device
         base = actor if actor is not None else load_policy(policy, robot, self._env)
         self.base = BaseActor(base.to(self.device) if isinstance(base, torch.nn.Module) else base)
-        self.residual_action = make_residual_action(self._env, alpha)  # on the CPU, as ResidualEnv's (checkpoints)
+        self.residual_action = make_residual_action(
+            self._env, alpha
+        )  # on the CPU, as ResidualEnv's (checkpoints)
         self._action_map = copy.deepcopy(self.residual_action).to(self.device)  # where the sim is
         self.layout = observation_layout(env, self.base)
         self.max_episode_steps = env.pair_spec.max_episode_steps
         A = self.layout.action_dim
-        self.num_envs, self.render_mode = int(env.batch_size[0]), None  # read by VecEnv.__init__ (through get_attr)
+        self.num_envs, self.render_mode = (
+            int(env.batch_size[0]),
+            None,
+        )  # read by VecEnv.__init__ (through get_attr)
         super().__init__(
             self.num_envs,
             gym.spaces.Box(-np.inf, np.inf, (self.layout.dim,), dtype=np.float32),
@@ -94,7 +120,9 @@ class BatchedResidualVecEnv(VecEnv):
         self._td = None
         self._base_action = None  # (N, A) on the env's device
         self._residual = None
-        self.last_action = None  # the env actions executed at the last step (N, A), for tests and logs
+        self.last_action = (
+            None  # the env actions executed at the last step (N, A), for tests and logs
+        )
 
     # -- helpers -----------------------------------------------------------------------
     def _flat(self, td) -> tuple[torch.Tensor, torch.Tensor]:
@@ -136,7 +164,9 @@ class BatchedResidualVecEnv(VecEnv):
         if self._td is None:
             raise RuntimeError("BatchedResidualVecEnv.step() before reset()")
         N = self.num_envs
-        residual = torch.as_tensor(np.asarray(self._residual, dtype=np.float32), device=self.device).reshape(N, -1)
+        residual = torch.as_tensor(
+            np.asarray(self._residual, dtype=np.float32), device=self.device
+        ).reshape(N, -1)
         env_action = self._action_map.combine(self._base_action, residual)
         self.last_action = env_action.cpu().numpy()
         self._td.set(keys.ACTION, env_action)
@@ -150,7 +180,11 @@ class BatchedResidualVecEnv(VecEnv):
         success_once = nxt.get(keys.SUCCESS_ONCE).reshape(N, -1).any(-1).cpu().numpy()
         truncated_np, done_np = truncated.cpu().numpy(), done.cpu().numpy()
         infos: list[dict[str, Any]] = [
-            {"success": bool(success[i]), "success_once": bool(success_once[i]), "TimeLimit.truncated": bool(truncated_np[i])}
+            {
+                "success": bool(success[i]),
+                "success_once": bool(success_once[i]),
+                "TimeLimit.truncated": bool(truncated_np[i]),
+            }
             for i in range(N)
         ]
         td = step_mdp(td, keep_other=True, exclude_action=True)
@@ -162,10 +196,16 @@ class BatchedResidualVecEnv(VecEnv):
             final = final.cpu().numpy().astype(np.float32)
             for j, i in enumerate(rows.tolist()):
                 infos[i]["terminal_observation"] = final[j]
-                infos[i]["is_success"] = infos[i]["success_once"]  # SB3 logs rollout/success_rate from this
+                infos[i]["is_success"] = infos[i][
+                    "success_once"
+                ]  # SB3 logs rollout/success_rate from this
             if done_np.all():
-                self._env.set_seed(self._draw_seed())  # a full reset: fresh training seeds (see the module docstring)
-            td = self._env.maybe_reset(td)  # "_reset" = done: only those rows reset; is_init marks them
+                self._env.set_seed(
+                    self._draw_seed()
+                )  # a full reset: fresh training seeds (see the module docstring)
+            td = self._env.maybe_reset(
+                td
+            )  # "_reset" = done: only those rows reset; is_init marks them
         self._td = td
         return self._observe(), reward, done_np, infos
 
@@ -180,7 +220,9 @@ class BatchedResidualVecEnv(VecEnv):
     def set_attr(self, attr_name: str, value: Any, indices=None) -> None:
         setattr(self, attr_name, value)
 
-    def env_method(self, method_name: str, *method_args, indices=None, **method_kwargs) -> list[Any]:
+    def env_method(
+        self, method_name: str, *method_args, indices=None, **method_kwargs
+    ) -> list[Any]:
         result = getattr(self, method_name)(*method_args, **method_kwargs)
         return [result] * len(self._get_indices(indices))
 

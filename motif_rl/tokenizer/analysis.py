@@ -52,13 +52,17 @@ def run_tokenizer(tokenizer, windows: TensorDict, batch_size: int = 512) -> dict
     out = {"z_e": [], "z_q": [], "codes": [], "recon": []}
     for i in range(0, windows.batch_size[0], batch_size):
         b = windows[i : i + batch_size]
-        z_e, z_q, codes, recon = tokenizer(b.get(keys.POSE_WINDOW), b.get(keys.WINDOW_PROGRESS), b.get(keys.WINDOW_MASK))
+        z_e, z_q, codes, recon = tokenizer(
+            b.get(keys.POSE_WINDOW), b.get(keys.WINDOW_PROGRESS), b.get(keys.WINDOW_MASK)
+        )
         for k, v in zip(out, (z_e, z_q, codes, recon)):
             out[k].append(v)
     return {k: torch.cat(v) for k, v in out.items()}
 
 
-def reconstruction_metrics(x: torch.Tensor, recon: torch.Tensor, mask: torch.Tensor) -> dict[str, float]:
+def reconstruction_metrics(
+    x: torch.Tensor, recon: torch.Tensor, mask: torch.Tensor
+) -> dict[str, float]:
     """MSE and R^2 (pooled over dims, and per dim) over real steps; x, recon (N, T, D), mask (N, T)."""
     real = x[mask]  # (n, D)
     err = (recon[mask] - real).pow(2)
@@ -68,12 +72,17 @@ def reconstruction_metrics(x: torch.Tensor, recon: torch.Tensor, mask: torch.Ten
         "mse": float(err.mean()),
         "r2": float(1 - err.sum() / sst.sum().clamp_min(1e-12)),
         # None where a dim (almost) never varies in these windows: its R^2 says nothing
-        "r2_per_dim": [None if v <= 1e-8 * len(real) else float(1 - e / v) for e, v in zip(per_dim_sse.tolist(), per_dim_sst.tolist())],
+        "r2_per_dim": [
+            None if v <= 1e-8 * len(real) else float(1 - e / v)
+            for e, v in zip(per_dim_sse.tolist(), per_dim_sst.tolist())
+        ],
         "mse_per_dim": [float(v) for v in err.mean(0)],
     }
 
 
-def linear_probe(features: torch.Tensor, labels: torch.Tensor, groups: torch.Tensor, seed: int, steps: int = 300) -> dict[str, float]:
+def linear_probe(
+    features: torch.Tensor, labels: torch.Tensor, groups: torch.Tensor, seed: int, steps: int = 300
+) -> dict[str, float]:
     """Softmax regression features (n, F) -> labels (n,); train/test split by ``groups`` (window ids).
 
     Full-batch LBFGS on standardised features with a small L2 penalty.
@@ -89,11 +98,15 @@ def linear_probe(features: torch.Tensor, labels: torch.Tensor, groups: torch.Ten
     classes = int(labels.max()) + 1
     with torch.enable_grad():
         layer = torch.nn.Linear(f.shape[1], classes)
-        opt = torch.optim.LBFGS(layer.parameters(), lr=0.5, max_iter=steps, line_search_fn="strong_wolfe")
+        opt = torch.optim.LBFGS(
+            layer.parameters(), lr=0.5, max_iter=steps, line_search_fn="strong_wolfe"
+        )
 
         def closure():
             opt.zero_grad()
-            loss = F.cross_entropy(layer(f[train]), labels[train]) + 1e-4 * layer.weight.pow(2).sum()
+            loss = (
+                F.cross_entropy(layer(f[train]), labels[train]) + 1e-4 * layer.weight.pow(2).sum()
+            )
             loss.backward()
             return loss
 
@@ -108,7 +121,13 @@ def linear_probe(features: torch.Tensor, labels: torch.Tensor, groups: torch.Ten
     }
 
 
-def cross_embodiment_retrieval(emb: torch.Tensor, robot: torch.Tensor, task: torch.Tensor, progress: torch.Tensor, tol: float = RETRIEVAL_TOLERANCE) -> dict[str, float]:
+def cross_embodiment_retrieval(
+    emb: torch.Tensor,
+    robot: torch.Tensor,
+    task: torch.Tensor,
+    progress: torch.Tensor,
+    tol: float = RETRIEVAL_TOLERANCE,
+) -> dict[str, float]:
     """Hit rate of nearest-neighbour retrieval across robots (see module docstring), and its chance rate."""
     sim = emb @ emb.t()
     hits, chance, n = 0.0, 0.0, 0
@@ -122,8 +141,12 @@ def cross_embodiment_retrieval(emb: torch.Tensor, robot: torch.Tensor, task: tor
             if len(queries) == 0:
                 continue
             nearest = cb[sim[queries][:, cb].argmax(1)]
-            ok = (task[nearest] == task[queries]) & ((progress[nearest] - progress[queries]).abs() <= tol)
-            good = (task[cb][None, :] == task[queries][:, None]) & ((progress[cb][None, :] - progress[queries][:, None]).abs() <= tol)
+            ok = (task[nearest] == task[queries]) & (
+                (progress[nearest] - progress[queries]).abs() <= tol
+            )
+            good = (task[cb][None, :] == task[queries][:, None]) & (
+                (progress[cb][None, :] - progress[queries][:, None]).abs() <= tol
+            )
             hits += float(ok.sum())
             chance += float(good.float().mean(1).sum())
             n += len(queries)
@@ -174,11 +197,22 @@ def plot_embeddings(xy: torch.Tensor, robots: list[str], tasks: list[str], path:
     plt.close(fig)
 
 
-def analyze_windows(tokenizer, windows: TensorDict, out_dir: Path | None, seed: int = 0, robot_names: list[str] | None = None, task_names: list[str] | None = None, extra: dict | None = None) -> dict:
+def analyze_windows(
+    tokenizer,
+    windows: TensorDict,
+    out_dir: Path | None,
+    seed: int = 0,
+    robot_names: list[str] | None = None,
+    task_names: list[str] | None = None,
+    extra: dict | None = None,
+) -> dict:
     """All metrics for ``windows`` (held-out); writes report.json (+ ``extra``) and the PNGs into ``out_dir``."""
     res = run_tokenizer(tokenizer, windows)
     x, mask = windows.get(keys.POSE_WINDOW), windows.get(keys.WINDOW_MASK).bool()
-    robot, task = windows.get(keys.ROBOT_ID).reshape(-1).long(), windows.get(keys.TASK_ID).reshape(-1).long()
+    robot, task = (
+        windows.get(keys.ROBOT_ID).reshape(-1).long(),
+        windows.get(keys.TASK_ID).reshape(-1).long(),
+    )
     progress = window_progress(windows.get(keys.WINDOW_PROGRESS), mask)
     N, M = res["codes"].shape
     K = tokenizer.quantizer.num_codes
@@ -198,25 +232,41 @@ def analyze_windows(tokenizer, windows: TensorDict, out_dir: Path | None, seed: 
             "counts": counts.tolist(),
         },
         "embodiment_probe": {
-            "z_q_tokens": linear_probe(res["z_q"].reshape(N * M, -1), token_robot, token_groups, seed),
-            "z_e_tokens": linear_probe(res["z_e"].reshape(N * M, -1), token_robot, token_groups, seed),
+            "z_q_tokens": linear_probe(
+                res["z_q"].reshape(N * M, -1), token_robot, token_groups, seed
+            ),
+            "z_e_tokens": linear_probe(
+                res["z_e"].reshape(N * M, -1), token_robot, token_groups, seed
+            ),
         },
         "retrieval": cross_embodiment_retrieval(emb, robot, task, progress),
     }
     if out_dir is not None:
         out_dir.mkdir(parents=True, exist_ok=True)
-        plot_usage(counts, out_dir / "codebook_usage.png", f"codebook usage (perplexity {report['codebook']['perplexity']:.1f} / {K})")
+        plot_usage(
+            counts,
+            out_dir / "codebook_usage.png",
+            f"codebook usage (perplexity {report['codebook']['perplexity']:.1f} / {K})",
+        )
         robots = _names(robot, robot_names or [])
         tasks = _names(task, task_names or [])
         plot_embeddings(pca_2d(emb), robots, tasks, out_dir / "embeddings_pca.png")
         tmp = out_dir / f".report.json.tmp-{os.getpid()}"
         tmp.write_text(json.dumps(report, indent=2) + "\n")
         os.replace(tmp, out_dir / "report.json")
-        report["files"] = [str(out_dir / n) for n in ("report.json", "codebook_usage.png", "embeddings_pca.png")]
+        report["files"] = [
+            str(out_dir / n) for n in ("report.json", "codebook_usage.png", "embeddings_pca.png")
+        ]
     return report
 
 
-def analyze_tokenizer(checkpoint: str | Path, out_dir: Path | None = None, num_windows: int = 2048, seed: int = 0, source=None) -> dict:
+def analyze_tokenizer(
+    checkpoint: str | Path,
+    out_dir: Path | None = None,
+    num_windows: int = 2048,
+    seed: int = 0,
+    source=None,
+) -> dict:
     """Load a tokenizer checkpoint and analyse it on the validation windows of its own data config."""
     from motif_rl.config.overrides import from_dict
     from motif_rl.config.schema import DataConfig
@@ -230,15 +280,29 @@ def analyze_tokenizer(checkpoint: str | Path, out_dir: Path | None = None, num_w
     if source is None:
         data = from_dict(DataConfig, ckpt.config["data"], prefix="data.")
         _, source = make_window_sources(data, int(ckpt.config.get("seed", 0)))
-        split = "val" if data.val_fraction > 0 else "train (data.val_fraction=0: no held-out episodes)"
+        split = (
+            "val" if data.val_fraction > 0 else "train (data.val_fraction=0: no held-out episodes)"
+        )
     windows = collect_windows(source, num_windows, seed)
     out_dir = Path(out_dir) if out_dir is not None else ckpt.path / "analysis"
-    extra = {"checkpoint": str(ckpt.path), "step": ckpt.manifest.get("step"), "split": split, "seed": seed}
-    return analyze_windows(tokenizer, windows, out_dir, seed, list_embodiments(), list_tasks(), extra=extra)
+    extra = {
+        "checkpoint": str(ckpt.path),
+        "step": ckpt.manifest.get("step"),
+        "split": split,
+        "seed": seed,
+    }
+    return analyze_windows(
+        tokenizer, windows, out_dir, seed, list_embodiments(), list_tasks(), extra=extra
+    )
 
 
 def format_report(report: dict) -> str:
-    r, c, p, q = report["reconstruction"], report["codebook"], report["embodiment_probe"], report["retrieval"]
+    r, c, p, q = (
+        report["reconstruction"],
+        report["codebook"],
+        report["embodiment_probe"],
+        report["retrieval"],
+    )
     lines = [
         f"windows analysed        {report['windows']}",
         f"reconstruction          MSE {r['mse']:.6f}  R^2 {r['r2']:.4f}",

@@ -17,14 +17,23 @@ from motif_rl.nn import GradientReversal, make_mlp
 class EmbodimentDiscriminator(nn.Module):
     """z (B, M, d_e) -> (B, M, num_embodiments) logits; gradients into ``z`` are reversed."""
 
-    def __init__(self, latent_dim: int, num_embodiments: int, hidden_dim: int = 256, depth: int = 2, grl_scale: float = 1.0):
+    def __init__(
+        self,
+        latent_dim: int,
+        num_embodiments: int,
+        hidden_dim: int = 256,
+        depth: int = 2,
+        grl_scale: float = 1.0,
+    ):
         super().__init__()
         self.grl = GradientReversal(grl_scale)
         self.classifier = make_mlp(latent_dim, num_embodiments, hidden_dim, depth)
 
     @classmethod
     def from_config(cls, cfg: TokenizerModelConfig) -> EmbodimentDiscriminator:
-        return cls(cfg.latent_dim, cfg.num_embodiments, cfg.discriminator_hidden, cfg.discriminator_depth)
+        return cls(
+            cfg.latent_dim, cfg.num_embodiments, cfg.discriminator_hidden, cfg.discriminator_depth
+        )
 
     def forward(self, z: torch.Tensor) -> torch.Tensor:
         return self.classifier(self.grl(z))

@@ -59,7 +59,13 @@ def window_progress(progress: torch.Tensor, mask: torch.Tensor) -> torch.Tensor:
     return (progress * w).sum(1) / w.sum(1).clamp_min(1.0)
 
 
-def progress_soft_infonce(emb: torch.Tensor, labels: torch.Tensor, progress: torch.Tensor, sigma: float, temperature: float) -> torch.Tensor:
+def progress_soft_infonce(
+    emb: torch.Tensor,
+    labels: torch.Tensor,
+    progress: torch.Tensor,
+    sigma: float,
+    temperature: float,
+) -> torch.Tensor:
     """The paper's progress-weighted soft InfoNCE.
 
     L = -1/|A| sum_{i in A} log [ sum_{j != i} w_ij exp(e_i.e_j / gamma) / sum_{k != i} exp(e_i.e_k / gamma) ],
@@ -79,7 +85,9 @@ def progress_soft_infonce(emb: torch.Tensor, labels: torch.Tensor, progress: tor
     return -(log_num - log_den)[anchors].mean()
 
 
-def embodiment_adversarial_loss(logits: torch.Tensor, robot_id: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+def embodiment_adversarial_loss(
+    logits: torch.Tensor, robot_id: torch.Tensor
+) -> tuple[torch.Tensor, torch.Tensor]:
     """-1/M sum_m log D(y | z_m), averaged over the batch; logits (B, M, R), robot_id (B,).
 
     Returns (cross-entropy, accuracy over all tokens).
@@ -108,7 +116,12 @@ class MotifTokenizerLoss(LossModule):
         instruction_id: str = keys.INSTRUCTION_ID
         task_id: str = keys.TASK_ID
 
-    def __init__(self, tokenizer: MotifTokenizer, discriminator: EmbodimentDiscriminator | None, cfg: TokenizerLossConfig):
+    def __init__(
+        self,
+        tokenizer: MotifTokenizer,
+        discriminator: EmbodimentDiscriminator | None,
+        cfg: TokenizerLossConfig,
+    ):
         super().__init__()
         if cfg.use_adv and discriminator is None:
             raise ValueError("tokenizer.loss.use_adv=true needs an EmbodimentDiscriminator")
@@ -116,7 +129,9 @@ class MotifTokenizerLoss(LossModule):
         self.tokenizer = tokenizer
         self.tokenizer_module = make_tokenizer_module(tokenizer)
         self.discriminator = discriminator
-        self.discriminator_module = make_discriminator_module(discriminator) if discriminator is not None else None
+        self.discriminator_module = (
+            make_discriminator_module(discriminator) if discriminator is not None else None
+        )
 
     def _forward_value_estimator_keys(self, **kwargs) -> None:  # no value estimator here
         pass
@@ -140,12 +155,16 @@ class MotifTokenizerLoss(LossModule):
         if cfg.use_nce:
             labels = td.get(k.instruction_id if cfg.nce_label == "instruction" else k.task_id)
             p = window_progress(td.get(k.window_progress), mask)
-            nce = progress_soft_infonce(segment_embeddings(z_e), labels.reshape(-1), p, cfg.nce_sigma, cfg.nce_temperature)
+            nce = progress_soft_infonce(
+                segment_embeddings(z_e), labels.reshape(-1), p, cfg.nce_sigma, cfg.nce_temperature
+            )
             out["loss_nce"] = cfg.lambda_nce * nce
             out["nce"] = nce.detach()
         if cfg.use_adv:
             td = self.discriminator_module(td)
-            ce, acc = embodiment_adversarial_loss(td.get(keys.EMBODIMENT_LOGITS), td.get(k.robot_id).reshape(-1))
+            ce, acc = embodiment_adversarial_loss(
+                td.get(keys.EMBODIMENT_LOGITS), td.get(k.robot_id).reshape(-1)
+            )
             out["loss_adv"] = cfg.lambda_adv * ce
             out["adv_ce"] = ce.detach()
             out["disc_accuracy"] = acc

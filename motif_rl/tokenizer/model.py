@@ -41,7 +41,14 @@ class MotifEncoder(nn.Module):
         self.input_proj = nn.Linear(cfg.pose_dim, cfg.d_model)
         self.pad_embedding = nn.Parameter(torch.zeros(cfg.d_model))
         self.position = ProgressPositionalEncoding(cfg.d_model, max_len=window_size)
-        self.transformer = LocalAttentionTransformer(cfg.d_model, cfg.encoder_layers, cfg.num_heads, cfg.local_neighborhood, cfg.dropout, cfg.ff_mult)
+        self.transformer = LocalAttentionTransformer(
+            cfg.d_model,
+            cfg.encoder_layers,
+            cfg.num_heads,
+            cfg.local_neighborhood,
+            cfg.dropout,
+            cfg.ff_mult,
+        )
         layers: list[nn.Module] = []
         n = len(cfg.conv_kernels)
         for i, (k, s) in enumerate(zip(cfg.conv_kernels, cfg.conv_strides)):
@@ -70,12 +77,28 @@ class MotifDecoder(nn.Module):
             k, s = cfg.conv_kernels[i], cfg.conv_strides[i]
             natural = (lengths[i + 1] - 1) * s - 2 * (k // 2) + k
             inp = cfg.latent_dim if j == 0 else cfg.d_model
-            layers.append(nn.ConvTranspose1d(inp, cfg.d_model, k, stride=s, padding=k // 2, output_padding=lengths[i] - natural))
+            layers.append(
+                nn.ConvTranspose1d(
+                    inp,
+                    cfg.d_model,
+                    k,
+                    stride=s,
+                    padding=k // 2,
+                    output_padding=lengths[i] - natural,
+                )
+            )
             if j < n - 1:
                 layers.append(nn.GELU())
         self.upsample = nn.Sequential(*layers)
         self.position = ProgressPositionalEncoding(cfg.d_model, max_len=window_size)
-        self.transformer = LocalAttentionTransformer(cfg.d_model, cfg.decoder_layers, cfg.num_heads, cfg.local_neighborhood, cfg.dropout, cfg.ff_mult)
+        self.transformer = LocalAttentionTransformer(
+            cfg.d_model,
+            cfg.decoder_layers,
+            cfg.num_heads,
+            cfg.local_neighborhood,
+            cfg.dropout,
+            cfg.ff_mult,
+        )
         self.output_proj = nn.Linear(cfg.d_model, cfg.pose_dim)
 
     def forward(self, z_q: torch.Tensor, progress: torch.Tensor) -> torch.Tensor:
@@ -98,16 +121,25 @@ class MotifTokenizer(nn.Module):
         self.window_size = window_size
         self.num_tokens = conv_output_length(window_size, cfg.conv_kernels, cfg.conv_strides)
         if self.num_tokens != cfg.num_tokens:
-            raise ValueError(f"conv stack gives {self.num_tokens} tokens from {window_size} steps, config says num_tokens={cfg.num_tokens}")
+            raise ValueError(
+                f"conv stack gives {self.num_tokens} tokens from {window_size} steps, config says num_tokens={cfg.num_tokens}"
+            )
         self.encoder = MotifEncoder(cfg, window_size)
-        self.quantizer = VectorQuantizer(cfg.codebook_size, cfg.latent_dim, dead_threshold=cfg.dead_code_threshold, reinit_every=cfg.reinit_every)
+        self.quantizer = VectorQuantizer(
+            cfg.codebook_size,
+            cfg.latent_dim,
+            dead_threshold=cfg.dead_code_threshold,
+            reinit_every=cfg.reinit_every,
+        )
         self.decoder = MotifDecoder(cfg, window_size)
         self.register_buffer("pose_mean", torch.zeros(cfg.pose_dim))
         self.register_buffer("pose_std", torch.ones(cfg.pose_dim))
 
     # -- normalisation ---------------------------------------------------------------------------
     @torch.no_grad()
-    def set_normalization(self, mean: torch.Tensor, std: torch.Tensor, min_std: float = 1e-3) -> None:
+    def set_normalization(
+        self, mean: torch.Tensor, std: torch.Tensor, min_std: float = 1e-3
+    ) -> None:
         """Store per-dimension statistics (pose_dim,) of the training windows."""
         self.pose_mean.copy_(mean)
         self.pose_std.copy_(std.clamp_min(min_std))
@@ -119,7 +151,9 @@ class MotifTokenizer(nn.Module):
         return x * self.pose_std + self.pose_mean
 
     # -- input checks ----------------------------------------------------------------------------
-    def check_inputs(self, pose_window: torch.Tensor, progress: torch.Tensor, mask: torch.Tensor | None) -> torch.Tensor:
+    def check_inputs(
+        self, pose_window: torch.Tensor, progress: torch.Tensor, mask: torch.Tensor | None
+    ) -> torch.Tensor:
         H, D = self.window_size, self.cfg.pose_dim
         if pose_window.dim() != 3 or pose_window.shape[1:] != (H, D):
             raise ValueError(
@@ -128,15 +162,21 @@ class MotifTokenizer(nn.Module):
                 "and the 9-D KTC pose, or train a tokenizer for your window shape"
             )
         if progress.shape != pose_window.shape[:2]:
-            raise ValueError(f"window_progress has shape {tuple(progress.shape)}, expected {tuple(pose_window.shape[:2])} (one progress value per step)")
+            raise ValueError(
+                f"window_progress has shape {tuple(progress.shape)}, expected {tuple(pose_window.shape[:2])} (one progress value per step)"
+            )
         if mask is None:
             return torch.ones(pose_window.shape[:2], dtype=torch.bool, device=pose_window.device)
         if mask.shape != pose_window.shape[:2]:
-            raise ValueError(f"window_mask has shape {tuple(mask.shape)}, expected {tuple(pose_window.shape[:2])}")
+            raise ValueError(
+                f"window_mask has shape {tuple(mask.shape)}, expected {tuple(pose_window.shape[:2])}"
+            )
         return mask.bool()
 
     # -- the three pieces ------------------------------------------------------------------------
-    def encode(self, pose_window: torch.Tensor, progress: torch.Tensor, mask: torch.Tensor | None = None) -> torch.Tensor:
+    def encode(
+        self, pose_window: torch.Tensor, progress: torch.Tensor, mask: torch.Tensor | None = None
+    ) -> torch.Tensor:
         """Canonical window -> z_e (B, M, d_e)."""
         mask = self.check_inputs(pose_window, progress, mask)
         return self.encoder(self.normalize(pose_window), progress, mask)
@@ -145,7 +185,9 @@ class MotifTokenizer(nn.Module):
         """Tokens (B, M, d_e) -> reconstruction (B, H_s, 9) in canonical units."""
         return self.denormalize(self.decoder(z_q, progress))
 
-    def forward(self, pose_window: torch.Tensor, progress: torch.Tensor, mask: torch.Tensor | None = None):
+    def forward(
+        self, pose_window: torch.Tensor, progress: torch.Tensor, mask: torch.Tensor | None = None
+    ):
         z_e = self.encode(pose_window, progress, mask)
         z_q, z_q_st, codes = self.quantizer(z_e)
         recon = self.decode(z_q_st, progress)

@@ -40,7 +40,11 @@ class _Quantize(nn.Module):
 
 def make_tokenizer_module(tokenizer: MotifTokenizer) -> TensorDictModule:
     """Full VQ-VAE pass on a window batch."""
-    return TensorDictModule(tokenizer, in_keys=WINDOW_IN_KEYS, out_keys=[keys.MOTIF_Z_E, keys.MOTIF_Z_Q, keys.MOTIF_CODES, keys.POSE_WINDOW_RECON])
+    return TensorDictModule(
+        tokenizer,
+        in_keys=WINDOW_IN_KEYS,
+        out_keys=[keys.MOTIF_Z_E, keys.MOTIF_Z_Q, keys.MOTIF_CODES, keys.POSE_WINDOW_RECON],
+    )
 
 
 def make_encoder_module(tokenizer: MotifTokenizer) -> TensorDictModule:
@@ -48,11 +52,17 @@ def make_encoder_module(tokenizer: MotifTokenizer) -> TensorDictModule:
     return TensorDictModule(_Encode(tokenizer), in_keys=WINDOW_IN_KEYS, out_keys=[keys.MOTIF_Z_E])
 
 
-def make_codebook_module(tokenizer: MotifTokenizer, in_key: str = keys.MOTIF_Z_E) -> TensorDictModule:
+def make_codebook_module(
+    tokenizer: MotifTokenizer, in_key: str = keys.MOTIF_Z_E
+) -> TensorDictModule:
     """Nearest-code lookup (no codebook upkeep): ``in_key`` (M, d_e) -> MOTIF_Z_Q, MOTIF_CODES."""
-    return TensorDictModule(_Quantize(tokenizer), in_keys=[in_key], out_keys=[keys.MOTIF_Z_Q, keys.MOTIF_CODES])
+    return TensorDictModule(
+        _Quantize(tokenizer), in_keys=[in_key], out_keys=[keys.MOTIF_Z_Q, keys.MOTIF_CODES]
+    )
 
 
 def make_discriminator_module(discriminator: EmbodimentDiscriminator) -> TensorDictModule:
     """Embodiment logits per token: MOTIF_Z_E -> EMBODIMENT_LOGITS."""
-    return TensorDictModule(discriminator, in_keys=[keys.MOTIF_Z_E], out_keys=[keys.EMBODIMENT_LOGITS])
+    return TensorDictModule(
+        discriminator, in_keys=[keys.MOTIF_Z_E], out_keys=[keys.EMBODIMENT_LOGITS]
+    )

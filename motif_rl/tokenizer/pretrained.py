@@ -33,13 +33,19 @@ def load_tokenizer(
         saved_model = ckpt.config["tokenizer"]["model"]
         saved_window = ckpt.config["data"]["window_size"]
     except (KeyError, TypeError):
-        raise CheckpointError(f"{ckpt.path} is not a tokenizer checkpoint (its config.json has no tokenizer.model / data.window_size)") from None
+        raise CheckpointError(
+            f"{ckpt.path} is not a tokenizer checkpoint (its config.json has no tokenizer.model / data.window_size)"
+        ) from None
     if ckpt.manifest.get("stage") not in (None, "tokenizer"):
-        raise CheckpointError(f"{ckpt.path} is a {ckpt.manifest.get('stage')!r} checkpoint, not a tokenizer checkpoint")
+        raise CheckpointError(
+            f"{ckpt.path} is a {ckpt.manifest.get('stage')!r} checkpoint, not a tokenizer checkpoint"
+        )
     if expected is not None:
         check_config_matches(saved_model, to_dict(expected), "tokenizer.model", ckpt.path)
     if window_size is not None and window_size != saved_window:
-        raise CheckpointError(f"checkpoint {ckpt.path} was trained on windows of {saved_window} steps, this recipe uses data.window_size={window_size}")
+        raise CheckpointError(
+            f"checkpoint {ckpt.path} was trained on windows of {saved_window} steps, this recipe uses data.window_size={window_size}"
+        )
     cfg = from_dict(TokenizerModelConfig, saved_model, prefix="tokenizer.model.")
     tokenizer = MotifTokenizer(cfg, saved_window)
     load_state_checked(tokenizer, ckpt.submodule_state("tokenizer"), "tokenizer", ckpt.path)

@@ -54,14 +54,20 @@ def flatten_state(obj: Any, tensors: dict[str, torch.Tensor], prefix: str = "s")
     if isinstance(obj, dict):
         if all(isinstance(k, str) for k in obj):
             return {k: flatten_state(v, tensors, f"{prefix}.{k}") for k, v in obj.items()}
-        return {"__items__": [[k, flatten_state(v, tensors, f"{prefix}.{k}")] for k, v in obj.items()]}
+        return {
+            "__items__": [[k, flatten_state(v, tensors, f"{prefix}.{k}")] for k, v in obj.items()]
+        }
     if isinstance(obj, tuple):
-        return {"__tuple__": [flatten_state(v, tensors, f"{prefix}.{i}") for i, v in enumerate(obj)]}
+        return {
+            "__tuple__": [flatten_state(v, tensors, f"{prefix}.{i}") for i, v in enumerate(obj)]
+        }
     if isinstance(obj, list):
         return [flatten_state(v, tensors, f"{prefix}.{i}") for i, v in enumerate(obj)]
     if obj is None or isinstance(obj, (bool, int, float, str)):
         return obj
-    raise TypeError(f"cannot store {type(obj).__name__} in a checkpoint without pickle (at {prefix})")
+    raise TypeError(
+        f"cannot store {type(obj).__name__} in a checkpoint without pickle (at {prefix})"
+    )
 
 
 def unflatten_state(tree: Any, tensors: dict[str, torch.Tensor]) -> Any:
@@ -158,16 +164,24 @@ def resolve_checkpoint(path: str | Path) -> Path:
             target = folder / latest.read_text().strip()
             if (target / MODEL_FILE).is_file():
                 return target
-            raise CheckpointError(f"{latest} points to {target}, which is not a complete checkpoint")
+            raise CheckpointError(
+                f"{latest} points to {target}, which is not a complete checkpoint"
+            )
     if not path.exists():
         raise CheckpointError(f"no checkpoint at {path}: the path does not exist")
-    raise CheckpointError(f"{path} is neither a checkpoint directory (no {MODEL_FILE}) nor a run directory with checkpoints/{LATEST_FILE}")
+    raise CheckpointError(
+        f"{path} is neither a checkpoint directory (no {MODEL_FILE}) nor a run directory with checkpoints/{LATEST_FILE}"
+    )
 
 
 def load_checkpoint(path: str | Path, with_train_state: bool = False) -> Checkpoint:
     """Read a checkpoint (resolving run dirs via ``LATEST``); never unpickles anything."""
     path = resolve_checkpoint(path)
-    missing = [f for f in (CONFIG_FILE, MODEL_FILE, NORMALIZATION_FILE, MANIFEST_FILE) if not (path / f).is_file()]
+    missing = [
+        f
+        for f in (CONFIG_FILE, MODEL_FILE, NORMALIZATION_FILE, MANIFEST_FILE)
+        if not (path / f).is_file()
+    ]
     if missing:
         raise CheckpointError(f"checkpoint {path} is incomplete: missing {', '.join(missing)}")
     with open(path / CONFIG_FILE) as fh:
@@ -177,7 +191,9 @@ def load_checkpoint(path: str | Path, with_train_state: bool = False) -> Checkpo
     train_state = None
     if with_train_state:
         if not (path / TRAIN_STATE_JSON).is_file():
-            raise CheckpointError(f"checkpoint {path} has no training state ({TRAIN_STATE_JSON}): it cannot be resumed")
+            raise CheckpointError(
+                f"checkpoint {path} has no training state ({TRAIN_STATE_JSON}): it cannot be resumed"
+            )
         with open(path / TRAIN_STATE_JSON) as fh:
             tree = json.load(fh)
         train_state = unflatten_state(tree, load_file(str(path / TRAIN_STATE_TENSORS)))
@@ -209,7 +225,9 @@ def config_differences(saved: Any, expected: Any, prefix: str = "") -> list[str]
     return [] if saved == expected else [f"{prefix}: {saved!r} in checkpoint, {expected!r} here"]
 
 
-def check_config_matches(saved: dict[str, Any], expected: dict[str, Any], what: str, path: str | Path = "") -> None:
+def check_config_matches(
+    saved: dict[str, Any], expected: dict[str, Any], what: str, path: str | Path = ""
+) -> None:
     """Raise ``CheckpointError`` listing every field where ``saved`` and ``expected`` differ."""
     diffs = config_differences(saved, expected, what)
     if diffs:
@@ -220,17 +238,35 @@ def check_config_matches(saved: dict[str, Any], expected: dict[str, Any], what: 
         )
 
 
-def load_state_checked(module: torch.nn.Module, state: dict[str, torch.Tensor], what: str, path: str | Path = "") -> None:
+def load_state_checked(
+    module: torch.nn.Module, state: dict[str, torch.Tensor], what: str, path: str | Path = ""
+) -> None:
     """``module.load_state_dict(state, strict=True)`` with a message naming missing/unexpected/mis-shaped weights."""
     own = module.state_dict()
     missing = sorted(set(own) - set(state))
     unexpected = sorted(set(state) - set(own))
-    shapes = [f"{k}: {tuple(state[k].shape)} in checkpoint, {tuple(own[k].shape)} here" for k in own if k in state and state[k].shape != own[k].shape]
+    shapes = [
+        f"{k}: {tuple(state[k].shape)} in checkpoint, {tuple(own[k].shape)} here"
+        for k in own
+        if k in state and state[k].shape != own[k].shape
+    ]
     if missing or unexpected or shapes:
-        lines = ([f"missing: {', '.join(missing[:8])}{' ...' if len(missing) > 8 else ''}"] if missing else []) + (
-            [f"unexpected: {', '.join(unexpected[:8])}{' ...' if len(unexpected) > 8 else ''}"] if unexpected else []
-        ) + shapes[:8]
-        raise CheckpointError(f"the {what} weights in {path} do not fit this model:\n  " + "\n  ".join(lines))
+        lines = (
+            (
+                [f"missing: {', '.join(missing[:8])}{' ...' if len(missing) > 8 else ''}"]
+                if missing
+                else []
+            )
+            + (
+                [f"unexpected: {', '.join(unexpected[:8])}{' ...' if len(unexpected) > 8 else ''}"]
+                if unexpected
+                else []
+            )
+            + shapes[:8]
+        )
+        raise CheckpointError(
+            f"the {what} weights in {path} do not fit this model:\n  " + "\n  ".join(lines)
+        )
     module.load_state_dict(state, strict=True)
 
 

@@ -22,7 +22,12 @@ def cmd_train_tokenizer(args) -> int:
     def train(cfg):
         from motif_rl.train.tokenizer import train_tokenizer
 
-        return train_tokenizer(cfg, Path(args.out) if args.out else Path("runs") / cfg.name / "tokenizer", resume=args.resume, progress=not args.no_progress)
+        return train_tokenizer(
+            cfg,
+            Path(args.out) if args.out else Path("runs") / cfg.name / "tokenizer",
+            resume=args.resume,
+            progress=not args.no_progress,
+        )
 
     return run_stage_command(args, "tokenizer", load, train)
 
@@ -34,7 +39,12 @@ def cmd_analyze_tokenizer(args) -> int:
     from motif_rl.train.checkpoint import CheckpointError
 
     try:
-        report = analyze_tokenizer(args.checkpoint, out_dir=Path(args.out) if args.out else None, num_windows=args.windows, seed=args.seed)
+        report = analyze_tokenizer(
+            args.checkpoint,
+            out_dir=Path(args.out) if args.out else None,
+            num_windows=args.windows,
+            seed=args.seed,
+        )
     except (CheckpointError, RuntimeError, ValueError) as err:
         print(f"error: {err}", file=sys.stderr)
         return 1
@@ -44,7 +54,9 @@ def cmd_analyze_tokenizer(args) -> int:
 
 def register(subparsers) -> None:
     """Add the ``train`` and ``analyze`` command groups."""
-    train = subparsers.add_parser("train", help="train one MOTIF stage").add_subparsers(dest="train_command", required=True)
+    train = subparsers.add_parser("train", help="train one MOTIF stage").add_subparsers(
+        dest="train_command", required=True
+    )
     p = train.add_parser("tokenizer", help="Stage I: the action-motif tokenizer (VQ-VAE)")
     add_stage_arguments(p, "runs/<recipe>/tokenizer", "tokenizer.train.epochs=2")
     p.set_defaults(func=cmd_train_tokenizer)
@@ -55,12 +67,23 @@ def register(subparsers) -> None:
     add_train_predictor_parser(train)
     add_train_parsers(train)
 
-    analyze = subparsers.add_parser("analyze", help="inspect trained models").add_subparsers(dest="analyze_command", required=True)
-    p = analyze.add_parser("tokenizer", help="held-out reconstruction, codebook usage, embodiment probe, retrieval, 2-D plot")
-    p.add_argument("checkpoint", help="a tokenizer checkpoint dir, or a run dir (its latest checkpoint)")
-    p.add_argument("--out", default=None, help="where to write the report (default: <checkpoint>/analysis)")
+    analyze = subparsers.add_parser("analyze", help="inspect trained models").add_subparsers(
+        dest="analyze_command", required=True
+    )
+    p = analyze.add_parser(
+        "tokenizer",
+        help="held-out reconstruction, codebook usage, embodiment probe, retrieval, 2-D plot",
+    )
+    p.add_argument(
+        "checkpoint", help="a tokenizer checkpoint dir, or a run dir (its latest checkpoint)"
+    )
+    p.add_argument(
+        "--out", default=None, help="where to write the report (default: <checkpoint>/analysis)"
+    )
     p.add_argument("--windows", type=int, default=2048, help="held-out windows to analyse")
-    p.add_argument("--seed", type=int, default=0, help="seed of the held-out window draw and the probe")
+    p.add_argument(
+        "--seed", type=int, default=0, help="seed of the held-out window draw and the probe"
+    )
     p.set_defaults(func=cmd_analyze_tokenizer)
 
 

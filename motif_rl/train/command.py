@@ -24,19 +24,40 @@ from motif_rl.distributed.launch import (
 )
 
 
-def add_stage_arguments(parser, out_default: str, overrides_example: str, extra: Callable | None = None) -> None:
+def add_stage_arguments(
+    parser, out_default: str, overrides_example: str, extra: Callable | None = None
+) -> None:
     """The options of a ``train <stage>`` parser; ``extra(parser)`` adds the stage's own (before the overrides)."""
-    parser.add_argument("--recipe", required=True, help="recipe name under recipes/ (e.g. cpu, paper) or a .yaml path")
+    parser.add_argument(
+        "--recipe",
+        required=True,
+        help="recipe name under recipes/ (e.g. cpu, paper) or a .yaml path",
+    )
     if extra is not None:
         extra(parser)
     parser.add_argument("--out", default=None, help=f"run folder (default: {out_default})")
-    parser.add_argument("--resume", action="store_true", help="continue the run in --out from its latest checkpoint")
+    parser.add_argument(
+        "--resume", action="store_true", help="continue the run in --out from its latest checkpoint"
+    )
     parser.add_argument("--no-progress", action="store_true", help="no progress bar")
     add_nproc_option(parser)
-    parser.add_argument("overrides", nargs="*", metavar="key=value", help=f"dotted config overrides, e.g. {overrides_example}")
+    parser.add_argument(
+        "overrides",
+        nargs="*",
+        metavar="key=value",
+        help=f"dotted config overrides, e.g. {overrides_example}",
+    )
 
 
-def run_stage_command(args, stage: str, load: Callable[[], object], train: Callable[[object], Path], *, extra_options: tuple[str, ...] = (), done_note: Callable[[Path], str] | None = None) -> int:
+def run_stage_command(
+    args,
+    stage: str,
+    load: Callable[[], object],
+    train: Callable[[object], Path],
+    *,
+    extra_options: tuple[str, ...] = (),
+    done_note: Callable[[Path], str] | None = None,
+) -> int:
     """Run one ``motif-rl train <stage>`` invocation; returns the exit code.
 
     load(): the parsed recipe (raises ``ConfigError`` / ``ValueError`` on a bad one).
@@ -45,7 +66,12 @@ def run_stage_command(args, stage: str, load: Callable[[], object], train: Calla
     done_note(final): appended to the "done" line.
     """
     if should_relaunch(args.nproc):  # --nproc N: the same command in N torchrun processes
-        return relaunch(args.nproc, command_words(args, ["train", stage], ("recipe", *extra_options, "out"), ("resume", "no_progress")))
+        return relaunch(
+            args.nproc,
+            command_words(
+                args, ["train", stage], ("recipe", *extra_options, "out"), ("resume", "no_progress")
+            ),
+        )
     from motif_rl.config import ConfigError
     from motif_rl.distributed import shutdown
 
@@ -56,7 +82,12 @@ def run_stage_command(args, stage: str, load: Callable[[], object], train: Calla
         return 2
     try:
         final = train(loaded)
-    except (OSError, KeyError, RuntimeError, ValueError) as err:  # CheckpointError, NonFiniteLossError, ... are RuntimeErrors
+    except (
+        OSError,
+        KeyError,
+        RuntimeError,
+        ValueError,
+    ) as err:  # CheckpointError, NonFiniteLossError, ... are RuntimeErrors
         print(f"error: {err}", file=sys.stderr)
         return 1
     finally:

@@ -108,7 +108,9 @@ def fit(
     per_epoch = steps_per_epoch(train_src.num_windows, tcfg.batch_size, dist_ctx)
     val_every = tcfg.val_every or per_epoch
     ckpt_every = tcfg.checkpoint_every or per_epoch
-    resumable = tuple(f"{config_prefix}.train.{k}" for k in ("max_steps", "num_threads", "log_every", "amp")) + ("device", *extra_resumable)
+    resumable = tuple(
+        f"{config_prefix}.train.{k}" for k in ("max_steps", "num_threads", "log_every", "amp")
+    ) + ("device", *extra_resumable)
     generator = dist_ctx.seed_rank(seed, generator)
     start_step = 0
     if resume:
@@ -120,9 +122,16 @@ def fit(
             print(f"[train {name}] resumed from {latest} at step {start_step}/{total_steps}")
 
     def write_checkpoint(step: int, rank_rng: list | None) -> Path:
-        train_state = {"step": step, "optimizer": optimizer.state_dict(), "scheduler": scheduler.state_dict(), "rng": capture_rng(generator)}
+        train_state = {
+            "step": step,
+            "optimizer": optimizer.state_dict(),
+            "scheduler": scheduler.state_dict(),
+            "rng": capture_rng(generator),
+        }
         if rank_rng is not None:
-            train_state["rank_rng"] = rank_rng  # every rank's RNG states (a DDP resume continues each stream)
+            train_state["rank_rng"] = (
+                rank_rng  # every rank's RNG states (a DDP resume continues each stream)
+            )
         return save(step, train_state)
 
     train_loss = wrap_ddp(loss_module, dist_ctx, find_unused_parameters)
@@ -132,7 +141,14 @@ def fit(
     last_good: tuple[int, dict[str, float]] | None = None
     final = ckpts.latest() if start_step >= total_steps else None
     t0 = time.perf_counter()
-    bar = tqdm(range(start_step, total_steps), initial=start_step, total=total_steps, desc=name, disable=not (progress and dist_ctx.is_main), dynamic_ncols=True)
+    bar = tqdm(
+        range(start_step, total_steps),
+        initial=start_step,
+        total=total_steps,
+        desc=name,
+        disable=not (progress and dist_ctx.is_main),
+        dynamic_ncols=True,
+    )
     loss_module.train()
     try:
         for step in bar:
@@ -148,13 +164,20 @@ def fit(
                 where = ckpts.latest()
                 raise NonFiniteLossError(
                     f"loss became non-finite at step {step} (non-finite: {', '.join(bad) or 'total'}). "
-                    + (f"Last finite values (step {last_good[0]}): " + ", ".join(f"{k}={v:.6g}" for k, v in last_good[1].items()) if last_good else "No step had finished yet.")
+                    + (
+                        f"Last finite values (step {last_good[0]}): "
+                        + ", ".join(f"{k}={v:.6g}" for k, v in last_good[1].items())
+                        if last_good
+                        else "No step had finished yet."
+                    )
                     + f" Last good checkpoint: {where if where else 'none yet'} (not overwritten). "
                     f"Check the data for NaNs, or lower {config_prefix}.train.lr, then --resume."
                 )
             optimizer.zero_grad(set_to_none=True)
             loss.backward()
-            grad_norm = torch.nn.utils.clip_grad_norm_(params, tcfg.grad_clip if tcfg.grad_clip > 0 else float("inf"))
+            grad_norm = torch.nn.utils.clip_grad_norm_(
+                params, tcfg.grad_clip if tcfg.grad_clip > 0 else float("inf")
+            )
             optimizer.step()
             if after_step is not None:
                 after_step()
@@ -163,11 +186,24 @@ def fit(
             last_good = (step, values)
             if done % tcfg.log_every == 0 or done == total_steps:
                 terms = [k for k in values if k.startswith("loss_")]
-                means = dist_ctx.mean({**values, "loss_total": float(loss.detach())} if len(terms) > 1 else values)
+                means = dist_ctx.mean(
+                    {**values, "loss_total": float(loss.detach())} if len(terms) > 1 else values
+                )
                 row = {f"train/{k}": v for k, v in means.items()}
-                row.update({"train/grad_norm": float(grad_norm), "train/lr": scheduler.get_last_lr()[0], "train/windows_per_s": (done - start_step) * dist_ctx.effective_batch_size(tcfg.batch_size) / (time.perf_counter() - t0)})
+                row.update(
+                    {
+                        "train/grad_norm": float(grad_norm),
+                        "train/lr": scheduler.get_last_lr()[0],
+                        "train/windows_per_s": (done - start_step)
+                        * dist_ctx.effective_batch_size(tcfg.batch_size)
+                        / (time.perf_counter() - t0),
+                    }
+                )
                 logger.log(done, row)
-                bar.set_postfix(loss=f"{sum(means[k] for k in terms):.4f}", **(postfix(means) if postfix else {}))
+                bar.set_postfix(
+                    loss=f"{sum(means[k] for k in terms):.4f}",
+                    **(postfix(means) if postfix else {}),
+                )
             if dist_ctx.is_main and (done % val_every == 0 or done == total_steps):
                 logger.log(done, validate())
             if done % ckpt_every == 0 or done == total_steps:
@@ -177,4 +213,3 @@ def fit(
         logger.close()
     dist_ctx.barrier()
     return final
-

@@ -30,7 +30,9 @@ class MetricsLogger:
         if tensorboard:
             from torch.utils.tensorboard import SummaryWriter
 
-            self._tb = SummaryWriter(str(self.run_dir / "tb"), purge_step=start_step if start_step > 0 else None)
+            self._tb = SummaryWriter(
+                str(self.run_dir / "tb"), purge_step=start_step if start_step > 0 else None
+            )
 
     def _truncate_after(self, step: int) -> None:
         with open(self.csv_path, newline="") as fh:

@@ -14,7 +14,9 @@ from motif_rl.train.checkpoint import (
 from motif_rl.train.rng import restore_rng
 
 
-def load_resume_checkpoint(ckpts: CheckpointManager, config: dict, resumable: tuple[str, ...]) -> tuple[Path, Checkpoint]:
+def load_resume_checkpoint(
+    ckpts: CheckpointManager, config: dict, resumable: tuple[str, ...]
+) -> tuple[Path, Checkpoint]:
     """(path, checkpoint with train state) of the latest checkpoint; refuses one made with another
     config (dotted keys starting with one of ``resumable`` may differ)."""
     latest = ckpts.latest()
@@ -23,7 +25,11 @@ def load_resume_checkpoint(ckpts: CheckpointManager, config: dict, resumable: tu
     ckpt = load_checkpoint(latest, with_train_state=True)
     diffs = [d for d in config_differences(ckpt.config, config) if not d.startswith(resumable)]
     if diffs:
-        raise CheckpointError(f"--resume: {latest} was trained with another config:\n  " + "\n  ".join(diffs) + "\nresume with the same recipe and overrides")
+        raise CheckpointError(
+            f"--resume: {latest} was trained with another config:\n  "
+            + "\n  ".join(diffs)
+            + "\nresume with the same recipe and overrides"
+        )
     return latest, ckpt
 
 

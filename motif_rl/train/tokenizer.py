@@ -32,7 +32,14 @@ from motif_rl.train.windows import WindowSource, make_window_sources, pose_stati
 
 
 @torch.no_grad()
-def validate(loss_module: MotifTokenizerLoss, source: WindowSource, seed: int, batches: int, batch_size: int, device) -> dict[str, float]:
+def validate(
+    loss_module: MotifTokenizerLoss,
+    source: WindowSource,
+    seed: int,
+    batches: int,
+    batch_size: int,
+    device,
+) -> dict[str, float]:
     """Mean loss terms on ``batches`` validation batches (eval mode; its own generator, so the
     training RNG streams are untouched)."""
     was_training = loss_module.training
@@ -64,28 +71,46 @@ def train_tokenizer(
     out_dir = Path(out_dir)
     if tcfg.num_threads:
         torch.set_num_threads(tcfg.num_threads)
-    dist_ctx = DistContext.from_env(resolve_device(cfg.device), amp=tcfg.amp)  # one process, or this rank of a torchrun job
+    dist_ctx = DistContext.from_env(
+        resolve_device(cfg.device), amp=tcfg.amp
+    )  # one process, or this rank of a torchrun job
     device = dist_ctx.device
     ckpts = CheckpointManager(out_dir, keep=tcfg.keep_checkpoints)
     if not resume and ckpts.latest() is not None:
-        raise FileExistsError(f"{out_dir} already holds checkpoints ({ckpts.latest().name}): pass --resume to continue it, or --out a new folder")
+        raise FileExistsError(
+            f"{out_dir} already holds checkpoints ({ckpts.latest().name}): pass --resume to continue it, or --out a new folder"
+        )
 
     # 1. Data: random window batches from the training split; a held-out split for validation.
-    train_src, val_src = sources if sources is not None else dist_ctx.main_first(lambda: make_window_sources(cfg.data, cfg.seed, progress=progress and dist_ctx.is_main))
-    generator = seed_everything(cfg.seed)  # torch/numpy/python seeded; `generator` draws the batches
+    train_src, val_src = (
+        sources
+        if sources is not None
+        else dist_ctx.main_first(
+            lambda: make_window_sources(cfg.data, cfg.seed, progress=progress and dist_ctx.is_main)
+        )
+    )
+    generator = seed_everything(
+        cfg.seed
+    )  # torch/numpy/python seeded; `generator` draws the batches
 
     # 2. Model and loss. Pose statistics come from their own generator (the batch stream stays put).
     tokenizer = MotifTokenizer(stage.model, cfg.data.window_size)
     discriminator = EmbodimentDiscriminator.from_config(stage.model) if stage.loss.use_adv else None
-    tokenizer.set_normalization(*pose_statistics(train_src, torch.Generator().manual_seed(cfg.seed + 3)))
+    tokenizer.set_normalization(
+        *pose_statistics(train_src, torch.Generator().manual_seed(cfg.seed + 3))
+    )
     loss_module = MotifTokenizerLoss(tokenizer, discriminator, stage.loss).to(device)
 
     # 3. Optimiser: AdamW over encoder, codebook, decoder and discriminator; warm-up + cosine.
     #    An epoch is num_windows / (batch_size x ranks) steps.
-    schedule_steps = tcfg.epochs * steps_per_epoch(train_src.num_windows, tcfg.batch_size, dist_ctx)  # the schedule always spans the full run
+    schedule_steps = tcfg.epochs * steps_per_epoch(
+        train_src.num_windows, tcfg.batch_size, dist_ctx
+    )  # the schedule always spans the full run
     total_steps = min(schedule_steps, tcfg.max_steps) if tcfg.max_steps else schedule_steps
     params = [p for p in loss_module.parameters() if p.requires_grad]
-    optimizer = torch.optim.AdamW(params, lr=tcfg.lr, betas=tuple(tcfg.betas), weight_decay=tcfg.weight_decay)
+    optimizer = torch.optim.AdamW(
+        params, lr=tcfg.lr, betas=tuple(tcfg.betas), weight_decay=tcfg.weight_decay
+    )
     scheduler = warmup_cosine_scheduler(optimizer, schedule_steps, tcfg.warmup_ratio)
 
     def modules_state() -> dict[str, torch.Tensor]:
@@ -95,7 +120,14 @@ def train_tokenizer(
         return state
 
     def save(step: int, train_state: dict) -> Path:
-        manifest = run_manifest("tokenizer", cfg, step=step, total_steps=total_steps, num_train_windows=train_src.num_windows, **dist_ctx.manifest_fields(tcfg.batch_size, tcfg.lr))
+        manifest = run_manifest(
+            "tokenizer",
+            cfg,
+            step=step,
+            total_steps=total_steps,
+            num_train_windows=train_src.num_windows,
+            **dist_ctx.manifest_fields(tcfg.batch_size, tcfg.lr),
+        )
         return ckpts.save(
             step,
             config=to_dict(cfg),
@@ -108,7 +140,9 @@ def train_tokenizer(
     def load_weights(ckpt, path) -> None:
         load_state_checked(tokenizer, ckpt.submodule_state("tokenizer"), "tokenizer", path)
         if discriminator is not None:
-            load_state_checked(discriminator, ckpt.submodule_state("discriminator"), "discriminator", path)
+            load_state_checked(
+                discriminator, ckpt.submodule_state("discriminator"), "discriminator", path
+            )
 
     # 4-5. Resume (weights, optimiser, scheduler, step, every RNG) and the shared loop. After each
     #      optimiser step the codebook is re-synced from rank 0: its initialisation and dead-code
@@ -128,7 +162,12 @@ def train_tokenizer(
         total_steps=total_steps,
         save=save,
         load_weights=load_weights,
-        validate=lambda: {f"val/{k}": v for k, v in validate(loss_module, val_src, cfg.seed + 2, tcfg.val_batches, tcfg.batch_size, device).items()},
+        validate=lambda: {
+            f"val/{k}": v
+            for k, v in validate(
+                loss_module, val_src, cfg.seed + 2, tcfg.val_batches, tcfg.batch_size, device
+            ).items()
+        },
         resume=resume,
         dist_ctx=dist_ctx,
         after_step=lambda: sync_from_main(tokenizer.quantizer, dist_ctx),
@@ -140,4 +179,11 @@ def train_tokenizer(
 
 def batch_keys() -> list[str]:
     """Keys a Stage I batch must carry."""
-    return [keys.POSE_WINDOW, keys.WINDOW_PROGRESS, keys.WINDOW_MASK, keys.ROBOT_ID, keys.INSTRUCTION_ID, keys.TASK_ID]
+    return [
+        keys.POSE_WINDOW,
+        keys.WINDOW_PROGRESS,
+        keys.WINDOW_MASK,
+        keys.ROBOT_ID,
+        keys.INSTRUCTION_ID,
+        keys.TASK_ID,
+    ]

@@ -21,7 +21,9 @@ from motif_rl.config.schema import DataConfig
 class WindowSource(Protocol):
     num_windows: int  # how many distinct windows an epoch covers
 
-    def sample(self, batch_size: int, generator: torch.Generator) -> TensorDictBase:  # (B,) TensorDict
+    def sample(
+        self, batch_size: int, generator: torch.Generator
+    ) -> TensorDictBase:  # (B,) TensorDict
         ...
 
 
@@ -42,7 +44,9 @@ class StageIWindowSource:
 
         sampler = self._samplers.get(batch_size)
         if sampler is None:
-            sampler = self._samplers[batch_size] = StageIWindows(self.dataset, batch_size, window=self.window, ktc=self.ktc, replacement=True)
+            sampler = self._samplers[batch_size] = StageIWindows(
+                self.dataset, batch_size, window=self.window, ktc=self.ktc, replacement=True
+            )
         sampler.buffer.set_rng(generator)
         return sampler.sample()
 
@@ -55,19 +59,33 @@ def synthetic_dataset_dir(data: DataConfig) -> Path:
     from motif_rl.data.synthetic import write_synthetic_dataset
     from motif_rl.paths import motif_home
 
-    per_pair = max(data.full_demos, data.shots) + math.ceil(data.val_fraction * max(data.full_demos, data.shots))
+    per_pair = max(data.full_demos, data.shots) + math.ceil(
+        data.val_fraction * max(data.full_demos, data.shots)
+    )
     robots = list(data.allocation)
     tasks = list(dict.fromkeys(t for row in data.allocation.values() for t in row))
-    params = {"robots": robots, "tasks": tasks, "episodes_per_pair": per_pair, "min_steps": data.synthetic_min_steps, "max_steps": data.synthetic_max_steps, "seed": data.synthetic_seed, "pose_noise": data.synthetic_pose_noise}
+    params = {
+        "robots": robots,
+        "tasks": tasks,
+        "episodes_per_pair": per_pair,
+        "min_steps": data.synthetic_min_steps,
+        "max_steps": data.synthetic_max_steps,
+        "seed": data.synthetic_seed,
+        "pose_noise": data.synthetic_pose_noise,
+    }
     key = hashlib.sha256(json.dumps(params, sort_keys=True).encode()).hexdigest()[:16]
     out = motif_home() / "synthetic" / key
     if not (out / "manifest.json").is_file():
-        print(f"[data] generating the synthetic dataset in {out} ({len(robots)} robots x {len(tasks)} tasks x {per_pair} episodes)")
+        print(
+            f"[data] generating the synthetic dataset in {out} ({len(robots)} robots x {len(tasks)} tasks x {per_pair} episodes)"
+        )
         write_synthetic_dataset(out, **params)
     return out
 
 
-def make_window_sources(data: DataConfig, seed: int, progress: bool = True) -> tuple[StageIWindowSource, StageIWindowSource]:
+def make_window_sources(
+    data: DataConfig, seed: int, progress: bool = True
+) -> tuple[StageIWindowSource, StageIWindowSource]:
     """(train, validation) Stage I window sources for ``data``, loaded with ``motif_rl.data``.
 
     ``source="synthetic"`` generates the dataset first (cached). Validation windows come from
@@ -79,17 +97,34 @@ def make_window_sources(data: DataConfig, seed: int, progress: bool = True) -> t
 
     folder = synthetic_dataset_dir(data) if data.source == "synthetic" else Path(data.dataset_dir)
     if data.source == "demos" and not folder.is_dir():
-        raise RuntimeError(f"data.dataset_dir={str(folder)!r} does not exist: generate demonstrations (`motif-rl demos generate`) or use data.source=synthetic")
-    spec = SplitSpec(allocation=data.allocation, shots=data.shots, full_demos=data.full_demos, val_fraction=data.val_fraction)
-    train = StageIWindowSource(load_demonstrations(folder, spec, subset="train", progress=progress), data.window_size, data.ktc)
+        raise RuntimeError(
+            f"data.dataset_dir={str(folder)!r} does not exist: generate demonstrations (`motif-rl demos generate`) or use data.source=synthetic"
+        )
+    spec = SplitSpec(
+        allocation=data.allocation,
+        shots=data.shots,
+        full_demos=data.full_demos,
+        val_fraction=data.val_fraction,
+    )
+    train = StageIWindowSource(
+        load_demonstrations(folder, spec, subset="train", progress=progress),
+        data.window_size,
+        data.ktc,
+    )
     if data.val_fraction == 0:
         return train, train
-    val = StageIWindowSource(load_demonstrations(folder, spec, subset="val", progress=progress), data.window_size, data.ktc)
+    val = StageIWindowSource(
+        load_demonstrations(folder, spec, subset="val", progress=progress),
+        data.window_size,
+        data.ktc,
+    )
     return train, val
 
 
 @torch.no_grad()
-def pose_statistics(source: WindowSource, generator: torch.Generator, batches: int = 16, batch_size: int = 256) -> tuple[torch.Tensor, torch.Tensor]:
+def pose_statistics(
+    source: WindowSource, generator: torch.Generator, batches: int = 16, batch_size: int = 256
+) -> tuple[torch.Tensor, torch.Tensor]:
     """Per-dimension mean and std (D,) of POSE_WINDOW over the real steps of a few batches."""
     from motif_rl import keys
 

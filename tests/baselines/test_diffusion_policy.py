@@ -46,19 +46,36 @@ def test_samplers_recover_the_data_with_an_oracle_noise_predictor(sampler):
 
 
 def _tiny(**kw):
-    return DiffusionPolicyConfig(hidden_size=16, num_layers=1, num_heads=2, dropout=0.0, ddim_steps=4, train=TrainConfig(batch_size=8, max_steps=2, log_every=1, val_batches=1, num_threads=1), **kw)
+    return DiffusionPolicyConfig(
+        hidden_size=16,
+        num_layers=1,
+        num_heads=2,
+        dropout=0.0,
+        ddim_steps=4,
+        train=TrainConfig(batch_size=8, max_steps=2, log_every=1, val_batches=1, num_threads=1),
+        **kw,
+    )
 
 
 @pytest.fixture(scope="module")
 def dp_ckpt(tmp_path_factory, synthetic_sources):  # noqa: F811
-    return train_diffusion_policy(load_recipe("cpu"), _tiny(), tmp_path_factory.mktemp("dp"), sources=synthetic_sources, progress=False)
+    return train_diffusion_policy(
+        load_recipe("cpu"),
+        _tiny(),
+        tmp_path_factory.mktemp("dp"),
+        sources=synthetic_sources,
+        progress=False,
+    )
 
 
 def test_two_step_training_and_checkpoint(dp_ckpt):
     ck = load_checkpoint(dp_ckpt, with_train_state=True)
     assert ck.manifest["stage"] == "diffusion_policy" and ck.train_state["step"] == 2
     assert ck.config["baseline_dp"]["num_train_steps"] == 100
-    names = {line.split(",")[1] for line in (dp_ckpt.parent.parent / "metrics.csv").read_text().splitlines()[1:]}
+    names = {
+        line.split(",")[1]
+        for line in (dp_ckpt.parent.parent / "metrics.csv").read_text().splitlines()[1:]
+    }
     assert {"train/loss_diffusion", "val/loss_diffusion"} <= names
 
 
@@ -79,5 +96,11 @@ def test_dp_bad_input(dp_ckpt, tmp_path):
     with pytest.raises(CheckpointError, match="not a Diffusion Policy"):
         from motif_rl.train.checkpoint import save_checkpoint
 
-        save_checkpoint(tmp_path / "c", config={}, model_state={"x": torch.zeros(1)}, normalization={}, manifest={"stage": "policy"})
+        save_checkpoint(
+            tmp_path / "c",
+            config={},
+            model_state={"x": torch.zeros(1)},
+            normalization={},
+            manifest={"stage": "policy"},
+        )
         load_dp_actor(tmp_path / "c", "panda")

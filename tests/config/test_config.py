@@ -20,18 +20,46 @@ from motif_rl.config import (
 def test_paper_preset_has_the_paper_sizes():
     cfg = load_recipe("paper")
     m, loss, t = cfg.tokenizer.model, cfg.tokenizer.loss, cfg.tokenizer.train
-    assert cfg.data.window_size == 32 and m.num_tokens == 16 and m.d_model == 256 and m.latent_dim == 256
-    assert m.codebook_size == 128 and (m.encoder_layers, m.decoder_layers) == (4, 4) and m.num_heads == 8
-    assert m.dropout == 0.1 and m.conv_kernels == [5, 3] and m.conv_strides == [2, 1] and m.local_neighborhood == 8
+    assert (
+        cfg.data.window_size == 32
+        and m.num_tokens == 16
+        and m.d_model == 256
+        and m.latent_dim == 256
+    )
+    assert (
+        m.codebook_size == 128
+        and (m.encoder_layers, m.decoder_layers) == (4, 4)
+        and m.num_heads == 8
+    )
+    assert (
+        m.dropout == 0.1
+        and m.conv_kernels == [5, 3]
+        and m.conv_strides == [2, 1]
+        and m.local_neighborhood == 8
+    )
     assert (loss.beta, loss.lambda_nce, loss.lambda_adv) == (0.25, 0.1, 0.1)
-    assert (t.batch_size, t.epochs, t.lr, t.weight_decay, t.warmup_ratio, t.grad_clip) == (128, 20, 1e-4, 0.01, 0.05, 1.0)
+    assert (t.batch_size, t.epochs, t.lr, t.weight_decay, t.warmup_ratio, t.grad_clip) == (
+        128,
+        20,
+        1e-4,
+        0.01,
+        0.05,
+        1.0,
+    )
 
 
 def test_cpu_preset_shrinks_sizes_not_structure():
     cpu, paper = load_recipe("cpu"), load_recipe("paper")
     a, b = cpu.tokenizer.model, paper.tokenizer.model
     assert a.d_model < b.d_model and a.encoder_layers < b.encoder_layers
-    for name in ("num_tokens", "codebook_size", "conv_kernels", "conv_strides", "local_neighborhood", "pose_dim"):
+    for name in (
+        "num_tokens",
+        "codebook_size",
+        "conv_kernels",
+        "conv_strides",
+        "local_neighborhood",
+        "pose_dim",
+    ):
         assert getattr(a, name) == getattr(b, name), name
     assert cpu.data.window_size == paper.data.window_size
     assert cpu.tokenizer.loss == paper.tokenizer.loss
@@ -41,7 +69,14 @@ def test_cpu_preset_shrinks_sizes_not_structure():
 def test_every_field_has_a_comment():
     import inspect
 
-    for cls in (schema.DataConfig, schema.TokenizerModelConfig, schema.TokenizerLossConfig, schema.TrainConfig, schema.TokenizerStageConfig, schema.RecipeConfig):
+    for cls in (
+        schema.DataConfig,
+        schema.TokenizerModelConfig,
+        schema.TokenizerLossConfig,
+        schema.TrainConfig,
+        schema.TokenizerStageConfig,
+        schema.RecipeConfig,
+    ):
         src = inspect.getsource(cls)
         for f in dataclasses.fields(cls):
             line = next(ln for ln in src.splitlines() if ln.strip().startswith(f"{f.name}:"))
@@ -49,7 +84,16 @@ def test_every_field_has_a_comment():
 
 
 def test_overrides_are_type_checked():
-    cfg = load_recipe("cpu", ["tokenizer.train.epochs=3", "tokenizer.train.lr=1e-4", "tokenizer.loss.use_adv=false", "tokenizer.model.conv_kernels=[5, 3]", "data.allocation.panda.PushCube=full"])
+    cfg = load_recipe(
+        "cpu",
+        [
+            "tokenizer.train.epochs=3",
+            "tokenizer.train.lr=1e-4",
+            "tokenizer.loss.use_adv=false",
+            "tokenizer.model.conv_kernels=[5, 3]",
+            "data.allocation.panda.PushCube=full",
+        ],
+    )
     assert cfg.tokenizer.train.epochs == 3 and cfg.tokenizer.train.lr == 1e-4
     assert cfg.tokenizer.loss.use_adv is False
     assert cfg.data.allocation["panda"]["PushCube"] == "full"
@@ -62,7 +106,9 @@ def test_overrides_are_type_checked():
 
 
 def test_unknown_keys_list_the_valid_ones():
-    with pytest.raises(ConfigError, match=r"unknown config key 'tokenizer.train.epoch'.*tokenizer.train.epochs"):
+    with pytest.raises(
+        ConfigError, match=r"unknown config key 'tokenizer.train.epoch'.*tokenizer.train.epochs"
+    ):
         load_recipe("cpu", ["tokenizer.train.epoch=3"])
     with pytest.raises(ConfigError, match="valid keys"):
         from_dict(RecipeConfig, {"tokenizer": {"modle": {}}})
@@ -97,11 +143,18 @@ def test_round_trip_and_keys():
 
 def test_recipe_base_chain(tmp_path, monkeypatch):
     (tmp_path / "presets").mkdir()
-    (tmp_path / "presets" / "a.yaml").write_text("tokenizer:\n  model:\n    d_model: 32\n    num_heads: 4\n")
+    (tmp_path / "presets" / "a.yaml").write_text(
+        "tokenizer:\n  model:\n    d_model: 32\n    num_heads: 4\n"
+    )
     (tmp_path / "b.yaml").write_text("base: a\nseed: 3\ntokenizer:\n  train:\n    epochs: 2\n")
     (tmp_path / "loop.yaml").write_text("base: loop\n")
     monkeypatch.setenv("MOTIF_RECIPES_DIR", str(tmp_path))
     cfg = load_recipe("b")
-    assert cfg.name == "b" and cfg.seed == 3 and cfg.tokenizer.model.d_model == 32 and cfg.tokenizer.train.epochs == 2
+    assert (
+        cfg.name == "b"
+        and cfg.seed == 3
+        and cfg.tokenizer.model.d_model == 32
+        and cfg.tokenizer.train.epochs == 2
+    )
     with pytest.raises(ConfigError, match="loops"):
         load_recipe("loop")

@@ -16,7 +16,14 @@ def _one_thread():
 @pytest.fixture(scope="session")
 def syn_dir(tmp_path_factory):
     """3 robots x 2 tasks x 6 episodes of 10..40 steps."""
-    return write_synthetic_dataset(tmp_path_factory.mktemp("syn"), tasks=TASKS, episodes_per_pair=6, min_steps=10, max_steps=40, seed=0)
+    return write_synthetic_dataset(
+        tmp_path_factory.mktemp("syn"),
+        tasks=TASKS,
+        episodes_per_pair=6,
+        min_steps=10,
+        max_steps=40,
+        seed=0,
+    )
 
 
 @pytest.fixture()

@@ -16,13 +16,22 @@ from motif_rl.data.trajectory_file import DataFormatError
 from motif_rl.embodiment import get_embodiment, robot_index
 from motif_rl.envs.spec import instruction_index, list_tasks
 
-SPLIT = SplitSpec(allocation={"panda": {"PushCube": "few", "PickCube": "full"}, "widowxai": {"PushCube": "full", "PickCube": "few"}}, shots=2, full_demos=4)
+SPLIT = SplitSpec(
+    allocation={
+        "panda": {"PushCube": "few", "PickCube": "full"},
+        "widowxai": {"PushCube": "full", "PickCube": "few"},
+    },
+    shots=2,
+    full_demos=4,
+)
 
 
 def test_round_trip_matches_the_h5_file(syn_dir, cache_root):
     ds = load_demonstrations(syn_dir, SPLIT, cache_root=cache_root, progress=False)
     assert ds.num_episodes == 2 + 4 + 4 + 2 and not ds.from_cache
-    rec = next(e for e in ds.episodes if e.robot == "widowxai" and e.task == "PickCube" and e.position == 1)
+    rec = next(
+        e for e in ds.episodes if e.robot == "widowxai" and e.task == "PickCube" and e.position == 1
+    )
     rows = ds.data[rec.start : rec.start + rec.length]
     spec = get_embodiment("widowxai")
     with h5py.File(syn_dir / "widowxai" / "PickCube.h5") as f:
@@ -33,8 +42,12 @@ def test_round_trip_matches_the_h5_file(syn_dir, cache_root):
         proprio = np.concatenate((g["obs/agent/qpos"][()], g["obs/agent/qvel"][()]), -1)
         assert torch.allclose(rows[keys.PROPRIO][:, : spec.proprio_dim], torch.from_numpy(proprio))
         assert (rows[keys.PROPRIO][:, spec.proprio_dim :] == 0).all()  # zero-padded to P_max
-        assert torch.equal(rows[keys.ACTION][:T, : spec.action_dim], torch.from_numpy(g["actions"][()]))
-        assert torch.equal(rows[keys.ACTION][T], rows[keys.ACTION][T - 1])  # the last row repeats a_{T-1}
+        assert torch.equal(
+            rows[keys.ACTION][:T, : spec.action_dim], torch.from_numpy(g["actions"][()])
+        )
+        assert torch.equal(
+            rows[keys.ACTION][T], rows[keys.ACTION][T - 1]
+        )  # the last row repeats a_{T-1}
         assert torch.equal(rows[keys.PROGRESS], torch.from_numpy(g["progress"][()]))
         assert torch.equal(rows[keys.TERMINATED][1:, 0], torch.from_numpy(g["terminated"][()]))
     assert rows[keys.DONE][:, 0].tolist() == [False] * T + [True]
@@ -54,23 +67,55 @@ def test_second_load_maps_the_cache(syn_dir, cache_root):
     assert not first.from_cache and second.from_cache
     assert second.cache_dir == first.cache_dir
     assert (first.data == second.data).all()
-    other = load_demonstrations(syn_dir, SplitSpec(allocation=SPLIT.allocation, shots=3, full_demos=4), cache_root=cache_root, progress=False)
+    other = load_demonstrations(
+        syn_dir,
+        SplitSpec(allocation=SPLIT.allocation, shots=3, full_demos=4),
+        cache_root=cache_root,
+        progress=False,
+    )
     assert not other.from_cache and other.cache_dir != first.cache_dir  # another K is another cache
 
 
 def test_cache_invalidated_when_a_file_changes(tmp_path, cache_root):
-    d = write_synthetic_dataset(tmp_path / "d", robots=["panda"], tasks=["PushCube"], episodes_per_pair=3, min_steps=5, max_steps=8)
+    d = write_synthetic_dataset(
+        tmp_path / "d",
+        robots=["panda"],
+        tasks=["PushCube"],
+        episodes_per_pair=3,
+        min_steps=5,
+        max_steps=8,
+    )
     a = load_demonstrations(d, cache_root=cache_root, progress=False)
-    write_synthetic_dataset(d, robots=["panda"], tasks=["PushCube"], episodes_per_pair=3, min_steps=5, max_steps=8, seed=1)
+    write_synthetic_dataset(
+        d,
+        robots=["panda"],
+        tasks=["PushCube"],
+        episodes_per_pair=3,
+        min_steps=5,
+        max_steps=8,
+        seed=1,
+    )
     b = load_demonstrations(d, cache_root=cache_root, progress=False)
     assert not b.from_cache and b.cache_dir != a.cache_dir
 
 
 def test_rgb_is_loaded_when_present(tmp_path, cache_root):
-    d = write_synthetic_dataset(tmp_path / "rgb", robots=["panda"], tasks=["PushCube"], episodes_per_pair=2, min_steps=5, max_steps=6, rgb=True)
+    d = write_synthetic_dataset(
+        tmp_path / "rgb",
+        robots=["panda"],
+        tasks=["PushCube"],
+        episodes_per_pair=2,
+        min_steps=5,
+        max_steps=6,
+        rgb=True,
+    )
     ds = load_demonstrations(d, cache_root=cache_root, progress=False)
     assert ds.rgb_keys == (keys.RGB_BASE,)
-    assert ds.data[keys.RGB_BASE].dtype == torch.uint8 and ds.data[keys.RGB_BASE].shape[1:] == (16, 16, 3)
+    assert ds.data[keys.RGB_BASE].dtype == torch.uint8 and ds.data[keys.RGB_BASE].shape[1:] == (
+        16,
+        16,
+        3,
+    )
 
 
 def _copy(syn_dir, tmp_path, robot="panda", task="PushCube"):
@@ -95,7 +140,10 @@ def test_nan_values(syn_dir, tmp_path, cache_root):
         a = f["traj_1/actions"][()]
         a[3, 0] = np.nan
         f["traj_1/actions"][...] = a
-    with pytest.raises(DataFormatError, match=r"panda/PushCube, traj_1.*'actions' holds NaN/inf \(first at step 3\)"):
+    with pytest.raises(
+        DataFormatError,
+        match=r"panda/PushCube, traj_1.*'actions' holds NaN/inf \(first at step 3\)",
+    ):
         load_demonstrations(d, cache_root=cache_root, progress=False)
 
 

@@ -10,7 +10,9 @@ from motif_rl.data.normalization import EmbodimentNormalizer, NormalizationStats
 
 def test_round_trip_and_range():
     g = torch.Generator().manual_seed(0)
-    x = torch.randn(200, 5, generator=g) * torch.tensor([1.0, 10.0, 0.1, 0.0, 3.0]) + 2.0  # dim 3 constant
+    x = (
+        torch.randn(200, 5, generator=g) * torch.tensor([1.0, 10.0, 0.1, 0.0, 3.0]) + 2.0
+    )  # dim 3 constant
     rid = torch.randint(0, 2, (200,), generator=g)
     stats = compute_stats(x, x[:, :3], rid, ["a", "b", "c"])
     norm = stats.proprio_normalizer()
@@ -19,7 +21,9 @@ def test_round_trip_and_range():
     assert torch.allclose(y[:, 3], torch.zeros(200))  # constant dims map to 0 ...
     assert torch.allclose(norm.denormalize(y, rid), x, atol=1e-5)  # ... and still round-trip
     for r in (0, 1):  # per robot: each robot's own min/max hits -1/+1
-        assert torch.allclose(y[rid == r][:, 0].min(), torch.tensor(-1.0)) and torch.allclose(y[rid == r][:, 0].max(), torch.tensor(1.0))
+        assert torch.allclose(y[rid == r][:, 0].min(), torch.tensor(-1.0)) and torch.allclose(
+            y[rid == r][:, 0].max(), torch.tensor(1.0)
+        )
     # a robot without data keeps the identity
     ident = EmbodimentNormalizer(stats.proprio_low, stats.proprio_high)
     two = torch.full((4,), 2, dtype=torch.long)
@@ -27,7 +31,9 @@ def test_round_trip_and_range():
 
 
 def test_chunk_shaped_inputs():
-    stats = compute_stats(torch.randn(50, 4), torch.rand(50, 3) * 4 - 1, torch.zeros(50, dtype=torch.long), ["a"])
+    stats = compute_stats(
+        torch.randn(50, 4), torch.rand(50, 3) * 4 - 1, torch.zeros(50, dtype=torch.long), ["a"]
+    )
     n = stats.action_normalizer()
     chunk = torch.rand(6, 16, 3) * 4 - 1
     rid = torch.zeros(6, dtype=torch.long)

@@ -14,18 +14,38 @@ def pair_files(syn_dir):
 def test_paper_table():
     alloc = paper_allocation()
     few = sorted(f"{r}/{t}" for r, row in alloc.items() for t, k in row.items() if k == "few")
-    assert few == sorted(["panda/PushCube", "panda/PlaceSphere", "xarm6/PullCube", "xarm6/LiftPegUpright", "widowxai/PickCube", "widowxai/StackCube"])
+    assert few == sorted(
+        [
+            "panda/PushCube",
+            "panda/PlaceSphere",
+            "xarm6/PullCube",
+            "xarm6/LiftPegUpright",
+            "widowxai/PickCube",
+            "widowxai/StackCube",
+        ]
+    )
     assert sum(k == "full" for row in alloc.values() for k in row.values()) == 12
 
 
 def test_few_keeps_first_k_in_file_order(pair_files):
-    alloc = {"panda": {"PushCube": "few", "PickCube": "full"}, "xarm6": {"PushCube": "full", "PickCube": "few"}}
+    alloc = {
+        "panda": {"PushCube": "few", "PickCube": "full"},
+        "xarm6": {"PushCube": "full", "PickCube": "few"},
+    }
     sel = select_episodes(pair_files, SplitSpec(allocation=alloc, shots=2, full_demos=5))
-    assert set(sel.pairs) == {"panda/PushCube", "panda/PickCube", "xarm6/PushCube", "xarm6/PickCube"}  # widowxai not allocated
+    assert set(sel.pairs) == {
+        "panda/PushCube",
+        "panda/PickCube",
+        "xarm6/PushCube",
+        "xarm6/PickCube",
+    }  # widowxai not allocated
     assert sel.pairs["panda/PushCube"].train == (0, 1)
     assert sel.pairs["xarm6/PickCube"].train == (0, 1)
     assert sel.pairs["panda/PickCube"].train == (0, 1, 2, 3, 4)
-    assert sel.pairs["panda/PushCube"].train_seeds == (0, 1)  # the synthetic seeds are demo_seed(0, k) = k
+    assert sel.pairs["panda/PushCube"].train_seeds == (
+        0,
+        1,
+    )  # the synthetic seeds are demo_seed(0, k) = k
     assert sel.few_pairs == ["panda/PushCube", "xarm6/PickCube"]
     # Deterministic: the same spec selects the same episodes again (no randomness).
     again = select_episodes(pair_files, SplitSpec(allocation=alloc, shots=2, full_demos=5))
@@ -41,13 +61,23 @@ def test_any_k_and_full_capped_by_available(pair_files):
 
 
 def test_validation_after_the_kept_episodes(pair_files):
-    sel = select_episodes(pair_files, SplitSpec(allocation={"panda": {"PushCube": "few", "PickCube": "full"}}, shots=2, full_demos=4, val_fraction=0.5))
+    sel = select_episodes(
+        pair_files,
+        SplitSpec(
+            allocation={"panda": {"PushCube": "few", "PickCube": "full"}},
+            shots=2,
+            full_demos=4,
+            val_fraction=0.5,
+        ),
+    )
     assert sel.pairs["panda/PushCube"].val == (2,)
     assert sel.pairs["panda/PickCube"].val == (4, 5)
 
 
 def test_manifest_lists_the_chosen_episodes(pair_files):
-    m = select_episodes(pair_files, SplitSpec(allocation={"xarm6": {"PushCube": "few"}}, shots=3)).to_manifest()
+    m = select_episodes(
+        pair_files, SplitSpec(allocation={"xarm6": {"PushCube": "few"}}, shots=3)
+    ).to_manifest()
     assert m["split"]["shots"] == 3
     assert m["pairs"]["xarm6/PushCube"]["train_episode_ids"] == [0, 1, 2]
     assert m["pairs"]["xarm6/PushCube"]["kind"] == "few"
@@ -55,12 +85,17 @@ def test_manifest_lists_the_chosen_episodes(pair_files):
 
 def test_k_larger_than_available_names_the_pair(pair_files):
     with pytest.raises(ValueError, match=r"Few pair widowxai/PickCube: K=7"):
-        select_episodes(pair_files, SplitSpec(allocation={"widowxai": {"PickCube": "few"}}, shots=7))
+        select_episodes(
+            pair_files, SplitSpec(allocation={"widowxai": {"PickCube": "few"}}, shots=7)
+        )
 
 
 def test_few_pair_with_zero_demos_names_the_pair(pair_files):
     with pytest.raises(ValueError, match=r"Few pair panda/StackCube has zero demos"):
-        select_episodes(pair_files, SplitSpec(allocation={"panda": {"StackCube": "few", "PushCube": "full"}}, shots=1))
+        select_episodes(
+            pair_files,
+            SplitSpec(allocation={"panda": {"StackCube": "few", "PushCube": "full"}}, shots=1),
+        )
 
 
 def test_bad_spec_values():

@@ -14,7 +14,13 @@ def test_format(syn_dir):
     manifest = json.loads((syn_dir / "manifest.json").read_text())
     assert "widowxai/PickCube" in manifest["pairs"]
     meta = json.loads((syn_dir / "xarm6" / "PushCube.json").read_text())
-    assert meta["motif"] == {"format_version": 1, "robot": "xarm6", "task": "PushCube", "instruction": meta["motif"]["instruction"], "control_mode": "pd_joint_pos"}
+    assert meta["motif"] == {
+        "format_version": 1,
+        "robot": "xarm6",
+        "task": "PushCube",
+        "instruction": meta["motif"]["instruction"],
+        "control_mode": "pd_joint_pos",
+    }
     assert meta["env_info"]["env_id"] == "Motif-PushCube-xarm6-v1"
     assert [e["episode_id"] for e in meta["episodes"]] == list(range(6))
     spec = get_embodiment("xarm6")
@@ -33,9 +39,21 @@ def test_format(syn_dir):
 
 
 def test_deterministic(tmp_path):
-    a = write_synthetic_dataset(tmp_path / "a", robots=["panda"], tasks=["PushCube"], episodes_per_pair=2, seed=3)
-    b = write_synthetic_dataset(tmp_path / "b", robots=["panda"], tasks=["PushCube"], episodes_per_pair=2, seed=3)
-    c = write_synthetic_dataset(tmp_path / "c", robots=["panda"], tasks=["PushCube"], episodes_per_pair=2, seed=4)
-    with h5py.File(a / "panda/PushCube.h5") as fa, h5py.File(b / "panda/PushCube.h5") as fb, h5py.File(c / "panda/PushCube.h5") as fc:
-        assert np.array_equal(fa["traj_1/obs/extra/motif_tcp_pose"][()], fb["traj_1/obs/extra/motif_tcp_pose"][()])
+    a = write_synthetic_dataset(
+        tmp_path / "a", robots=["panda"], tasks=["PushCube"], episodes_per_pair=2, seed=3
+    )
+    b = write_synthetic_dataset(
+        tmp_path / "b", robots=["panda"], tasks=["PushCube"], episodes_per_pair=2, seed=3
+    )
+    c = write_synthetic_dataset(
+        tmp_path / "c", robots=["panda"], tasks=["PushCube"], episodes_per_pair=2, seed=4
+    )
+    with (
+        h5py.File(a / "panda/PushCube.h5") as fa,
+        h5py.File(b / "panda/PushCube.h5") as fb,
+        h5py.File(c / "panda/PushCube.h5") as fc,
+    ):
+        assert np.array_equal(
+            fa["traj_1/obs/extra/motif_tcp_pose"][()], fb["traj_1/obs/extra/motif_tcp_pose"][()]
+        )
         assert not np.array_equal(fa["traj_1/actions"][()][:5], fc["traj_1/actions"][()][:5])

@@ -20,7 +20,14 @@ def ds(syn_dir, tmp_path_factory):
 @pytest.fixture(scope="module")
 def short_ds(tmp_path_factory):
     """Episodes of 3..6 steps: all shorter than the 32-step window."""
-    d = write_synthetic_dataset(tmp_path_factory.mktemp("short"), robots=["panda", "widowxai"], tasks=["PushCube"], episodes_per_pair=3, min_steps=3, max_steps=6)
+    d = write_synthetic_dataset(
+        tmp_path_factory.mktemp("short"),
+        robots=["panda", "widowxai"],
+        tasks=["PushCube"],
+        episodes_per_pair=3,
+        min_steps=3,
+        max_steps=6,
+    )
     return load_demonstrations(d, cache_root=tmp_path_factory.mktemp("cache"), progress=False)
 
 
@@ -69,7 +76,9 @@ def test_padding_repeats_the_last_pose(ds):
     for i in rows.tolist():
         last = int(m[i].sum()) - 1
         assert (b[keys.POSE_WINDOW][i, last + 1 :] == b[keys.POSE_WINDOW][i, last]).all()
-        assert (b[keys.WINDOW_PROGRESS][i, last] == 1.0)  # padding starts after the episode's final row
+        assert (
+            b[keys.WINDOW_PROGRESS][i, last] == 1.0
+        )  # padding starts after the episode's final row
 
 
 def test_short_episodes_give_one_padded_window(short_ds):
@@ -89,7 +98,9 @@ def test_stage3_sample(ds):
     assert b[keys.PROPRIO].shape == (128, p_max) and b[keys.PROPRIO_DIM_MASK].shape == (128, p_max)
     assert b[keys.POSE_WINDOW].shape == (128, 32, 9) and b[keys.TASK_STATE].shape == (128, 3, 7)
     assert (b[keys.ACTION_CHUNK].abs() <= 1 + 1e-5).all()  # min/max-normalised
-    assert (b[keys.ACTION_CHUNK][~b[keys.ACTION_DIM_MASK][:, None, :].expand(-1, 16, -1)] == 0).all()
+    assert (
+        b[keys.ACTION_CHUNK][~b[keys.ACTION_DIM_MASK][:, None, :].expand(-1, 16, -1)] == 0
+    ).all()
     assert (b[keys.PROPRIO][~b[keys.PROPRIO_DIM_MASK]] == 0).all()
     # The chunk mask stops before the final row (it has no action); the window mask includes it.
     for i in range(128):
@@ -103,12 +114,20 @@ def test_stage3_sample(ds):
         rid = b[keys.ROBOT_ID][i : i + 1]
         raw = sampler.action_norm.denormalize(b[keys.ACTION_CHUNK][i : i + 1], rid)[0]
         n = min(16, T - t)
-        assert torch.allclose(raw[:n], ds.data[keys.ACTION][rec.start + t : rec.start + t + n] * b[keys.ACTION_DIM_MASK][i], atol=1e-4)
+        assert torch.allclose(
+            raw[:n],
+            ds.data[keys.ACTION][rec.start + t : rec.start + t + n] * b[keys.ACTION_DIM_MASK][i],
+            atol=1e-4,
+        )
 
 
 def test_stage2_has_no_actions(ds):
     b = StageIIWindows(ds, batch_size=8, seed=5).sample()
-    assert keys.ACTION_CHUNK not in b.keys() and keys.POSE_WINDOW in b.keys() and keys.TASK_STATE in b.keys()
+    assert (
+        keys.ACTION_CHUNK not in b.keys()
+        and keys.POSE_WINDOW in b.keys()
+        and keys.TASK_STATE in b.keys()
+    )
 
 
 def test_seed_reproducible_and_epoch_length(ds):
@@ -132,13 +151,17 @@ def test_ktc_off_gives_absolute_poses(ds):
 
 def test_synthetic_tasks_align_across_robots(tmp_path):
     """The synthetic generator makes the same task the same canonical motion on every robot."""
-    d = write_synthetic_dataset(tmp_path / "d", tasks=["PushCube"], episodes_per_pair=2, min_steps=31, max_steps=31)
+    d = write_synthetic_dataset(
+        tmp_path / "d", tasks=["PushCube"], episodes_per_pair=2, min_steps=31, max_steps=31
+    )
     ds = load_demonstrations(d, cache_root=tmp_path / "c", progress=False)
     scales, align = embodiment_tables()
     wins = []
     for rec in ds.episodes[::2]:  # episode 0 of each robot, the whole 32-row episode
         raw = ds.data[keys.TCP_POSE][rec.start : rec.start + 32]
         rid = ds.data[keys.ROBOT_ID][rec.start]
-        wins.append(canonicalize_window(raw[None], scales[rid][None], alignment=align[rid][None])[0])
+        wins.append(
+            canonicalize_window(raw[None], scales[rid][None], alignment=align[rid][None])[0]
+        )
     for w in wins[1:]:
         assert (w - wins[0]).abs().max() < 0.1  # same template up to the random yaw/scale jitter

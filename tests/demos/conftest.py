@@ -10,7 +10,9 @@ from motif_rl.demos.generate import GenerateConfig, generate
 @pytest.fixture(scope="session")
 def tiny_dataset(tmp_path_factory):
     out = tmp_path_factory.mktemp("demos") / "d"
-    errors = generate(GenerateConfig(out=out, robots=["panda"], tasks=["PushCube"], num=2, seed=0, command="test"))
+    errors = generate(
+        GenerateConfig(out=out, robots=["panda"], tasks=["PushCube"], num=2, seed=0, command="test")
+    )
     assert errors == {}
     return out
 

@@ -19,12 +19,18 @@ def test_round_trip_matches_the_agreed_format(tiny_dataset):
     meta = json.loads(json_path.read_text())
     assert meta["env_info"]["env_id"] == "Motif-PushCube-panda-v1"
     assert meta["motif"]["format_version"] == 1
-    assert (meta["motif"]["robot"], meta["motif"]["task"], meta["motif"]["control_mode"]) == ("panda", "PushCube", "pd_joint_pos")
+    assert (meta["motif"]["robot"], meta["motif"]["task"], meta["motif"]["control_mode"]) == (
+        "panda",
+        "PushCube",
+        "pd_joint_pos",
+    )
     assert meta["motif"]["instruction"] == "push the cube to the goal region"
     eps = meta["episodes"]
     assert [e["episode_id"] for e in eps] == [0, 1]
     assert all(e["success"] and e["reset_kwargs"]["seed"] == e["episode_seed"] for e in eps)
-    assert [e["episode_seed"] for e in eps] == sorted(e["episode_seed"] for e in eps)  # generation order
+    assert [e["episode_seed"] for e in eps] == sorted(
+        e["episode_seed"] for e in eps
+    )  # generation order
     with h5py.File(h5_path) as f:
         assert sorted(f) == ["traj_0", "traj_1"]
         for k, ep in enumerate(eps):
@@ -35,7 +41,9 @@ def test_round_trip_matches_the_agreed_format(tiny_dataset):
             assert g["obs/extra/motif_tcp_pose"].shape == (T + 1, 7)
             assert g["obs/extra/motif_task_state"].shape == (T + 1, 3, 7)
             np.testing.assert_allclose(g["progress"][()], np.arange(T + 1) / T, rtol=1e-6)
-            assert g["success"][-1] and not g["success"][:-1].any()  # the demo ends at its first success
+            assert (
+                g["success"][-1] and not g["success"][:-1].any()
+            )  # the demo ends at its first success
             assert "env_states" in g
 
 

@@ -34,7 +34,14 @@ def test_resume_after_interruption_keeps_committed_demos_and_seeds(dataset_copy)
             raise _Killed  # like Ctrl-C right after the 3rd success was committed
 
     with pytest.raises(_Killed):
-        record_pair(dataset_copy, "panda", "PushCube", num=5, commit_every=1, on_progress=kill_after_one_more)
+        record_pair(
+            dataset_copy,
+            "panda",
+            "PushCube",
+            num=5,
+            commit_every=1,
+            on_progress=kill_after_one_more,
+        )
     mid = validate_pair(dataset_copy, "panda", "PushCube")
     assert mid.episodes == 3  # committed work survives the kill, and the files are consistent
     assert not list(dataset_copy.glob(".scratch-*")) and not list(h5.parent.glob(".*.tmp"))
@@ -47,7 +54,9 @@ def test_resume_after_interruption_keeps_committed_demos_and_seeds(dataset_copy)
     assert after.attempts >= 5
     with h5py.File(h5) as f:
         np.testing.assert_array_equal(f["traj_0/actions"][()], first)  # old demos untouched
-    assert record_pair(dataset_copy, "panda", "PushCube", num=5).attempts == after.attempts  # nothing to do
+    assert (
+        record_pair(dataset_copy, "panda", "PushCube", num=5).attempts == after.attempts
+    )  # nothing to do
 
 
 def test_seed_mismatch_on_resume_is_refused(dataset_copy):
@@ -59,7 +68,10 @@ def test_zero_successes_is_an_error_naming_the_pair(tmp_path, monkeypatch):
     import motif_rl.experts as experts
 
     monkeypatch.setattr(experts, "run_expert", _failing_expert)
-    with pytest.raises(PairGenerationError, match=r"pair panda/PullCube: zero successful episodes in 3 expert attempts"):
+    with pytest.raises(
+        PairGenerationError,
+        match=r"pair panda/PullCube: zero successful episodes in 3 expert attempts",
+    ):
         record_pair(tmp_path, "panda", "PullCube", num=2, max_attempts=3)
     assert not pair_paths(tmp_path, "panda", "PullCube")[1].exists()
 
@@ -69,7 +81,22 @@ def test_generate_cli_reports_failed_pairs(tmp_path, monkeypatch, capsys):
     from motif_rl.cli import main
 
     monkeypatch.setattr(experts, "run_expert", _failing_expert)
-    rc = main(["demos", "generate", "--robots", "panda", "--tasks", "PullCube", "--num", "1", "--out", str(tmp_path / "d"), "--max-attempts", "1"])
+    rc = main(
+        [
+            "demos",
+            "generate",
+            "--robots",
+            "panda",
+            "--tasks",
+            "PullCube",
+            "--num",
+            "1",
+            "--out",
+            str(tmp_path / "d"),
+            "--max-attempts",
+            "1",
+        ]
+    )
     assert rc == 1
     assert "zero successful episodes" in capsys.readouterr().err
 
@@ -77,7 +104,9 @@ def test_generate_cli_reports_failed_pairs(tmp_path, monkeypatch, capsys):
 def test_generate_cli_rejects_unknown_names(tmp_path, capsys):
     from motif_rl.cli import main
 
-    assert main(["demos", "generate", "--robots", "robbie", "--num", "1", "--out", str(tmp_path)]) == 2
+    assert (
+        main(["demos", "generate", "--robots", "robbie", "--num", "1", "--out", str(tmp_path)]) == 2
+    )
     assert "unknown robot 'robbie'" in capsys.readouterr().err
 
 

@@ -20,18 +20,42 @@ import torch
 
 HERE = Path(__file__).resolve().parent
 TINY_TOKENIZER = [
-    "tokenizer.model.d_model=16", "tokenizer.model.latent_dim=8", "tokenizer.model.encoder_layers=1", "tokenizer.model.decoder_layers=1",
-    "tokenizer.model.num_heads=2", "tokenizer.model.codebook_size=16", "tokenizer.model.discriminator_hidden=16", "tokenizer.model.reinit_every=1",
-    "tokenizer.train.batch_size=8", "tokenizer.train.log_every=1", "tokenizer.train.val_batches=1",
+    "tokenizer.model.d_model=16",
+    "tokenizer.model.latent_dim=8",
+    "tokenizer.model.encoder_layers=1",
+    "tokenizer.model.decoder_layers=1",
+    "tokenizer.model.num_heads=2",
+    "tokenizer.model.codebook_size=16",
+    "tokenizer.model.discriminator_hidden=16",
+    "tokenizer.model.reinit_every=1",
+    "tokenizer.train.batch_size=8",
+    "tokenizer.train.log_every=1",
+    "tokenizer.train.val_batches=1",
 ]
 TINY_PREDICTOR = [
-    "predictor.model.dim=16", "predictor.model.depth=1", "predictor.model.heads=2", "predictor.model.dim_head=8", "predictor.encoders.context_dim=16",
-    "predictor.encoders.state_hidden=16", "predictor.encoders.fixed_dim=8", "predictor.train.batch_size=8", "predictor.train.log_every=1",
-    "predictor.train.val_batches=1", "predictor.eval_windows=16", "predictor.train.max_steps=2",
+    "predictor.model.dim=16",
+    "predictor.model.depth=1",
+    "predictor.model.heads=2",
+    "predictor.model.dim_head=8",
+    "predictor.encoders.context_dim=16",
+    "predictor.encoders.state_hidden=16",
+    "predictor.encoders.fixed_dim=8",
+    "predictor.train.batch_size=8",
+    "predictor.train.log_every=1",
+    "predictor.train.val_batches=1",
+    "predictor.eval_windows=16",
+    "predictor.train.max_steps=2",
 ]
 TINY_POLICY = [
-    "policy.model.hidden_size=16", "policy.model.num_layers=1", "policy.model.num_heads=2", "policy.model.projector_hidden=16", "policy.model.time_frequency_dim=16",
-    "policy.train.batch_size=8", "policy.train.log_every=1", "policy.train.val_batches=1", "policy.train.max_steps=2",
+    "policy.model.hidden_size=16",
+    "policy.model.num_layers=1",
+    "policy.model.num_heads=2",
+    "policy.model.projector_hidden=16",
+    "policy.model.time_frequency_dim=16",
+    "policy.train.batch_size=8",
+    "policy.train.log_every=1",
+    "policy.train.val_batches=1",
+    "policy.train.max_steps=2",
 ]
 RECIPE = """base: cpu
 name: tiny
@@ -67,7 +91,11 @@ class Spy:
         class RecordingAdamW(AdamW):
             def __init__(self, params, *args, **kwargs):
                 super().__init__(params, *args, **kwargs)
-                spy.optimizer, spy.start_sha, spy.first_batch = self, params_sha(self._params()), None
+                spy.optimizer, spy.start_sha, spy.first_batch = (
+                    self,
+                    params_sha(self._params()),
+                    None,
+                )
 
             def _params(self):
                 return [p for g in self.param_groups for p in g["params"]]
@@ -85,7 +113,12 @@ class Spy:
         loss_cls.forward = recording_forward
 
     def report(self, final) -> dict:
-        return {"final": str(final), "start_sha": self.start_sha, "end_sha": params_sha(self.optimizer._params()), "first_batch": self.first_batch}
+        return {
+            "final": str(final),
+            "start_sha": self.start_sha,
+            "end_sha": params_sha(self.optimizer._params()),
+            "first_batch": self.first_batch,
+        }
 
 
 def equivalence_setup():
@@ -104,7 +137,9 @@ def equivalence_setup():
     cfg = load_recipe("cpu", TINY_TOKENIZER + ["tokenizer.loss.use_nce=false"])
     torch.manual_seed(0)
     tok = MotifTokenizer(cfg.tokenizer.model, cfg.data.window_size)
-    loss = MotifTokenizerLoss(tok, EmbodimentDiscriminator.from_config(cfg.tokenizer.model), cfg.tokenizer.loss).eval()
+    loss = MotifTokenizerLoss(
+        tok, EmbodimentDiscriminator.from_config(cfg.tokenizer.model), cfg.tokenizer.loss
+    ).eval()
     batch = ToyWindowSource().sample(EQUIVALENCE_BATCH, torch.Generator().manual_seed(7))
     batch.set(keys.WINDOW_MASK, torch.ones_like(batch.get(keys.WINDOW_MASK)))
     return loss, batch
@@ -141,34 +176,72 @@ def main(root: Path) -> None:
     tok = train_tokenizer(cfg, root / "tokenizer" / f"rank{rank}", progress=False)
     report["tokenizer"] = spy.report(tok)
     cfg, pcfg = load_predictor_recipe(recipe, TINY_TOKENIZER + TINY_PREDICTOR)
-    pred = train_predictor(cfg, pcfg, root / "predictor" / f"rank{rank}", tokenizer_checkpoint=tok, progress=False)
+    pred = train_predictor(
+        cfg, pcfg, root / "predictor" / f"rank{rank}", tokenizer_checkpoint=tok, progress=False
+    )
     report["predictor"] = spy.report(pred)
     cfg, pcfg = load_policy_recipe(recipe, TINY_POLICY)
-    pol = train_policy(cfg, pcfg, load_conditioning(pred), root / "policy" / f"rank{rank}", progress=False)
+    pol = train_policy(
+        cfg, pcfg, load_conditioning(pred), root / "policy" / f"rank{rank}", progress=False
+    )
     report["policy"] = spy.report(pol)
-    dcfg = apply_overrides(cpu_dp_config(), ["hidden_size=16", "num_layers=1", "num_heads=2", "train.batch_size=8", "train.max_steps=2", "train.log_every=1", "train.val_batches=1"])
-    dp = train_diffusion_policy(load_recipe(recipe), dcfg, root / "baseline_dp" / f"rank{rank}", progress=False)
+    dcfg = apply_overrides(
+        cpu_dp_config(),
+        [
+            "hidden_size=16",
+            "num_layers=1",
+            "num_heads=2",
+            "train.batch_size=8",
+            "train.max_steps=2",
+            "train.log_every=1",
+            "train.val_batches=1",
+        ],
+    )
+    dp = train_diffusion_policy(
+        load_recipe(recipe), dcfg, root / "baseline_dp" / f"rank{rank}", progress=False
+    )
     report["baseline_dp"] = spy.report(dp)
 
     # Resume under DDP (shared run dirs, as torchrun users have): 4 steps straight vs 2 + resume to 4.
     def resume_cfg(steps):
-        return load_recipe(recipe, TINY_TOKENIZER + [f"tokenizer.train.max_steps={steps}", "tokenizer.train.checkpoint_every=2", "tokenizer.model.dropout=0.1"])
+        return load_recipe(
+            recipe,
+            TINY_TOKENIZER
+            + [
+                f"tokenizer.train.max_steps={steps}",
+                "tokenizer.train.checkpoint_every=2",
+                "tokenizer.model.dropout=0.1",
+            ],
+        )
 
-    report["resume_straight"] = str(train_tokenizer(resume_cfg(4), root / "resume_a", progress=False))
+    report["resume_straight"] = str(
+        train_tokenizer(resume_cfg(4), root / "resume_a", progress=False)
+    )
     train_tokenizer(resume_cfg(2), root / "resume_b", progress=False)
-    report["resume_resumed"] = str(train_tokenizer(resume_cfg(4), root / "resume_b", resume=True, progress=False))
+    report["resume_resumed"] = str(
+        train_tokenizer(resume_cfg(4), root / "resume_b", resume=True, progress=False)
+    )
 
     # First step of 2 ranks x B/2 through wrap_ddp; the test compares it with 1 rank x B.
     loss_module, batch = equivalence_setup()
     half = EQUIVALENCE_BATCH // ctx.world_size
-    ddp_loss = wrap_ddp(loss_module, ctx, find_unused_parameters=False)  # keep it alive until backward: its reducer averages the gradients
+    ddp_loss = wrap_ddp(
+        loss_module, ctx, find_unused_parameters=False
+    )  # keep it alive until backward: its reducer averages the gradients
     loss = total_loss(ddp_loss(batch[rank * half : (rank + 1) * half]))
     loss.backward()
     report["equivalence_loss"] = float(loss.detach())
     if ctx.is_main:
         from safetensors.torch import save_file
 
-        save_file({n: p.grad.contiguous() for n, p in loss_module.named_parameters() if p.grad is not None}, str(root / "ddp_grads.safetensors"))
+        save_file(
+            {
+                n: p.grad.contiguous()
+                for n, p in loss_module.named_parameters()
+                if p.grad is not None
+            },
+            str(root / "ddp_grads.safetensors"),
+        )
     (root / f"report_rank{rank}.json").write_text(json.dumps(report, indent=2))
     del ddp_loss  # before the group goes (see motif_rl.distributed.shutdown)
     ctx.barrier()

@@ -23,7 +23,14 @@ def main(out: str, env_factory: str, pairs: str) -> int:
     from motif_rl.eval.results import ResultsError
     from motif_rl.eval.runner import EvalRequest
 
-    request = EvalRequest(policy="random", pairs=[tuple(p.split(":")) for p in pairs.split(",")], out=out, episodes=1, workers=1, env_factory=env_factory)
+    request = EvalRequest(
+        policy="random",
+        pairs=[tuple(p.split(":")) for p in pairs.split(",")],
+        out=out,
+        episodes=1,
+        workers=1,
+        env_factory=env_factory,
+    )
     try:
         results = run_distributed_evaluation(request, progress=False)
     except ResultsError as err:  # rank 0, when no pair finished

@@ -27,25 +27,43 @@ def _batch(B=3, rgb=True):
 
 
 def test_state_vision_language_tokens_are_concatenated_with_their_masks():
-    cfg = EncoderConfig(state=True, vision="cnn", image_size=16, cnn_channels=4, language="fixed", fixed_dim=8, context_dim=10)
+    cfg = EncoderConfig(
+        state=True,
+        vision="cnn",
+        image_size=16,
+        cnn_channels=4,
+        language="fixed",
+        fixed_dim=8,
+        context_dim=10,
+    )
     ctx = build_context_encoder(cfg)
     out = make_context_module(ctx)(_batch())
     tokens, mask = out[keys.CONTEXT_TOKENS], out[keys.CONTEXT_MASK]
-    assert tokens.shape == (3, 3 + 2 * 4 + 1, 10)  # 3 entities + 2 cameras x 4 patches + 1 instruction token
+    assert tokens.shape == (
+        3,
+        3 + 2 * 4 + 1,
+        10,
+    )  # 3 entities + 2 cameras x 4 patches + 1 instruction token
     assert mask[:, 2].logical_not().all() and mask[:, 3:].all()
     assert list(ctx.parts) == ["state", "vision", "language"]
     ident = ctx.identity()
-    assert ident["parts"]["language"]["kind"] == "fixed" and ident["parts"]["vision"]["kind"] == "cnn"
+    assert (
+        ident["parts"]["language"]["kind"] == "fixed" and ident["parts"]["vision"]["kind"] == "cnn"
+    )
 
 
 def test_missing_images_name_the_fix():
-    ctx = build_context_encoder(EncoderConfig(state=False, vision="cnn", image_size=16, language="none", context_dim=8))
+    ctx = build_context_encoder(
+        EncoderConfig(state=False, vision="cnn", image_size=16, language="none", context_dim=8)
+    )
     with pytest.raises(KeyError, match="vision=none"):
         make_context_module(ctx)(_batch(rgb=False))
 
 
 def test_checkpoint_state_leaves_out_frozen_backbones_and_round_trips():
-    cfg = EncoderConfig(state=True, vision="dinov2", image_size=28, language="fixed", fixed_dim=8, context_dim=8)
+    cfg = EncoderConfig(
+        state=True, vision="dinov2", image_size=28, language="fixed", fixed_dim=8, context_dim=8
+    )
     ctx = build_context_encoder(cfg, vision_model=tiny_dinov2())
     state = ctx.checkpoint_state()
     assert not any(".backbone." in f".{k}" for k in state) and "parts.language.table" in state
@@ -53,7 +71,10 @@ def test_checkpoint_state_leaves_out_frozen_backbones_and_round_trips():
     other = build_context_encoder(cfg, vision_model=tiny_dinov2())
     other.load_checkpoint_state(state, "test")
     b = _batch()
-    torch.testing.assert_close(make_context_module(other)(b.clone())[keys.CONTEXT_TOKENS], make_context_module(ctx)(b.clone())[keys.CONTEXT_TOKENS])
+    torch.testing.assert_close(
+        make_context_module(other)(b.clone())[keys.CONTEXT_TOKENS],
+        make_context_module(ctx)(b.clone())[keys.CONTEXT_TOKENS],
+    )
     assert ctx.identity()["frozen"] == ["vision", "language"]
 
 

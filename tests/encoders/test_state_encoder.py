@@ -9,7 +9,9 @@ from motif_rl.encoders.state import TaskStateEncoder, canonical_quaternion_sign
 def _state(B=4, seed=0):
     g = torch.Generator().manual_seed(seed)
     q = torch.nn.functional.normalize(torch.randn(B, 3, 4, generator=g), dim=-1)
-    return torch.cat([torch.randn(B, 3, 3, generator=g), q], -1), torch.tensor([[True, True, False]] * B)
+    return torch.cat([torch.randn(B, 3, 3, generator=g), q], -1), torch.tensor(
+        [[True, True, False]] * B
+    )
 
 
 def test_one_token_per_entity_with_the_entity_mask():
@@ -30,13 +32,26 @@ def test_quaternion_sign_does_not_matter():
 
 def test_reads_only_task_state_never_joint_values():
     enc = TaskStateEncoder(out_dim=8, hidden_dim=16)
-    assert keys.PROPRIO not in enc.in_keys and set(enc.in_keys) == {keys.TASK_STATE, keys.TASK_STATE_MASK}
+    assert keys.PROPRIO not in enc.in_keys and set(enc.in_keys) == {
+        keys.TASK_STATE,
+        keys.TASK_STATE_MASK,
+    }
     from tensordict.nn import TensorDictModule
 
     mod = TensorDictModule(enc, in_keys=enc.in_keys, out_keys=["tok", "m"])
     state, mask = _state()
-    a = mod(TensorDict({keys.TASK_STATE: state, keys.TASK_STATE_MASK: mask, keys.PROPRIO: torch.randn(4, 24)}, [4]))["tok"]
-    b = mod(TensorDict({keys.TASK_STATE: state, keys.TASK_STATE_MASK: mask, keys.PROPRIO: torch.randn(4, 24)}, [4]))["tok"]
+    a = mod(
+        TensorDict(
+            {keys.TASK_STATE: state, keys.TASK_STATE_MASK: mask, keys.PROPRIO: torch.randn(4, 24)},
+            [4],
+        )
+    )["tok"]
+    b = mod(
+        TensorDict(
+            {keys.TASK_STATE: state, keys.TASK_STATE_MASK: mask, keys.PROPRIO: torch.randn(4, 24)},
+            [4],
+        )
+    )["tok"]
     assert torch.equal(a, b)
 
 

@@ -28,13 +28,20 @@ def test_pair_loads_resets_and_steps(robot, task):
         assert rollout["next", keys.SUCCESS].shape == (1, 5, 1)
         assert rollout["next", keys.SUCCESS_ONCE].dtype == torch.bool
         # TCP pose in the base frame: a unit quaternion; at rest the TCP is in front of the robot.
-        torch.testing.assert_close(rollout["next", keys.TCP_POSE][0, :, 3:].norm(dim=-1), torch.ones(5))
+        torch.testing.assert_close(
+            rollout["next", keys.TCP_POSE][0, :, 3:].norm(dim=-1), torch.ones(5)
+        )
         assert 0.05 < td[keys.TCP_POSE][0, 0] < 0.9
         # Task entities lie in this robot's workspace (the layout moved them within reach).
         n = len(env.pair_spec.entities)
         obj = td[keys.TASK_STATE][0, 0, :3]
-        assert all(lo - 0.1 <= v <= hi + 0.1 for v, lo, hi in zip(obj.tolist(), spec.workspace_low, spec.workspace_high))
-        assert td[keys.TASK_STATE_MASK][0].tolist() == [True] * n + [False] * (MAX_TASK_ENTITIES - n)
+        assert all(
+            lo - 0.1 <= v <= hi + 0.1
+            for v, lo, hi in zip(obj.tolist(), spec.workspace_low, spec.workspace_high)
+        )
+        assert td[keys.TASK_STATE_MASK][0].tolist() == [True] * n + [False] * (
+            MAX_TASK_ENTITIES - n
+        )
     finally:
         env.close()
 
@@ -65,7 +72,9 @@ def test_same_upstream_layout_across_robots_shifted_for_widowxai():
     for robot in ("panda", "widowxai"):
         env = make_env(robot, "LiftPegUpright", seed=7)
         td = env.reset()
-        world[robot] = td[keys.TASK_STATE][0, 0, :2] + torch.tensor(get_embodiment(robot).base_position[:2])
+        world[robot] = td[keys.TASK_STATE][0, 0, :2] + torch.tensor(
+            get_embodiment(robot).base_position[:2]
+        )
         env.close()
     center = torch.tensor([-0.25, 0.0])  # envs/robots/widowxai.yaml
     torch.testing.assert_close(world["widowxai"], world["panda"] + center, atol=1e-4, rtol=0)
@@ -85,7 +94,10 @@ def test_success_once_latches_and_resets_with_episode():
 def test_ignore_terminations_keeps_terminated_false():
     env = make_env("panda", "PushCube", seed=0, ignore_terminations=True)
     td = env.reset()
-    env.maniskill_env.evaluate = lambda: {"success": torch.ones(1, dtype=torch.bool), "fail": torch.zeros(1, dtype=torch.bool)}
+    env.maniskill_env.evaluate = lambda: {
+        "success": torch.ones(1, dtype=torch.bool),
+        "fail": torch.zeros(1, dtype=torch.bool),
+    }
     td = env.rand_step(td)
     assert bool(td["next", keys.SUCCESS]) and not bool(td["next", keys.TERMINATED])
     env.close()
@@ -102,7 +114,12 @@ def test_partial_reset_mask():
 def test_runs_in_a_collector():
     from torchrl.collectors import Collector
 
-    collector = Collector(functools.partial(make_env, "widowxai", "PushCube", seed=0), policy=None, frames_per_batch=20, total_frames=40)
+    collector = Collector(
+        functools.partial(make_env, "widowxai", "PushCube", seed=0),
+        policy=None,
+        frames_per_batch=20,
+        total_frames=40,
+    )
     batches = list(collector)
     collector.shutdown()
     assert len(batches) == 2 and batches[0]["next", keys.SUCCESS_ONCE].shape == (1, 20, 1)

@@ -34,7 +34,9 @@ def test_stack_cube_openness_matches_upstream_on_panda():
     try:
         env.reset(seed=1)
         u = env.unwrapped
-        upstream = torch.sum(u.agent.robot.get_qpos()[:, -2:], axis=1) / (u.agent.robot.get_qlimits()[0, -1, 1] * 2)
+        upstream = torch.sum(u.agent.robot.get_qpos()[:, -2:], axis=1) / (
+            u.agent.robot.get_qlimits()[0, -1, 1] * 2
+        )
         torch.testing.assert_close(u._gripper_openness(), upstream)
     finally:
         env.close()

@@ -22,14 +22,20 @@ def test_paper_tasks_in_table_order():
 @pytest.mark.parametrize(("robot", "task"), all_pairs())
 def test_every_pair_spec_loads(robot, task):
     spec = load_pair_spec(robot, task)
-    assert spec.instruction and spec.max_episode_steps >= 150  # motion-planned demos take 60-230 steps
+    assert (
+        spec.instruction and spec.max_episode_steps >= 150
+    )  # motion-planned demos take 60-230 steps
     assert 1 <= len(spec.entities) <= MAX_TASK_ENTITIES
     assert spec.gym_id == f"Motif-{task}-{robot}-v1"
 
 
 def test_widowxai_layouts_move_towards_its_base():
     assert load_pair_spec("panda", "PushCube").layout.is_identity
-    assert load_pair_spec("widowxai", "PushCube").layout.center[0] < load_pair_spec("widowxai", "PullCube").layout.center[0] < 0
+    assert (
+        load_pair_spec("widowxai", "PushCube").layout.center[0]
+        < load_pair_spec("widowxai", "PullCube").layout.center[0]
+        < 0
+    )
 
 
 def test_unknown_task_lists_valid_names():
@@ -70,4 +76,7 @@ def test_bad_layout_is_rejected(spec_copy: Path):
 
 def test_per_robot_override_beats_robot_default(spec_copy: Path):
     spec = load_pair_spec("widowxai", "PushCube", spec_dir=spec_copy)
-    assert spec.layout.center == (-0.3, 0.0)  # envs/tasks/PushCube.yaml, not envs/robots/widowxai.yaml
+    assert spec.layout.center == (
+        -0.3,
+        0.0,
+    )  # envs/tasks/PushCube.yaml, not envs/robots/widowxai.yaml

@@ -71,16 +71,27 @@ def test_unknown_pairs_and_bad_rates_are_named():
 
 def test_select_pairs():
     assert len(select_pairs("all")) == 18
-    assert select_pairs("few") == [("panda", "PushCube"), ("panda", "PlaceSphere"), ("xarm6", "PullCube"),
-                                   ("xarm6", "LiftPegUpright"), ("widowxai", "PickCube"), ("widowxai", "StackCube")]
+    assert select_pairs("few") == [
+        ("panda", "PushCube"),
+        ("panda", "PlaceSphere"),
+        ("xarm6", "PullCube"),
+        ("xarm6", "LiftPegUpright"),
+        ("widowxai", "PickCube"),
+        ("widowxai", "StackCube"),
+    ]
     assert len(select_pairs("full")) == 12
-    assert select_pairs("panda:PickCube,xarm6/StackCube") == [("panda", "PickCube"), ("xarm6", "StackCube")]
+    assert select_pairs("panda:PickCube,xarm6/StackCube") == [
+        ("panda", "PickCube"),
+        ("xarm6", "StackCube"),
+    ]
     with pytest.raises(KeyError, match="panda:Juggle|panda/Juggle"):
         select_pairs("panda:Juggle")
     assert parse_pair_key("widowxai/StackCube") == ("widowxai", "StackCube")
 
 
-@pytest.mark.parametrize("k,n", [(0, 50), (1, 50), (25, 50), (48, 50), (50, 50), (3, 7), (0, 1), (1, 1)])
+@pytest.mark.parametrize(
+    "k,n", [(0, 50), (1, 50), (25, 50), (48, 50), (50, 50), (3, 7), (0, 1), (1, 1)]
+)
 def test_wilson_matches_scipy(k, n):
     ref = binomtest(k, n).proportion_ci(confidence_level=0.95, method="wilson")
     lo, hi = wilson_interval(k, n)
@@ -88,7 +99,7 @@ def test_wilson_matches_scipy(k, n):
 
 
 def test_wilson_closed_forms_and_known_values():
-    z2 = 1.959963984540054 ** 2
+    z2 = 1.959963984540054**2
     assert wilson_interval(0, 50) == (0.0, pytest.approx(z2 / (50 + z2)))  # 0.07135
     assert wilson_interval(50, 50)[0] == pytest.approx(50 / (50 + z2))  # 0.92865
     lo, hi = wilson_interval(25, 50)
@@ -100,7 +111,9 @@ def test_wilson_closed_forms_and_known_values():
 
 
 def test_summarize_pair_counts_and_means():
-    eps = [ep(seed=i, once=i % 2 == 0, end=i % 4 == 0, length=10 + i, ret=float(i)) for i in range(8)]
+    eps = [
+        ep(seed=i, once=i % 2 == 0, end=i % 4 == 0, length=10 + i, ret=float(i)) for i in range(8)
+    ]
     p = summarize_pair(eps, few=True)
     assert (p.episodes, p.successes_once, p.successes_at_end) == (8, 4, 2)
     assert p.success_once == 50.0 and p.success_at_end == 25.0
@@ -124,19 +137,26 @@ def test_bad_episode_input():
 
 
 def test_pooled_interval_brackets_the_mean():
-    pairs = [PairResult("panda", "PushCube", True, 50, 48, 40), PairResult("panda", "PlaceSphere", True, 50, 22, 20)]
+    pairs = [
+        PairResult("panda", "PushCube", True, 50, 48, 40),
+        PairResult("panda", "PlaceSphere", True, 50, 22, 20),
+    ]
     lo, hi = pooled_interval(pairs)
     assert lo < 70.0 < hi
     assert (lo, hi) == pytest.approx(tuple(100 * x for x in wilson_interval(70, 100)))
     assert pooled_interval([]) is None
-    agg = aggregate_results(pairs, {"panda": {"PushCube": "few", "PlaceSphere": "few"}}, "success_at_end")
+    agg = aggregate_results(
+        pairs, {"panda": {"PushCube": "few", "PlaceSphere": "few"}}, "success_at_end"
+    )
     assert agg.transfer == pytest.approx(60.0) and not math.isnan(agg.global_)
 
 
 def test_none_pairs_leave_the_evaluation_set():
     alloc = {"a": {"T1": "few", "T2": "none"}, "b": {"T1": "Full", "T2": "none"}}
     agg = aggregate({"a/T1": 10, "b/T1": 30}, alloc)
-    assert agg.global_ == pytest.approx(20.0) and agg.transfer == pytest.approx(10.0) and agg.complete
+    assert (
+        agg.global_ == pytest.approx(20.0) and agg.transfer == pytest.approx(10.0) and agg.complete
+    )
     with pytest.raises(KeyError, match="a/T2"):
         aggregate({"a/T1": 10, "b/T1": 30, "a/T2": 5}, alloc)
     assert select_pairs("all", alloc) == [("a", "T1"), ("b", "T1")]
@@ -145,7 +165,12 @@ def test_none_pairs_leave_the_evaluation_set():
 def test_allocation_comes_from_the_data_split_and_the_run_manifest():
     spec = SplitSpec(shots=3)
     assert PAPER_ALLOCATION == spec.allocation
-    manifest = {"split": {"allocation": {**spec.allocation, "widowxai": {"PickCube": "few", "StackCube": "none"}}, "shots": 3}}
+    manifest = {
+        "split": {
+            "allocation": {**spec.allocation, "widowxai": {"PickCube": "few", "StackCube": "none"}},
+            "shots": 3,
+        }
+    }
     alloc = allocation_from_manifest(manifest)
     assert alloc["widowxai"] == {"PickCube": "few"} and alloc["panda"] == PAPER_ALLOCATION["panda"]
     assert allocation_from_manifest({"split": None}) is None

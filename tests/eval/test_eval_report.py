@@ -33,11 +33,22 @@ def assert_png(path):
 
 def test_single_run_report_files(tmp_path):
     make_run(tmp_path, "motif", 5)
-    assert {p.name for p in tmp_path.iterdir()} == {"results.json", "results.csv", "results.md", "pairs.png"}
+    assert {p.name for p in tmp_path.iterdir()} == {
+        "results.json",
+        "results.csv",
+        "results.md",
+        "pairs.png",
+    }
     md = (tmp_path / "results.md").read_text()
     # The Table 13 5-shot block: Few cells bold, per-robot Global/Transfer, Cross-Emb. on the first row.
-    assert "| motif | 5 | Panda | **96.00** | **44.00** | 90.00 | 28.00 | 84.00 | 70.00 | 68.67 | 60.44 | 70.00 | 54.33 |" in md
-    assert "|  |  | WidowX AI | 60.00 | 46.00 | 32.00 | 22.00 | **88.00** | **6.00** | 42.33 |  | 47.00 |  |" in md
+    assert (
+        "| motif | 5 | Panda | **96.00** | **44.00** | 90.00 | 28.00 | 84.00 | 70.00 | 68.67 | 60.44 | 70.00 | 54.33 |"
+        in md
+    )
+    assert (
+        "|  |  | WidowX AI | 60.00 | 46.00 | 32.00 | 22.00 | **88.00** | **6.00** | 42.33 |  | 47.00 |  |"
+        in md
+    )
     assert "panda/PushCube | Few | 50 | 96.00 [86.5, 98.9]" in md
     assert_png(tmp_path / "pairs.png")
 
@@ -46,7 +57,9 @@ def test_report_merges_methods_and_shot_counts(tmp_path, capsys):
     runs = [
         make_run(tmp_path / "motif-k5", "motif", 5),
         make_run(tmp_path / "motif-k1", "motif", 1),
-        make_run(tmp_path / "dp-k5", "diffusion_policy", 5, metadata=False),  # identity from manifest.json
+        make_run(
+            tmp_path / "dp-k5", "diffusion_policy", 5, metadata=False
+        ),  # identity from manifest.json
     ]
     out = tmp_path / "report"
     assert main(["report", *map(str, runs), "--out", str(out)]) == 0
@@ -57,10 +70,17 @@ def test_report_merges_methods_and_shot_counts(tmp_path, capsys):
     assert "| motif | 36.00 | 55.78 | 54.33 | 60.44 |" in md
     rows = list(csv.DictReader(io.StringIO((out / "comparison.csv").read_text())))
     got = {(r["method"], r["shots"], r["metric"]): round(float(r["success_once"]), 2) for r in rows}
-    assert got[("motif", "5", "global")] == 60.44 and got[("diffusion_policy", "5", "transfer")] == 29.33
+    assert (
+        got[("motif", "5", "global")] == 60.44
+        and got[("diffusion_policy", "5", "transfer")] == 29.33
+    )
     assert got[("motif", "1", "cross_emb_transfer")] == 36.00
     data = json.loads((out / "comparison.json").read_text())
-    assert [(r["method"], r["shots"]) for r in data["runs"]] == [("diffusion_policy", 5), ("motif", 1), ("motif", 5)]
+    assert [(r["method"], r["shots"]) for r in data["runs"]] == [
+        ("diffusion_policy", 5),
+        ("motif", 1),
+        ("motif", 5),
+    ]
     for name in ("success_vs_k.png", "pairs_K1.png", "pairs_K5.png"):
         assert_png(out / name)
 

@@ -27,7 +27,12 @@ def test_contract_keys_and_paper_numbers():
     assert set(res["per_robot"]) == {"panda", "xarm6", "widowxai"}
     assert set(res["per_robot"]["panda"]) >= {"global", "transfer"}
     pair = res["pairs"]["panda/PushCube"]
-    assert pair["success_once"] == 96.0 and pair["success_at_end"] == 48.0 and pair["episodes"] == 50 and pair["few"] is True
+    assert (
+        pair["success_once"] == 96.0
+        and pair["success_at_end"] == 48.0
+        and pair["episodes"] == 50
+        and pair["few"] is True
+    )
     assert res["pairs"]["panda/PullCube"]["few"] is False
     assert len(res["pairs"]) == 18 and res["complete"] is True and res["missing_pairs"] == []
     lo, hi = res["intervals"]["transfer"]
@@ -35,7 +40,10 @@ def test_contract_keys_and_paper_numbers():
 
 
 def test_round_trip(tmp_path):
-    eps = [EpisodeRecord("panda", "PushCube", 1_000_000 + i, i < 3, i < 2, 50 + i, 0.5 * i) for i in range(5)]
+    eps = [
+        EpisodeRecord("panda", "PushCube", 1_000_000 + i, i < 3, i < 2, 50 + i, 0.5 * i)
+        for i in range(5)
+    ]
     res = build_results(paper_pairs(), PAPER_ALLOCATION, metadata={"method": "motif"}, episodes=eps)
     json_path, csv_path = write_results(tmp_path, res)
     back = load_results(tmp_path)
@@ -45,7 +53,10 @@ def test_round_trip(tmp_path):
     rows = list(csv.DictReader(io.StringIO(csv_path.read_text())))
     pair_rows = [r for r in rows if r["scope"] == "pair"]
     assert len(pair_rows) == 18 and pair_rows[0]["name"] == "panda/PushCube"
-    assert float(pair_rows[0]["success_once"]) == 96.0 and float(pair_rows[0]["success_once_lo"]) < 96.0
+    assert (
+        float(pair_rows[0]["success_once"]) == 96.0
+        and float(pair_rows[0]["success_once_lo"]) < 96.0
+    )
     overall = {r["name"]: float(r["success_once"]) for r in rows if r["scope"] == "overall"}
     assert round(overall["global"], 2) == 60.44 and round(overall["cross_emb_transfer"], 2) == 54.33
     assert not list(tmp_path.glob(".*tmp"))  # no temp files left behind
@@ -94,7 +105,10 @@ def test_ill_typed_fields_are_rejected(tmp_path):
     res = build_results(paper_pairs(), PAPER_ALLOCATION)
     for mutate, message in [
         (lambda r: r.update(transfer=140.0), "'transfer' must be a percentage"),
-        (lambda r: r["pairs"]["panda/PushCube"].update(episodes=0), "episodes must be a positive integer"),
+        (
+            lambda r: r["pairs"]["panda/PushCube"].update(episodes=0),
+            "episodes must be a positive integer",
+        ),
         (lambda r: r["pairs"]["panda/PushCube"].pop("few"), "lacks few"),
         (lambda r: r["per_robot"]["panda"].pop("transfer"), "per_robot"),
     ]:

@@ -23,7 +23,10 @@ IDENTITY = {"policy": "runs/motif-k5/policy", "episodes": 4, "seed": 0}
 
 
 def episodes(robot, task, wins):
-    return [EpisodeRecord(robot, task, eval_seed(0, i), i < wins, i < wins, 30, float(i < wins)) for i in range(4)]
+    return [
+        EpisodeRecord(robot, task, eval_seed(0, i), i < wins, i < wins, 30, float(i < wins))
+        for i in range(4)
+    ]
 
 
 def fake_eval(out, pairs, crash=None):
@@ -32,7 +35,11 @@ def fake_eval(out, pairs, crash=None):
         if (robot, task) == crash:
             save_pair_error(out, robot, task, eval_seed(0, 2), "RuntimeError: simulated env crash")
             continue
-        save_pair(out, episodes(robot, task, wins=len(task) % 5), few=PAPER_ALLOCATION[robot][task] == "few")
+        save_pair(
+            out,
+            episodes(robot, task, wins=len(task) % 5),
+            few=PAPER_ALLOCATION[robot][task] == "few",
+        )
     return rebuild_results(out, PAPER_ALLOCATION, metadata={"method": "motif", "shots": 5})
 
 
@@ -42,7 +49,13 @@ def test_resume_runs_only_the_missing_pairs(tmp_path):
     assert claim_output_dir(out, IDENTITY) is False
     first = fake_eval(out, pairs[:7], crash=pairs[5])
     assert first["complete"] is False and len(first["pairs"]) == 6
-    assert first["errors"] == [{"pair": "panda/StackCube", "seed": eval_seed(0, 2), "message": "RuntimeError: simulated env crash"}]
+    assert first["errors"] == [
+        {
+            "pair": "panda/StackCube",
+            "seed": eval_seed(0, 2),
+            "message": "RuntimeError: simulated env crash",
+        }
+    ]
     stamps = {p: (out / "pairs" / p.name).stat().st_mtime_ns for p in (out / "pairs").iterdir()}
     before = {p.name: p.read_text() for p in (out / "pairs").iterdir()}
 

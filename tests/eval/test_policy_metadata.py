@@ -15,7 +15,9 @@ def _checkpoint(tmp_path, manifest):
 
 
 def test_shots_come_from_the_training_split(tmp_path):
-    assert policy_metadata(_checkpoint(tmp_path, {"stage": "policy", "dataset": {"shots": 5}})) == {"shots": 5}
+    assert policy_metadata(_checkpoint(tmp_path, {"stage": "policy", "dataset": {"shots": 5}})) == {
+        "shots": 5
+    }
 
 
 def test_no_shots_for_builtin_policies_or_manifests_without_a_split(tmp_path):

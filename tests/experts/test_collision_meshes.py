@@ -15,7 +15,9 @@ def _robot(tmp_path):
     (tmp_path / "meshes").mkdir()
     # A mesh with duplicated, slightly perturbed vertices: its raw hull is not watertight.
     box = trimesh.creation.box((0.1, 0.05, 0.02))
-    noisy = trimesh.Trimesh(vertices=list(box.vertices) + list(box.vertices + 1e-7), faces=box.faces, process=False)
+    noisy = trimesh.Trimesh(
+        vertices=list(box.vertices) + list(box.vertices + 1e-7), faces=box.faces, process=False
+    )
     noisy.export(tmp_path / "meshes" / "a.stl")
     trimesh.creation.icosphere(radius=0.03).export(tmp_path / "meshes" / "b.stl")
     urdf = tmp_path / "r.urdf"

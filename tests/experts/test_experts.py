@@ -31,7 +31,9 @@ def test_grasp_pose_puts_the_robots_own_axes_where_asked(robot):
         planner = EmbodimentPlanner(env)
         pose = planner.grasp_pose([0, 0, -1], [0, 1, 0], [0.1, 0.2, 0.3])
         R = pose.to_transformation_matrix()[:3, :3]
-        assert np.allclose(R[:, "xyz".index(planner.embodiment.approach_axis)], [0, 0, -1], atol=1e-6)
+        assert np.allclose(
+            R[:, "xyz".index(planner.embodiment.approach_axis)], [0, 0, -1], atol=1e-6
+        )
         assert np.allclose(R[:, planner.closing_index], [0, 1, 0], atol=1e-6)
         assert np.isclose(np.linalg.det(R), 1.0)
         # The fingers really close along the axis the planner found.
@@ -57,7 +59,9 @@ def test_control_mode_mismatch_is_rejected():
     from motif_rl.envs.variants import variant_class
 
     variant_class("panda", "PushCube")
-    env = gym.make("Motif-PushCube-panda-v1", obs_mode="state_dict", control_mode="pd_ee_delta_pose")
+    env = gym.make(
+        "Motif-PushCube-panda-v1", obs_mode="state_dict", control_mode="pd_ee_delta_pose"
+    )
     try:
         env.reset(seed=0)
         with pytest.raises(ValueError, match="needs control_mode='pd_joint_pos'"):

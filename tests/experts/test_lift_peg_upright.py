@@ -15,7 +15,9 @@ def test_upright_shift_brings_the_held_point_over_the_foot():
     shift = upright_shift(grip, foot, axis)
     assert shift[2] == 0.0 and shift[0] > 0  # horizontal, against the lean
     assert np.allclose((grip + shift)[:2], (foot + side)[:2])  # right above the foot
-    assert np.allclose(upright_shift(grip, foot, np.array([0.0, 0.0, 1.0])), 0.0)  # upright: no move
+    assert np.allclose(
+        upright_shift(grip, foot, np.array([0.0, 0.0, 1.0])), 0.0
+    )  # upright: no move
 
 
 @pytest.mark.sim
@@ -25,7 +27,9 @@ def test_widowxai_stands_the_peg_up_on_seeds_it_used_to_leave_leaning():
 
     env = make_maniskill_env("widowxai", "LiftPegUpright", obs="state")
     try:
-        results = [run_expert(env, seed) for seed in (0, 24)]  # both failed before the straightening step
+        results = [
+            run_expert(env, seed) for seed in (0, 24)
+        ]  # both failed before the straightening step
     finally:
         env.close()
     assert all(r.success for r in results), [r.reason for r in results]

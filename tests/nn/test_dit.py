@@ -8,7 +8,11 @@ from motif_rl.nn.time_embedding import FlowTimeEmbedding, time_buckets
 
 def _inputs(B=3, N=5, Nc=4, D=16, seed=0):
     g = torch.Generator().manual_seed(seed)
-    return torch.randn(B, N, D, generator=g), torch.randn(B, D, generator=g), torch.randn(B, Nc, D, generator=g)
+    return (
+        torch.randn(B, N, D, generator=g),
+        torch.randn(B, D, generator=g),
+        torch.randn(B, Nc, D, generator=g),
+    )
 
 
 def _randomise_ada(dit):

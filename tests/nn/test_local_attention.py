@@ -32,7 +32,9 @@ def test_bad_mask_arguments():
 
 def test_one_layer_only_sees_its_neighbourhood():
     torch.manual_seed(0)
-    net = LocalAttentionTransformer(d_model=8, num_layers=1, num_heads=2, neighborhood=2, dropout=0.0).eval()
+    net = LocalAttentionTransformer(
+        d_model=8, num_layers=1, num_heads=2, neighborhood=2, dropout=0.0
+    ).eval()
     x = torch.randn(1, 12, 8)
     y = net(x)
     x2 = x.clone()

@@ -54,7 +54,11 @@ def test_paper_size_parameter_count_and_identity_projection():
     assert r.latents.shape == (16, 512) and len(r.layers) == 6
     # per layer: q (512x512) + kv (512x1024) + out (512x512) + FF 2x(512x2048)
     n = sum(p.numel() for p in r.parameters())
-    assert 6 * (4 * 512 * 512 + 2 * 512 * 2048) < n < 6 * (4 * 512 * 512 + 2 * 512 * 2048) * 1.02 + 512 * 256 + 16 * 512 + 1000
+    assert (
+        6 * (4 * 512 * 512 + 2 * 512 * 2048)
+        < n
+        < 6 * (4 * 512 * 512 + 2 * 512 * 2048) * 1.02 + 512 * 256 + 16 * 512 + 1000
+    )
 
 
 def test_bad_shapes_are_rejected():

@@ -67,5 +67,7 @@ def test_eval_does_no_upkeep():
 
 def test_perplexity():
     assert torch.isclose(codebook_perplexity(torch.arange(8), 8), torch.tensor(8.0))
-    assert torch.isclose(codebook_perplexity(torch.zeros(10, dtype=torch.long), 8), torch.tensor(1.0))
+    assert torch.isclose(
+        codebook_perplexity(torch.zeros(10, dtype=torch.long), 8), torch.tensor(1.0)
+    )
     assert torch.isclose(codebook_perplexity(torch.tensor([0, 0, 1, 1]), 8), torch.tensor(2.0))

@@ -12,14 +12,29 @@ H_A, M, D_E, N_C, D_C = 16, 4, 8, 5, 12
 
 
 def tiny_model_config(**kw) -> PolicyModelConfig:
-    base = dict(hidden_size=16, num_layers=2, num_heads=2, dropout=0.0, projector_hidden=16, time_frequency_dim=16)
+    base = dict(
+        hidden_size=16,
+        num_layers=2,
+        num_heads=2,
+        dropout=0.0,
+        projector_hidden=16,
+        time_frequency_dim=16,
+    )
     base.update(kw)
     return PolicyModelConfig(**base)
 
 
 def shapes(motifs: bool = True, robots=None) -> PolicyShapes:
     p_max, a_max = padded_dims()
-    return PolicyShapes(robots=list(robots or list_embodiments()), action_horizon=H_A, action_dim_max=a_max, proprio_dim_max=p_max, context_dim=D_C, motif_dim=D_E if motifs else 0, num_motifs=M if motifs else 0)
+    return PolicyShapes(
+        robots=list(robots or list_embodiments()),
+        action_horizon=H_A,
+        action_dim_max=a_max,
+        proprio_dim_max=p_max,
+        context_dim=D_C,
+        motif_dim=D_E if motifs else 0,
+        num_motifs=M if motifs else 0,
+    )
 
 
 def stage3_batch(B=6, seed=0, robot_ids=None) -> TensorDict:
@@ -37,7 +52,8 @@ def stage3_batch(B=6, seed=0, robot_ids=None) -> TensorDict:
         {
             keys.PROPRIO: torch.randn(B, p_max, generator=g) * p_mask[rid],
             keys.PROPRIO_DIM_MASK: p_mask[rid],
-            keys.ACTION_CHUNK: torch.randn(B, H_A, a_max, generator=g).clamp(-1, 1) * a_mask[rid][:, None],
+            keys.ACTION_CHUNK: torch.randn(B, H_A, a_max, generator=g).clamp(-1, 1)
+            * a_mask[rid][:, None],
             keys.ACTION_CHUNK_MASK: chunk_mask,
             keys.ACTION_DIM_MASK: a_mask[rid],
             keys.ROBOT_ID: rid,
@@ -62,10 +78,38 @@ def tiny_conditioning(seed: int = 0, codebook_size: int = 16):
     from motif_rl.tokenizer.model import MotifTokenizer
 
     torch.manual_seed(seed)
-    tok = MotifTokenizer(TokenizerModelConfig(d_model=16, latent_dim=D_E, encoder_layers=1, decoder_layers=1, num_heads=2, codebook_size=codebook_size, dropout=0.0, discriminator_hidden=16), 32)
-    context = build_context_encoder(EncoderConfig(state=True, vision="none", language="fixed", fixed_dim=8, context_dim=D_C, state_hidden=16))
-    predictor = MotifPredictor(PerceiverConfig(dim=16, depth=1, heads=2, dim_head=8, num_latents=tok.num_tokens), D_C, D_E)
-    return Conditioning(context=context, predictor=predictor, tokenizer=tok, source={"predictor_checkpoint": "(test)"})
+    tok = MotifTokenizer(
+        TokenizerModelConfig(
+            d_model=16,
+            latent_dim=D_E,
+            encoder_layers=1,
+            decoder_layers=1,
+            num_heads=2,
+            codebook_size=codebook_size,
+            dropout=0.0,
+            discriminator_hidden=16,
+        ),
+        32,
+    )
+    context = build_context_encoder(
+        EncoderConfig(
+            state=True,
+            vision="none",
+            language="fixed",
+            fixed_dim=8,
+            context_dim=D_C,
+            state_hidden=16,
+        )
+    )
+    predictor = MotifPredictor(
+        PerceiverConfig(dim=16, depth=1, heads=2, dim_head=8, num_latents=tok.num_tokens), D_C, D_E
+    )
+    return Conditioning(
+        context=context,
+        predictor=predictor,
+        tokenizer=tok,
+        source={"predictor_checkpoint": "(test)"},
+    )
 
 
 @pytest.fixture(scope="session")
@@ -76,7 +120,20 @@ def synthetic_sources(tmp_path_factory):
     from motif_rl.policy.train import StageIIIWindowSource
 
     root = tmp_path_factory.mktemp("policy-data")
-    write_synthetic_dataset(root / "demos", robots=list(ALLOCATION), tasks=["PushCube", "PickCube"], episodes_per_pair=2, min_steps=30, max_steps=40, seed=0)
-    ds = load_demonstrations(root / "demos", SplitSpec(allocation=ALLOCATION, shots=1, full_demos=2), cache_root=root / "cache", progress=False)
+    write_synthetic_dataset(
+        root / "demos",
+        robots=list(ALLOCATION),
+        tasks=["PushCube", "PickCube"],
+        episodes_per_pair=2,
+        min_steps=30,
+        max_steps=40,
+        seed=0,
+    )
+    ds = load_demonstrations(
+        root / "demos",
+        SplitSpec(allocation=ALLOCATION, shots=1, full_demos=2),
+        cache_root=root / "cache",
+        progress=False,
+    )
     src = StageIIIWindowSource(ds, window=32, action_horizon=H_A, ktc=True)
     return src, src

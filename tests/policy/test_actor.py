@@ -21,7 +21,14 @@ from .test_train import TINY
 @pytest.fixture(scope="module")
 def policy_ckpt(tmp_path_factory, synthetic_sources):
     cfg, pcfg = load_policy_recipe("cpu", TINY + ["policy.train.max_steps=2"])
-    return train_policy(cfg, pcfg, tiny_conditioning(), tmp_path_factory.mktemp("policy"), sources=synthetic_sources, progress=False)
+    return train_policy(
+        cfg,
+        pcfg,
+        tiny_conditioning(),
+        tmp_path_factory.mktemp("policy"),
+        sources=synthetic_sources,
+        progress=False,
+    )
 
 
 def obs(robot="panda", B=2, seed=0) -> TensorDict:
@@ -31,7 +38,9 @@ def obs(robot="panda", B=2, seed=0) -> TensorDict:
     return TensorDict(
         {
             keys.PROPRIO: torch.randn(B, spec.proprio_dim, generator=g) * 0.1,
-            keys.TCP_POSE: torch.cat([torch.rand(B, 3, generator=g), torch.tensor([[1.0, 0, 0, 0]]).expand(B, 4)], -1),
+            keys.TCP_POSE: torch.cat(
+                [torch.rand(B, 3, generator=g), torch.tensor([[1.0, 0, 0, 0]]).expand(B, 4)], -1
+            ),
             keys.TASK_STATE: torch.randn(B, 3, 7, generator=g),
             keys.TASK_STATE_MASK: torch.tensor([[True, True, False]]).expand(B, 3),
             keys.ROBOT_ID: torch.full((B,), robot_index(robot)),
@@ -49,7 +58,9 @@ def test_chunk_execution_and_replanning(policy_ckpt):
     seen = []
     with set_exploration_type(ExplorationType.RANDOM):
         for step in range(20):
-            td[keys.IS_INIT] = torch.tensor([[step == 0], [step in (0, 5)]])  # env 1 resets at step 5
+            td[keys.IS_INIT] = torch.tensor(
+                [[step == 0], [step in (0, 5)]]
+            )  # env 1 resets at step 5
             actor(td)
             chunk = td[keys.POLICY_ACTION_CHUNK].clone()
             assert chunk.shape == (2, H_A, 8) and td[keys.ACTION].shape == (2, 8)
@@ -73,7 +84,9 @@ def test_deterministic_mode_repeats_random_mode_does_not(policy_ckpt):
     for mode in (ExplorationType.DETERMINISTIC, ExplorationType.RANDOM):
         with set_exploration_type(mode):
             chunks[mode] = [actor(obs("xarm6", B=1))[keys.POLICY_ACTION_CHUNK] for _ in range(2)]
-    torch.testing.assert_close(chunks[ExplorationType.DETERMINISTIC][0], chunks[ExplorationType.DETERMINISTIC][1])
+    torch.testing.assert_close(
+        chunks[ExplorationType.DETERMINISTIC][0], chunks[ExplorationType.DETERMINISTIC][1]
+    )
     assert not torch.allclose(chunks[ExplorationType.RANDOM][0], chunks[ExplorationType.RANDOM][1])
     assert chunks[ExplorationType.RANDOM][0].shape == (1, H_A, 7)  # xarm6's own 7-D actions
 
@@ -81,12 +94,16 @@ def test_deterministic_mode_repeats_random_mode_does_not(policy_ckpt):
 def test_checkpoint_round_trip(policy_ckpt):
     actor = load_actor(policy_ckpt, "panda", conditioning=tiny_conditioning())
     saved = load_checkpoint(policy_ckpt).submodule_state("policy")
-    policy = actor.actor.module[2].module.policy  # ProprioInput, conditioning, FlowSampler, ActionOutput
+    policy = actor.actor.module[
+        2
+    ].module.policy  # ProprioInput, conditioning, FlowSampler, ActionOutput
     own = policy.state_dict()
     assert saved.keys() == own.keys() and all(torch.equal(saved[k], own[k]) for k in own)
     with set_exploration_type(ExplorationType.DETERMINISTIC):
         a = actor(obs())[keys.POLICY_ACTION_CHUNK]
-        b = load_actor(policy_ckpt, "panda", conditioning=tiny_conditioning())(obs())[keys.POLICY_ACTION_CHUNK]
+        b = load_actor(policy_ckpt, "panda", conditioning=tiny_conditioning())(obs())[
+            keys.POLICY_ACTION_CHUNK
+        ]
     torch.testing.assert_close(a, b)
     # actions are de-normalised into the robot's units: within the data's min/max (up to extrapolation), not [-1, 1]
     assert torch.isfinite(a).all()
@@ -111,7 +128,9 @@ def test_bad_input(policy_ckpt):
     with pytest.raises(KeyError, match="InitTracker"):
         actor(obs().exclude(keys.IS_INIT))
     with torch.no_grad():
-        actor.actor.module[2].module.policy.projectors.action_decoders["panda"][-1].bias.fill_(float("nan"))
+        actor.actor.module[2].module.policy.projectors.action_decoders["panda"][-1].bias.fill_(
+            float("nan")
+        )
     with pytest.raises(NonFiniteActionError, match="non-finite actions"):
         actor(obs())
 
@@ -119,6 +138,12 @@ def test_bad_input(policy_ckpt):
 def test_tokenizer_checkpoint_is_not_a_policy(tmp_path):
     from motif_rl.train.checkpoint import save_checkpoint
 
-    save_checkpoint(tmp_path / "c", config={}, model_state={"x": torch.zeros(1)}, normalization={}, manifest={"stage": "tokenizer"})
+    save_checkpoint(
+        tmp_path / "c",
+        config={},
+        model_state={"x": torch.zeros(1)},
+        normalization={},
+        manifest={"stage": "tokenizer"},
+    )
     with pytest.raises(CheckpointError, match="not a Stage III policy checkpoint"):
         load_actor(tmp_path / "c", "panda")

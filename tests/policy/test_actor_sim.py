@@ -19,7 +19,10 @@ def _env(max_steps: int):
     def make():
         from motif_rl.envs import make_env
 
-        return TransformedEnv(make_env("panda", "PushCube", seed=0), Compose(StepCounter(max_steps=max_steps), InitTracker()))
+        return TransformedEnv(
+            make_env("panda", "PushCube", seed=0),
+            Compose(StepCounter(max_steps=max_steps), InitTracker()),
+        )
 
     return make
 
@@ -27,7 +30,13 @@ def _env(max_steps: int):
 def test_collector_two_envs_of_different_episode_lengths(policy_ckpt):  # noqa: F811
     env = SerialEnv(2, [_env(5), _env(7)])
     actor = load_actor(policy_ckpt, "panda", conditioning=tiny_conditioning(), n_action_steps=4)
-    collector = Collector(env, actor, frames_per_batch=2 * 12, total_frames=2 * 12, exploration_type=ExplorationType.RANDOM)
+    collector = Collector(
+        env,
+        actor,
+        frames_per_batch=2 * 12,
+        total_frames=2 * 12,
+        exploration_type=ExplorationType.RANDOM,
+    )
     try:
         data = next(iter(collector))
     finally:
@@ -41,7 +50,10 @@ def test_collector_two_envs_of_different_episode_lengths(policy_ckpt):  # noqa: 
     assert is_init[1].nonzero().reshape(-1).tolist() == [0, 7]
     assert counter[0].tolist() == [1, 2, 3, 4, 1, 1, 2, 3, 4, 1, 1, 2]
     assert counter[1].tolist() == [1, 2, 3, 4, 1, 2, 3, 1, 2, 3, 4, 1]
-    chunk, action = data[keys.POLICY_ACTION_CHUNK].reshape(2, 12, 16, 8), data[keys.ACTION].reshape(2, 12, 8)
+    chunk, action = (
+        data[keys.POLICY_ACTION_CHUNK].reshape(2, 12, 16, 8),
+        data[keys.ACTION].reshape(2, 12, 8),
+    )
     idx = (counter - 1).long()
     torch.testing.assert_close(action, chunk[torch.arange(2)[:, None], torch.arange(12)[None], idx])
 

@@ -16,7 +16,9 @@ from motif_rl.policy.model import MotifFlowPolicy
 
 from .conftest import H_A, shapes, stage3_batch, tiny_model_config
 
-TOL = dict(atol=2e-5, rtol=1e-4)  # float rounding (fused adaLN, batched time conditioning), not a different function
+TOL = dict(
+    atol=2e-5, rtol=1e-4
+)  # float rounding (fused adaLN, batched time conditioning), not a different function
 
 
 def _policy(motifs=True, seed=0, **cfg) -> MotifFlowPolicy:
@@ -30,19 +32,38 @@ def _policy(motifs=True, seed=0, **cfg) -> MotifFlowPolicy:
 
 
 def _inputs(b, motifs=True):
-    return b[keys.PROPRIO], b[keys.ROBOT_ID], b[keys.MOTIF_Z_Q] if motifs else None, b[keys.CONTEXT_TOKENS], b[keys.CONTEXT_MASK]
+    return (
+        b[keys.PROPRIO],
+        b[keys.ROBOT_ID],
+        b[keys.MOTIF_Z_Q] if motifs else None,
+        b[keys.CONTEXT_TOKENS],
+        b[keys.CONTEXT_MASK],
+    )
 
 
 def _both(policy, flow, args, seed=1):
-    noise = torch.randn(args[0].shape[0], H_A, policy.shapes.action_dim_max, generator=torch.Generator().manual_seed(seed))
+    noise = torch.randn(
+        args[0].shape[0],
+        H_A,
+        policy.shapes.action_dim_max,
+        generator=torch.Generator().manual_seed(seed),
+    )
     return policy.sample(flow, *args, noise=noise), policy.sample_fast(flow, *args, noise=noise)
 
 
 @pytest.mark.parametrize("motifs", [True, False])
-@pytest.mark.parametrize("flow", [FlowMatching(steps=4), FlowMatching(steps=3), FlowMatching(steps=2, integrator="rk4")], ids=["euler4", "euler3", "rk4x2"])
+@pytest.mark.parametrize(
+    "flow",
+    [FlowMatching(steps=4), FlowMatching(steps=3), FlowMatching(steps=2, integrator="rk4")],
+    ids=["euler4", "euler3", "rk4x2"],
+)
 def test_sample_fast_equals_sample_on_random_inputs(motifs, flow):
     policy = _policy(motifs)
-    for seed, robot_ids, n in ((0, [0, 1, 2, 0], 4), (1, [1, 1], 1), (2, [2, 2, 2], 3)):  # mixed batch, batch 1, one-robot batch
+    for seed, robot_ids, n in (
+        (0, [0, 1, 2, 0], 4),
+        (1, [1, 1], 1),
+        (2, [2, 2, 2], 3),
+    ):  # mixed batch, batch 1, one-robot batch
         b = stage3_batch(seed=seed, robot_ids=robot_ids)[:n]
         ref, fast = _both(policy, flow, _inputs(b, motifs))
         assert ref.abs().max() > 0.1  # a non-trivial chunk
@@ -92,8 +113,16 @@ def test_fast_path_adds_no_state_and_train_mode_is_sample():
     first = policy.sample_fast(flow, *args, noise=torch.ones(2, H_A, policy.shapes.action_dim_max))
     assert not torch.is_inference(first)  # an ordinary tensor: callers may modify it in place
     assert {k: v.shape for k, v in policy.state_dict().items()} == keys_before
-    for copy in (deepcopy(policy), pickle.loads(pickle.dumps(policy))):  # what collectors do with a policy
-        torch.testing.assert_close(copy.sample_fast(flow, *args, noise=torch.ones(2, H_A, policy.shapes.action_dim_max)), first, rtol=0, atol=0)
+    for copy in (
+        deepcopy(policy),
+        pickle.loads(pickle.dumps(policy)),
+    ):  # what collectors do with a policy
+        torch.testing.assert_close(
+            copy.sample_fast(flow, *args, noise=torch.ones(2, H_A, policy.shapes.action_dim_max)),
+            first,
+            rtol=0,
+            atol=0,
+        )
     policy.train()  # dropout active: the fast path (eval semantics) steps aside
     torch.manual_seed(5)
     a = policy.sample_fast(flow, *args)
@@ -121,7 +150,9 @@ def test_dit_infer_equals_forward_on_the_last_tokens():
 
 def test_gelu_tanh_in_place():
     x = torch.linspace(-8, 8, 4001)
-    torch.testing.assert_close(gelu_tanh_(x.clone()), F.gelu(x, approximate="tanh"), atol=1e-6, rtol=1e-5)
+    torch.testing.assert_close(
+        gelu_tanh_(x.clone()), F.gelu(x, approximate="tanh"), atol=1e-6, rtol=1e-5
+    )
 
 
 # -- the deployed actor ----------------------------------------------------------------------------
@@ -139,12 +170,21 @@ def actor():
     p_max, a_max = padded_dims()
     m, d_e = cond.motif_shape
     torch.manual_seed(0)
-    policy = MotifFlowPolicy(tiny_model_config(), PolicyShapes(list_embodiments(), H_A, a_max, p_max, cond.context_dim, d_e, m))
+    policy = MotifFlowPolicy(
+        tiny_model_config(),
+        PolicyShapes(list_embodiments(), H_A, a_max, p_max, cond.context_dim, d_e, m),
+    )
     with torch.no_grad():
         for p in policy.parameters():
             p.add_(torch.randn_like(p) * 0.2)
     R = len(list_embodiments())
-    stats = NormalizationStats(list_embodiments(), -torch.ones(R, p_max), torch.ones(R, p_max), -2 * torch.ones(R, a_max), 2 * torch.ones(R, a_max))
+    stats = NormalizationStats(
+        list_embodiments(),
+        -torch.ones(R, p_max),
+        torch.ones(R, p_max),
+        -2 * torch.ones(R, a_max),
+        2 * torch.ones(R, a_max),
+    )
     return make_actor(policy, FlowMatching(), cond, stats, "panda", "predicted", n_action_steps=8)
 
 
@@ -162,10 +202,23 @@ def test_actor_chunk_is_the_plain_sample(actor):
     policy, normalizer = sampler.policy, actor.actor.module[3].module.normalizer
     B = td.shape[0]
     noise = sampler.fixed_noise.expand(B, -1, -1)
-    ref = policy.sample(sampler.flow, td[keys.POLICY_PROPRIO], td[keys.ROBOT_ID], td[keys.MOTIF_Z_Q], td[keys.CONTEXT_TOKENS], td[keys.CONTEXT_MASK], noise=noise, action_dim_mask=sampler.dim_mask.expand(B, -1))
+    ref = policy.sample(
+        sampler.flow,
+        td[keys.POLICY_PROPRIO],
+        td[keys.ROBOT_ID],
+        td[keys.MOTIF_Z_Q],
+        td[keys.CONTEXT_TOKENS],
+        td[keys.CONTEXT_MASK],
+        noise=noise,
+        action_dim_mask=sampler.dim_mask.expand(B, -1),
+    )
     torch.testing.assert_close(td[keys.ACTION_CHUNK], ref, **TOL)
-    torch.testing.assert_close(td[keys.POLICY_ACTION_CHUNK], normalizer.denormalize(ref, td[keys.ROBOT_ID])[..., :8], **TOL)
-    sampler.fast = False  # the plain path through the actor (what the latency benchmark compares against)
+    torch.testing.assert_close(
+        td[keys.POLICY_ACTION_CHUNK], normalizer.denormalize(ref, td[keys.ROBOT_ID])[..., :8], **TOL
+    )
+    sampler.fast = (
+        False  # the plain path through the actor (what the latency benchmark compares against)
+    )
     try:
         with set_exploration_type(ExplorationType.DETERMINISTIC):
             plain = actor.actor(_obs())

@@ -42,7 +42,12 @@ def test_objective_against_hand_computed_value():
     # two real entries: mean of (v - (x1 - x0))^2 = ((1.5-2)^2 + (100-(-10))^2) / 2
     loss2 = flow.loss(v, x0, x1, torch.tensor([[True, False]]), torch.tensor([[True, True]]))
     assert math.isclose(float(loss2), (0.25 + 110.0**2) / 2)
-    assert float(masked_mse(v, v, torch.ones(1, 2, dtype=torch.bool), torch.ones(1, 2, dtype=torch.bool))) == 0.0
+    assert (
+        float(
+            masked_mse(v, v, torch.ones(1, 2, dtype=torch.bool), torch.ones(1, 2, dtype=torch.bool))
+        )
+        == 0.0
+    )
 
 
 @pytest.mark.parametrize("steps", [1, 4, 7])

@@ -16,7 +16,9 @@ from .conftest import H_A, M, shapes, stage3_batch, tiny_model_config
 @pytest.mark.parametrize("robot", ["panda", "xarm6", "widowxai"])
 def test_projector_shapes_per_robot(robot):
     spec = get_embodiment(robot)
-    proj = EmbodimentProjectors(list_embodiments(), hidden_size=16, projector_hidden=8, state_tokens=2)
+    proj = EmbodimentProjectors(
+        list_embodiments(), hidden_size=16, projector_hidden=8, state_tokens=2
+    )
     # each robot's own encoders read exactly its own dims
     assert proj.state_encoders[robot](torch.randn(3, spec.proprio_dim)).shape == (3, 32)
     assert proj.action_encoders[robot](torch.randn(3, H_A, spec.action_dim)).shape == (3, H_A, 16)
@@ -35,7 +37,9 @@ def test_mixed_batch_routes_each_sample_through_its_robot():
     rid = torch.tensor([0, 1, 2, 2, 1, 0])
     mixed = proj.encode_actions(x, rid)
     for i in range(6):  # the same as running each sample alone
-        torch.testing.assert_close(mixed[i : i + 1], proj.encode_actions(x[i : i + 1], rid[i : i + 1]))
+        torch.testing.assert_close(
+            mixed[i : i + 1], proj.encode_actions(x[i : i + 1], rid[i : i + 1])
+        )
     # padded dims of a 7-D robot do not leak in
     x2 = x.clone()
     x2[rid == 1, :, 7] = 99.0
@@ -46,7 +50,14 @@ def test_unknown_robot_lists_known_ones():
     policy = MotifFlowPolicy(tiny_model_config(), shapes(robots=["panda", "xarm6"]))
     b = stage3_batch(B=3)  # contains widowxai (id 2)
     with pytest.raises(UnknownRobotError, match=r"widowxai.*knows panda, xarm6"):
-        policy(b[keys.ACTION_CHUNK], torch.rand(3), b[keys.PROPRIO], b[keys.ROBOT_ID], b[keys.MOTIF_Z_Q], b[keys.CONTEXT_TOKENS])
+        policy(
+            b[keys.ACTION_CHUNK],
+            torch.rand(3),
+            b[keys.PROPRIO],
+            b[keys.ROBOT_ID],
+            b[keys.MOTIF_Z_Q],
+            b[keys.CONTEXT_TOKENS],
+        )
 
 
 def test_motif_switch_changes_inputs_not_the_rest():
@@ -57,10 +68,21 @@ def test_motif_switch_changes_inputs_not_the_rest():
     b = stage3_batch()
     args = (b[keys.PROPRIO], b[keys.ROBOT_ID], None, b[keys.CONTEXT_TOKENS], b[keys.CONTEXT_MASK])
     prefix_off = off.prepare(*args)[0]
-    prefix_on = on.prepare(b[keys.PROPRIO], b[keys.ROBOT_ID], b[keys.MOTIF_Z_Q], b[keys.CONTEXT_TOKENS], b[keys.CONTEXT_MASK])[0]
-    assert prefix_off.shape[1] == 1 and prefix_on.shape[1] == 1 + M  # q_in = [state, motifs, actions]
+    prefix_on = on.prepare(
+        b[keys.PROPRIO],
+        b[keys.ROBOT_ID],
+        b[keys.MOTIF_Z_Q],
+        b[keys.CONTEXT_TOKENS],
+        b[keys.CONTEXT_MASK],
+    )[0]
+    assert (
+        prefix_off.shape[1] == 1 and prefix_on.shape[1] == 1 + M
+    )  # q_in = [state, motifs, actions]
     # same trunk/projector parameter names apart from f_k
-    names_on = {n for n, _ in on.named_parameters()} - {"motif_encoder.weight", "motif_encoder.bias"}
+    names_on = {n for n, _ in on.named_parameters()} - {
+        "motif_encoder.weight",
+        "motif_encoder.bias",
+    }
     assert names_on == {n for n, _ in off.named_parameters()}
     with pytest.raises(ValueError, match="no motif tokens"):
         on.prepare(*args)
@@ -70,8 +92,24 @@ def test_motif_switch_changes_inputs_not_the_rest():
             blk.ada[1].bias.normal_(0, 0.5)
         on.dit.ada_out[1].bias.normal_(0, 0.5)
     x, tau = torch.randn(6, H_A, 8), torch.rand(6)
-    v1 = on(x, tau, b[keys.PROPRIO], b[keys.ROBOT_ID], b[keys.MOTIF_Z_Q], b[keys.CONTEXT_TOKENS], b[keys.CONTEXT_MASK])
-    v2 = on(x, tau, b[keys.PROPRIO], b[keys.ROBOT_ID], b[keys.MOTIF_Z_Q] + 1, b[keys.CONTEXT_TOKENS], b[keys.CONTEXT_MASK])
+    v1 = on(
+        x,
+        tau,
+        b[keys.PROPRIO],
+        b[keys.ROBOT_ID],
+        b[keys.MOTIF_Z_Q],
+        b[keys.CONTEXT_TOKENS],
+        b[keys.CONTEXT_MASK],
+    )
+    v2 = on(
+        x,
+        tau,
+        b[keys.PROPRIO],
+        b[keys.ROBOT_ID],
+        b[keys.MOTIF_Z_Q] + 1,
+        b[keys.CONTEXT_TOKENS],
+        b[keys.CONTEXT_MASK],
+    )
     assert not torch.allclose(v1, v2)
 
 
@@ -79,11 +117,32 @@ def test_bad_shapes_are_named():
     policy = MotifFlowPolicy(tiny_model_config(), shapes())
     b = stage3_batch(B=3)
     with pytest.raises(ValueError, match=r"motif tokens have shape .*tokenizer differs"):
-        policy(b[keys.ACTION_CHUNK], torch.rand(3), b[keys.PROPRIO], b[keys.ROBOT_ID], torch.randn(3, M, 3), b[keys.CONTEXT_TOKENS])
+        policy(
+            b[keys.ACTION_CHUNK],
+            torch.rand(3),
+            b[keys.PROPRIO],
+            b[keys.ROBOT_ID],
+            torch.randn(3, M, 3),
+            b[keys.CONTEXT_TOKENS],
+        )
     with pytest.raises(ValueError, match=r"action chunk has shape \(3, 16, 7\)"):
-        policy(b[keys.ACTION_CHUNK][..., :7], torch.rand(3), b[keys.PROPRIO], b[keys.ROBOT_ID], b[keys.MOTIF_Z_Q], b[keys.CONTEXT_TOKENS])
+        policy(
+            b[keys.ACTION_CHUNK][..., :7],
+            torch.rand(3),
+            b[keys.PROPRIO],
+            b[keys.ROBOT_ID],
+            b[keys.MOTIF_Z_Q],
+            b[keys.CONTEXT_TOKENS],
+        )
     with pytest.raises(ValueError, match="context_tokens have width"):
-        policy(b[keys.ACTION_CHUNK], torch.rand(3), b[keys.PROPRIO], b[keys.ROBOT_ID], b[keys.MOTIF_Z_Q], b[keys.CONTEXT_TOKENS][..., :4])
+        policy(
+            b[keys.ACTION_CHUNK],
+            torch.rand(3),
+            b[keys.PROPRIO],
+            b[keys.ROBOT_ID],
+            b[keys.MOTIF_Z_Q],
+            b[keys.CONTEXT_TOKENS][..., :4],
+        )
 
 
 def test_loss_is_finite_trains_and_ignores_padding():
@@ -121,8 +180,17 @@ def test_sample_gives_padded_chunk_and_fixed_noise_repeats():
     policy = MotifFlowPolicy(tiny_model_config(), shapes()).eval()
     b = stage3_batch(B=3)
     noise = torch.randn(3, H_A, 8)
-    args = (FlowMatching(), b[keys.PROPRIO], b[keys.ROBOT_ID], b[keys.MOTIF_Z_Q], b[keys.CONTEXT_TOKENS], b[keys.CONTEXT_MASK])
+    args = (
+        FlowMatching(),
+        b[keys.PROPRIO],
+        b[keys.ROBOT_ID],
+        b[keys.MOTIF_Z_Q],
+        b[keys.CONTEXT_TOKENS],
+        b[keys.CONTEXT_MASK],
+    )
     a = policy.sample(*args, noise=noise, action_dim_mask=b[keys.ACTION_DIM_MASK])
     assert a.shape == (3, H_A, 8)
-    torch.testing.assert_close(a, policy.sample(*args, noise=noise, action_dim_mask=b[keys.ACTION_DIM_MASK]))
+    torch.testing.assert_close(
+        a, policy.sample(*args, noise=noise, action_dim_mask=b[keys.ACTION_DIM_MASK])
+    )
     assert (a[1, :, 7] == 0).all()  # xarm6 is 7-D

@@ -11,7 +11,17 @@ from motif_rl.train.checkpoint import CheckpointError, load_checkpoint
 
 from .conftest import tiny_conditioning
 
-TINY = ["policy.model.hidden_size=16", "policy.model.num_layers=1", "policy.model.num_heads=2", "policy.model.projector_hidden=16", "policy.model.time_frequency_dim=16", "policy.train.batch_size=8", "policy.train.log_every=1", "policy.train.val_batches=1", "policy.train.num_threads=1"]
+TINY = [
+    "policy.model.hidden_size=16",
+    "policy.model.num_layers=1",
+    "policy.model.num_heads=2",
+    "policy.model.projector_hidden=16",
+    "policy.model.time_frequency_dim=16",
+    "policy.train.batch_size=8",
+    "policy.train.log_every=1",
+    "policy.train.val_batches=1",
+    "policy.train.num_threads=1",
+]
 
 
 def _recipe(*extra):
@@ -21,10 +31,24 @@ def _recipe(*extra):
 def test_cpu_recipe_has_the_policy_section():
     cfg, pcfg = load_policy_recipe("cpu")
     assert cfg.name == "cpu" and pcfg.motif == "predicted" and pcfg.train.batch_size == 64
-    assert pcfg.model.hidden_size == 128 and pcfg.flow.inference_steps == 4 and pcfg.model.dropout == 0.0
+    assert (
+        pcfg.model.hidden_size == 128
+        and pcfg.flow.inference_steps == 4
+        and pcfg.model.dropout == 0.0
+    )
     _, paper = load_policy_recipe("paper")
-    assert (paper.model.num_layers, paper.model.hidden_size, paper.model.num_heads, paper.model.dropout) == (16, 512, 8, 0.2)
-    assert (paper.flow.beta_alpha, paper.flow.beta_beta, paper.flow.noise_scale, paper.flow.num_buckets) == (1.5, 1.0, 0.999, 1000)
+    assert (
+        paper.model.num_layers,
+        paper.model.hidden_size,
+        paper.model.num_heads,
+        paper.model.dropout,
+    ) == (16, 512, 8, 0.2)
+    assert (
+        paper.flow.beta_alpha,
+        paper.flow.beta_beta,
+        paper.flow.noise_scale,
+        paper.flow.num_buckets,
+    ) == (1.5, 1.0, 0.999, 1000)
     _, none = load_policy_recipe("cpu", ["policy.motif=none"])
     assert none.motif == "none"
     with pytest.raises(Exception, match="policy.motif"):
@@ -34,9 +58,15 @@ def test_cpu_recipe_has_the_policy_section():
 @pytest.mark.parametrize("motif", ["predicted", "none", "ground_truth"])
 def test_two_step_smoke(tmp_path, synthetic_sources, motif):
     cfg, pcfg = _recipe("policy.train.max_steps=2", f"policy.motif={motif}")
-    final = train_policy(cfg, pcfg, tiny_conditioning(), tmp_path, sources=synthetic_sources, progress=False)
+    final = train_policy(
+        cfg, pcfg, tiny_conditioning(), tmp_path, sources=synthetic_sources, progress=False
+    )
     ck = load_checkpoint(final, with_train_state=True)
-    assert ck.train_state["step"] == 2 and ck.manifest["stage"] == "policy" and ck.manifest["motif"] == motif
+    assert (
+        ck.train_state["step"] == 2
+        and ck.manifest["stage"] == "policy"
+        and ck.manifest["motif"] == motif
+    )
     assert ck.manifest["shapes"]["robots"] == ["panda", "xarm6", "widowxai"]
     assert ck.manifest["shapes"]["num_motifs"] == (0 if motif == "none" else 16)
     assert "codebook_sha256" in ck.manifest["conditioning"]
@@ -45,20 +75,44 @@ def test_two_step_smoke(tmp_path, synthetic_sources, motif):
     names = {line.split(",")[1] for line in (tmp_path / "metrics.csv").read_text().splitlines()[1:]}
     assert {"train/loss_flow", "val/loss_flow", "train/grad_norm"} <= names
     with pytest.raises(FileExistsError, match="--resume"):
-        train_policy(cfg, pcfg, tiny_conditioning(), tmp_path, sources=synthetic_sources, progress=False)
+        train_policy(
+            cfg, pcfg, tiny_conditioning(), tmp_path, sources=synthetic_sources, progress=False
+        )
 
 
 def test_resume_is_bit_exact_and_checks_the_tokenizer(tmp_path, synthetic_sources):
-    straight = _recipe("policy.train.max_steps=4", "policy.train.checkpoint_every=2", "policy.model.dropout=0.1")
-    first = _recipe("policy.train.max_steps=2", "policy.train.checkpoint_every=2", "policy.model.dropout=0.1")
-    a = train_policy(*straight, tiny_conditioning(), tmp_path / "a", sources=synthetic_sources, progress=False)
-    train_policy(*first, tiny_conditioning(), tmp_path / "b", sources=synthetic_sources, progress=False)
-    b = train_policy(*straight, tiny_conditioning(), tmp_path / "b", resume=True, sources=synthetic_sources, progress=False)
+    straight = _recipe(
+        "policy.train.max_steps=4", "policy.train.checkpoint_every=2", "policy.model.dropout=0.1"
+    )
+    first = _recipe(
+        "policy.train.max_steps=2", "policy.train.checkpoint_every=2", "policy.model.dropout=0.1"
+    )
+    a = train_policy(
+        *straight, tiny_conditioning(), tmp_path / "a", sources=synthetic_sources, progress=False
+    )
+    train_policy(
+        *first, tiny_conditioning(), tmp_path / "b", sources=synthetic_sources, progress=False
+    )
+    b = train_policy(
+        *straight,
+        tiny_conditioning(),
+        tmp_path / "b",
+        resume=True,
+        sources=synthetic_sources,
+        progress=False,
+    )
     wa, wb = load_file(str(a / "model.safetensors")), load_file(str(b / "model.safetensors"))
     assert a.name == b.name == "step_00000004" and wa.keys() == wb.keys()
     assert all(torch.equal(wa[k], wb[k]) for k in wa)
     with pytest.raises(CheckpointError, match="another Stage I tokenizer"):
-        train_policy(*straight, tiny_conditioning(seed=5), tmp_path / "b", resume=True, sources=synthetic_sources, progress=False)
+        train_policy(
+            *straight,
+            tiny_conditioning(seed=5),
+            tmp_path / "b",
+            resume=True,
+            sources=synthetic_sources,
+            progress=False,
+        )
 
 
 def test_nan_loss_stops_with_a_clear_error(tmp_path, synthetic_sources):
@@ -69,4 +123,11 @@ def test_nan_loss_stops_with_a_clear_error(tmp_path, synthetic_sources):
         next(cond.context.parameters()).fill_(float("nan"))
     cfg, pcfg = _recipe("policy.train.max_steps=2")
     with pytest.raises(NonFiniteLossError, match=r"non-finite at step 0 \(non-finite: loss_flow"):
-        train_policy(cfg, pcfg, Conditioning(cond.context, cond.predictor, cond.tokenizer), tmp_path, sources=synthetic_sources, progress=False)
+        train_policy(
+            cfg,
+            pcfg,
+            Conditioning(cond.context, cond.predictor, cond.tokenizer),
+            tmp_path,
+            sources=synthetic_sources,
+            progress=False,
+        )

@@ -41,12 +41,37 @@ def stage2_env(tmp_path_factory):
     torch.set_num_threads(1)
     root = tmp_path_factory.mktemp("stage2")
     saved = {k: os.environ.get(k) for k in ("MOTIF_DATA_CACHE", "MOTIF_HOME")}
-    os.environ["MOTIF_DATA_CACHE"], os.environ["MOTIF_HOME"] = str(root / "cache"), str(root / "home")
+    os.environ["MOTIF_DATA_CACHE"], os.environ["MOTIF_HOME"] = (
+        str(root / "cache"),
+        str(root / "home"),
+    )
     try:
-        syn = write_synthetic_dataset(root / "syn", tasks=["PushCube", "PickCube"], episodes_per_pair=6, min_steps=30, max_steps=45, seed=0, rgb=True)
-        data = ["data.source=demos", f"data.dataset_dir={syn}", f"data.allocation={ALLOC}", "data.shots=2", "data.full_demos=4", "data.val_fraction=0.25"]
-        tok = train_tokenizer(load_recipe("cpu", data + TINY_TOKENIZER), root / "tokenizer", progress=False)
-        yield {"root": root, "data": data, "tokenizer": tok, "overrides": data + TINY_TOKENIZER + TINY_PREDICTOR}
+        syn = write_synthetic_dataset(
+            root / "syn",
+            tasks=["PushCube", "PickCube"],
+            episodes_per_pair=6,
+            min_steps=30,
+            max_steps=45,
+            seed=0,
+            rgb=True,
+        )
+        data = [
+            "data.source=demos",
+            f"data.dataset_dir={syn}",
+            f"data.allocation={ALLOC}",
+            "data.shots=2",
+            "data.full_demos=4",
+            "data.val_fraction=0.25",
+        ]
+        tok = train_tokenizer(
+            load_recipe("cpu", data + TINY_TOKENIZER), root / "tokenizer", progress=False
+        )
+        yield {
+            "root": root,
+            "data": data,
+            "tokenizer": tok,
+            "overrides": data + TINY_TOKENIZER + TINY_PREDICTOR,
+        }
     finally:
         for k, v in saved.items():
             if v is None:

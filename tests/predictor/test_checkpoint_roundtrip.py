@@ -25,12 +25,23 @@ def _sources(cfg, cameras=None):
 
 
 def test_loaded_predictor_reproduces_the_held_out_metrics(stage2_env, tmp_path):
-    cfg, pcfg = load_predictor_recipe("cpu", stage2_env["overrides"] + ["predictor.train.max_steps=3"])
-    final = train_predictor(cfg, pcfg, tmp_path, tokenizer_checkpoint=stage2_env["tokenizer"], progress=False)
+    cfg, pcfg = load_predictor_recipe(
+        "cpu", stage2_env["overrides"] + ["predictor.train.max_steps=3"]
+    )
+    final = train_predictor(
+        cfg, pcfg, tmp_path, tokenizer_checkpoint=stage2_env["tokenizer"], progress=False
+    )
     context, predictor, tokenizer, ck = load_predictor(final)
     assert not any(p.requires_grad for p in tokenizer.parameters())
     _, val = _sources(cfg)
-    again = evaluate_predictor(MotifPredictorLoss(context, predictor, tokenizer), val, cfg.data.allocation, num_windows=48, batch_size=48, seed=cfg.seed + 5)
+    again = evaluate_predictor(
+        MotifPredictorLoss(context, predictor, tokenizer),
+        val,
+        cfg.data.allocation,
+        num_windows=48,
+        batch_size=48,
+        seed=cfg.seed + 5,
+    )
     saved = json.loads((tmp_path / "eval.json").read_text())["metrics"]
     assert again.keys() == saved.keys()
     for group in saved:
@@ -47,13 +58,34 @@ def test_loaded_predictor_reproduces_the_held_out_metrics(stage2_env, tmp_path):
 
 
 def test_dinov2_predictor_checks_the_vision_weights_on_load(stage2_env, tmp_path):
-    cfg, pcfg = load_predictor_recipe("cpu", stage2_env["overrides"] + ["predictor.encoders.vision=dinov2", "predictor.encoders.image_size=28", "predictor.encoders.cameras=[rgb_base]", "predictor.train.max_steps=1"])
+    cfg, pcfg = load_predictor_recipe(
+        "cpu",
+        stage2_env["overrides"]
+        + [
+            "predictor.encoders.vision=dinov2",
+            "predictor.encoders.image_size=28",
+            "predictor.encoders.cameras=[rgb_base]",
+            "predictor.train.max_steps=1",
+        ],
+    )
     model_dir = tmp_path / "dino"
     tiny_dinov2().save_pretrained(model_dir)
-    final = train_predictor(cfg, pcfg, tmp_path / "run", tokenizer_checkpoint=stage2_env["tokenizer"], progress=False, context_kwargs={"vision_model": tiny_dinov2()})
-    context, predictor, tokenizer, _ = load_predictor(final, vision_weights=str(model_dir))  # same weights, from disk
+    final = train_predictor(
+        cfg,
+        pcfg,
+        tmp_path / "run",
+        tokenizer_checkpoint=stage2_env["tokenizer"],
+        progress=False,
+        context_kwargs={"vision_model": tiny_dinov2()},
+    )
+    context, predictor, tokenizer, _ = load_predictor(
+        final, vision_weights=str(model_dir)
+    )  # same weights, from disk
     batch = _sources(cfg, ["rgb_base"])[1].sample(3, torch.Generator().manual_seed(0))
-    assert make_motif_inference(context, predictor, tokenizer)(batch)[keys.MOTIF_CODES].shape == (3, 16)
+    assert make_motif_inference(context, predictor, tokenizer)(batch)[keys.MOTIF_CODES].shape == (
+        3,
+        16,
+    )
     other = tiny_dinov2()
     with torch.no_grad():
         other.embeddings.cls_token.add_(1.0)

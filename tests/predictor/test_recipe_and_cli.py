@@ -7,8 +7,19 @@ from motif_rl.predictor.recipe import load_predictor_recipe, preset_of
 
 def test_paper_and_cpu_sections():
     _, paper = load_predictor_recipe("paper")
-    assert (paper.model.dim, paper.model.depth, paper.model.heads, paper.model.dim_head, paper.model.num_latents) == (512, 6, 8, 64, 16)
-    assert (paper.encoders.vision, paper.encoders.language, paper.train.batch_size, paper.train.epochs) == ("dinov2", "t5", 128, 30)
+    assert (
+        paper.model.dim,
+        paper.model.depth,
+        paper.model.heads,
+        paper.model.dim_head,
+        paper.model.num_latents,
+    ) == (512, 6, 8, 64, 16)
+    assert (
+        paper.encoders.vision,
+        paper.encoders.language,
+        paper.train.batch_size,
+        paper.train.epochs,
+    ) == ("dinov2", "t5", 128, 30)
     cfg, cpu = load_predictor_recipe("cpu")
     assert preset_of("cpu") == "cpu" and cfg.name == "cpu"
     assert cpu.encoders.state and cpu.encoders.vision == "none" and cpu.encoders.language == "fixed"
@@ -16,7 +27,9 @@ def test_paper_and_cpu_sections():
 
 
 def test_overrides_reach_both_sections_and_unknown_keys_are_named():
-    cfg, p = load_predictor_recipe("cpu", ["predictor.model.depth=3", "predictor.encoders.language=minilm", "data.shots=3"])
+    cfg, p = load_predictor_recipe(
+        "cpu", ["predictor.model.depth=3", "predictor.encoders.language=minilm", "data.shots=3"]
+    )
     assert p.model.depth == 3 and p.encoders.language == "minilm" and cfg.data.shots == 3
     with pytest.raises(ConfigError, match="predictor.model.depht"):
         load_predictor_recipe("cpu", ["predictor.model.depht=3"])
@@ -29,11 +42,15 @@ def test_a_recipe_with_its_own_predictor_section(tmp_path, monkeypatch):
     from motif_rl.config.recipes import recipes_dir
 
     for name in ("paper", "cpu"):
-        (tmp_path / "presets" / f"{name}.yaml").write_text((recipes_dir() / "presets" / f"{name}.yaml").read_text())
+        (tmp_path / "presets" / f"{name}.yaml").write_text(
+            (recipes_dir() / "presets" / f"{name}.yaml").read_text()
+        )
     (tmp_path / "mine.yaml").write_text("base: cpu\npredictor:\n  model:\n    depth: 4\n")
     monkeypatch.setenv("MOTIF_RECIPES_DIR", str(tmp_path))
     _, p = load_predictor_recipe("mine")
-    assert p.model.depth == 4 and p.model.dim == PRESETS["cpu"]["model"]["dim"]  # cpu preset below, recipe on top
+    assert (
+        p.model.depth == 4 and p.model.dim == PRESETS["cpu"]["model"]["dim"]
+    )  # cpu preset below, recipe on top
 
 
 def test_config_checks():
@@ -46,8 +63,37 @@ def test_config_checks():
 def test_cli_trains_and_reports(stage2_env, tmp_path, capsys):
     from motif_rl.predictor.cli import _main
 
-    rc = _main(["predictor", "--recipe", "cpu", "--tokenizer", str(stage2_env["tokenizer"]), "--out", str(tmp_path), "--no-progress", *stage2_env["overrides"], "predictor.train.max_steps=1"])
+    rc = _main(
+        [
+            "predictor",
+            "--recipe",
+            "cpu",
+            "--tokenizer",
+            str(stage2_env["tokenizer"]),
+            "--out",
+            str(tmp_path),
+            "--no-progress",
+            *stage2_env["overrides"],
+            "predictor.train.max_steps=1",
+        ]
+    )
     assert rc == 0 and (tmp_path / "eval.json").is_file()
-    assert _main(["predictor", "--recipe", "cpu", "--out", str(tmp_path / "b"), "predictor.model.nope=1"]) == 2
-    rc = _main(["predictor", "--recipe", "cpu", "--tokenizer", str(tmp_path / "missing"), "--out", str(tmp_path / "c"), *stage2_env["overrides"]])
+    assert (
+        _main(
+            ["predictor", "--recipe", "cpu", "--out", str(tmp_path / "b"), "predictor.model.nope=1"]
+        )
+        == 2
+    )
+    rc = _main(
+        [
+            "predictor",
+            "--recipe",
+            "cpu",
+            "--tokenizer",
+            str(tmp_path / "missing"),
+            "--out",
+            str(tmp_path / "c"),
+            *stage2_env["overrides"],
+        ]
+    )
     assert rc == 1 and "does not exist" in capsys.readouterr().err

@@ -41,7 +41,10 @@ def test_every_recipe_loads(name):
 def test_baselines_and_ablations_are_the_cpu_protocol_with_one_change(name):
     from motif_rl.config import to_dict
 
-    base, this = _flat(to_dict(load_recipe("sim-interleaved-cpu"))), _flat(to_dict(load_recipe(name)))
+    base, this = (
+        _flat(to_dict(load_recipe("sim-interleaved-cpu"))),
+        _flat(to_dict(load_recipe(name))),
+    )
     changed = {k for k in base if base[k] != this[k]} - {"name"}
     key, value = ONE_CHANGE[name]
     assert changed == {key} and this[key] == value
@@ -63,13 +66,25 @@ def test_diffusion_policy_recipe_carries_the_cpu_dp_section_and_its_overrides():
 def test_paper_recipe_uses_the_paper_sizes_and_vision_language_encoders():
     cfg = load_recipe("sim-interleaved-paper")
     enc = cfg.predictor.encoders
-    assert (enc.vision, enc.language) == ("dinov2", "t5") and enc.cameras == ["rgb_base", "rgb_wrist"]
-    assert (cfg.policy.model.hidden_size, cfg.policy.model.num_layers) == (512, 16) and cfg.tokenizer.model.d_model == 256
-    assert cfg.data.allocation == load_recipe("sim-interleaved-cpu").data.allocation and cfg.run.eval_episodes == 50
+    assert (enc.vision, enc.language) == ("dinov2", "t5") and enc.cameras == [
+        "rgb_base",
+        "rgb_wrist",
+    ]
+    assert (cfg.policy.model.hidden_size, cfg.policy.model.num_layers) == (
+        512,
+        16,
+    ) and cfg.tokenizer.model.d_model == 256
+    assert (
+        cfg.data.allocation == load_recipe("sim-interleaved-cpu").data.allocation
+        and cfg.run.eval_episodes == 50
+    )
 
 
 def _check_results(results, cfg):
-    assert set(results["pairs"]) == {"panda/PushCube"} and results["pairs"]["panda/PushCube"]["few"] is True
+    assert (
+        set(results["pairs"]) == {"panda/PushCube"}
+        and results["pairs"]["panda/PushCube"]["few"] is True
+    )
     assert results["pairs"]["panda/PushCube"]["episodes"] == 1
     assert results["metadata"]["method"] == cfg.name and results["metadata"]["shots"] == 1
 
@@ -77,14 +92,18 @@ def _check_results(results, cfg):
 @pytest.mark.sim
 @pytest.mark.parametrize("name", list_recipes())
 def test_recipe_runs_end_to_end_with_tiny_overrides(name, smoke_overrides, runs_root):
-    if name in PRESET_COVERED_BY:  # a preset: same stage hashes as the recipe whose smoke run covers it
+    if (
+        name in PRESET_COVERED_BY
+    ):  # a preset: same stage hashes as the recipe whose smoke run covers it
         other = PRESET_COVERED_BY[name]
         words = smoke_overrides[other]
         a, b = load_run_recipe(name, words)[0], load_run_recipe(other, words)[0]
         for stage in ("tokenizer", "predictor", "policy"):
             assert recipe_stage(a, stage)[0].hash == recipe_stage(b, stage)[0].hash, stage
         return
-    assert name in smoke_overrides, f"recipe {name!r} has no smoke test: add its tiny overrides to smoke_overrides in tests/recipes/conftest.py"
+    assert name in smoke_overrides, (
+        f"recipe {name!r} has no smoke test: add its tiny overrides to smoke_overrides in tests/recipes/conftest.py"
+    )
     cfg, dp = load_run_recipe(name, smoke_overrides[name])
     run_dir = run_dir_for(cfg, runs_root, dp)
     results = RecipeRun(cfg, run_dir, progress=False, dp=dp).run()
@@ -94,14 +113,23 @@ def test_recipe_runs_end_to_end_with_tiny_overrides(name, smoke_overrides, runs_
     if cfg.run.method == "diffusion-policy":
         assert steps == {"demos", "baseline_dp", "eval"}
     elif name == "sim-interleaved-paper":
-        assert steps == {"tokenizer", "predictor", "policy", "eval"}  # the synthetic images need no render step
+        assert steps == {
+            "tokenizer",
+            "predictor",
+            "policy",
+            "eval",
+        }  # the synthetic images need no render step
         assert json.loads((run_dir / "eval" / "eval_run.json").read_text())["obs"] == "rgb"
     else:
         assert steps == {"demos", "tokenizer", "predictor", "policy", "eval"}
     for stage, entry in record["steps"].items():
-        if "hash" in entry:  # content-addressed: <runs>/_stages/<stage>/<hash>, linked from the run dir
+        if (
+            "hash" in entry
+        ):  # content-addressed: <runs>/_stages/<stage>/<hash>, linked from the run dir
             assert entry["stage_dir"] == str(runs_root / "_stages" / stage / entry["hash"])
-            assert (run_dir / stage).resolve() == (runs_root / "_stages" / stage / entry["hash"]).resolve()
+            assert (run_dir / stage).resolve() == (
+                runs_root / "_stages" / stage / entry["hash"]
+            ).resolve()
     if name == "gt-motif":  # evaluated through the expert-reference oracle
         identity = json.loads((run_dir / "eval" / "eval_run.json").read_text())
         assert identity["stage"] == "gt_motif_oracle"
@@ -132,13 +160,19 @@ def test_recipes_share_stages_with_identical_inputs(smoke_overrides, runs_root):
 
     motif = train("sim-interleaved-cpu")
     tok_ckpt = motif["tokenizer"]["output"]
-    mtime = (runs_root / "_stages" / "tokenizer" / motif["tokenizer"]["hash"] / "stage.json").stat().st_mtime_ns
+    mtime = (
+        (runs_root / "_stages" / "tokenizer" / motif["tokenizer"]["hash"] / "stage.json")
+        .stat()
+        .st_mtime_ns
+    )
     no_motif = train("no-motif")
     for stage in ("tokenizer", "predictor"):  # no-motif at the same K reuses MOTIF's Stage I/II
         assert no_motif[stage]["hash"] == motif[stage]["hash"] and no_motif[stage]["reused"], stage
     assert no_motif["tokenizer"]["output"] == tok_ckpt
     assert no_motif["policy"]["hash"] != motif["policy"]["hash"]
-    assert (runs_root / "_stages" / "tokenizer" / motif["tokenizer"]["hash"] / "stage.json").stat().st_mtime_ns == mtime
+    assert (
+        runs_root / "_stages" / "tokenizer" / motif["tokenizer"]["hash"] / "stage.json"
+    ).stat().st_mtime_ns == mtime
     no_adv = train("no-adv")  # Stage I changed: nothing downstream is shared
     assert all(no_adv[s]["hash"] != motif[s]["hash"] for s in ("tokenizer", "predictor", "policy"))
 
@@ -149,11 +183,18 @@ def test_render_step_adds_the_cameras_a_vision_recipe_needs(demo_dir, runs_root,
 
     dino, t5 = tiny_encoder_dirs
     words = [
-        "data.source=demos", f"data.dataset_dir={demo_dir}", "data.allocation={panda: {PushCube: full}}", "data.full_demos=1", "data.val_fraction=0",
-        f"predictor.encoders.vision_weights={dino}", f"predictor.encoders.language_weights={t5}",
+        "data.source=demos",
+        f"data.dataset_dir={demo_dir}",
+        "data.allocation={panda: {PushCube: full}}",
+        "data.full_demos=1",
+        "data.val_fraction=0",
+        f"predictor.encoders.vision_weights={dino}",
+        f"predictor.encoders.language_weights={t5}",
     ]
     cfg = load_recipe("sim-interleaved-paper", words)
-    assert missing_cameras(demo_dir, [("panda", "PushCube")], cfg.predictor.encoders.cameras) == {"panda/PushCube": ["base_camera", "wrist_camera"]}
+    assert missing_cameras(demo_dir, [("panda", "PushCube")], cfg.predictor.encoders.cameras) == {
+        "panda/PushCube": ["base_camera", "wrist_camera"]
+    }
     run = RecipeRun(cfg, run_dir_for(cfg, runs_root), progress=False)
     rendered = run.render()
     out = rendered.output

@@ -27,7 +27,9 @@ def _hashes(name, words=()):
 
 def test_hash_ignores_the_name_the_run_section_and_later_stages():
     base = _hashes("sim-interleaved-cpu")
-    assert _hashes("sim-interleaved-cpu", ["run.eval_episodes=3", "run.label=x", "name=other"]) == base
+    assert (
+        _hashes("sim-interleaved-cpu", ["run.eval_episodes=3", "run.label=x", "name=other"]) == base
+    )
     tok, pred, pol = _hashes("sim-interleaved-cpu", ["policy.train.epochs=9"])
     assert (tok, pred) == base[:2] and pol != base[2]
     tok, pred, pol = _hashes("sim-interleaved-cpu", ["predictor.train.epochs=9"])
@@ -36,7 +38,12 @@ def test_hash_ignores_the_name_the_run_section_and_later_stages():
 
 def test_hash_covers_data_seed_and_the_stage_config():
     base = _hashes("sim-interleaved-cpu")
-    for words in (["data.shots=1"], ["seed=1"], ["tokenizer.model.codebook_size=64"], ["data.ktc=false"]):
+    for words in (
+        ["data.shots=1"],
+        ["seed=1"],
+        ["tokenizer.model.codebook_size=64"],
+        ["data.ktc=false"],
+    ):
         assert _hashes("sim-interleaved-cpu", words)[0] != base[0], words
 
 
@@ -51,8 +58,12 @@ def test_stage_config_keeps_what_the_stage_reads():
     cfg = load_recipe("no-motif", ["run.eval_episodes=3"])
     _, tok = recipe_stage(cfg, "tokenizer")
     _, pol = recipe_stage(cfg, "policy")
-    assert tok.name == pol.name == "shared-stage" and tok.run.eval_episodes == 50  # the RunConfig default
-    assert tok.policy.motif == "predicted" and pol.policy.motif == "none"  # the tokenizer does not see policy.motif
+    assert (
+        tok.name == pol.name == "shared-stage" and tok.run.eval_episodes == 50
+    )  # the RunConfig default
+    assert (
+        tok.policy.motif == "predicted" and pol.policy.motif == "none"
+    )  # the tokenizer does not see policy.motif
     assert tok.tokenizer == cfg.tokenizer and pol.predictor == cfg.predictor
 
 
@@ -62,16 +73,29 @@ def test_run_stage_trains_once_then_reuses(tmp_path):
     def train(folder, resume):
         calls.append(resume)
         (folder / "checkpoints" / "step_2").mkdir(parents=True)
-        (folder / "metrics.csv").write_text("step,name,value\n2,train/loss,1.0\n2,val/loss_flow,0.5\n")
+        (folder / "metrics.csv").write_text(
+            "step,name,value\n2,train/loss,1.0\n2,val/loss_flow,0.5\n"
+        )
         return folder / "checkpoints" / "step_2"
 
     spec = StageSpec("policy", {"a": 1}, upstream="abc")
     first = run_stage(spec, tmp_path, train)
     assert not first.reused and calls == [False] and first.metrics == {"val/loss_flow": 0.5}
-    assert first.folder == tmp_path / "policy" / spec.hash and first.output == first.folder / "checkpoints" / "step_2"
+    assert (
+        first.folder == tmp_path / "policy" / spec.hash
+        and first.output == first.folder / "checkpoints" / "step_2"
+    )
     again = run_stage(spec, tmp_path, train)
-    assert again.reused and calls == [False] and again.output == first.output and again.metrics == first.metrics
-    assert run_stage(StageSpec("policy", {"a": 2}, upstream="abc"), tmp_path, train).folder != first.folder
+    assert (
+        again.reused
+        and calls == [False]
+        and again.output == first.output
+        and again.metrics == first.metrics
+    )
+    assert (
+        run_stage(StageSpec("policy", {"a": 2}, upstream="abc"), tmp_path, train).folder
+        != first.folder
+    )
 
 
 def test_interrupted_stage_resumes_from_its_checkpoints(tmp_path):
@@ -86,7 +110,10 @@ def test_interrupted_stage_resumes_from_its_checkpoints(tmp_path):
     with pytest.raises(RuntimeError, match="killed"):
         run_stage(spec, tmp_path, crash)
     folder = spec.folder(tmp_path)
-    assert json.loads((folder / "stage.json").read_text())["complete"] is False and finished_output(folder) is None
+    assert (
+        json.loads((folder / "stage.json").read_text())["complete"] is False
+        and finished_output(folder) is None
+    )
 
     def finish(folder, resume):
         calls.append(resume)
@@ -105,7 +132,10 @@ def test_a_second_run_waits_for_the_lock_then_finds_the_stage_finished(tmp_path)
         return folder / "out"
 
     results = []
-    threads = [threading.Thread(target=lambda: results.append(run_stage(spec, tmp_path, slow))) for _ in range(2)]
+    threads = [
+        threading.Thread(target=lambda: results.append(run_stage(spec, tmp_path, slow)))
+        for _ in range(2)
+    ]
     for t in threads:
         t.start()
         time.sleep(0.1)
@@ -117,7 +147,9 @@ def test_a_second_run_waits_for_the_lock_then_finds_the_stage_finished(tmp_path)
 def test_folder_lock_is_exclusive(tmp_path):
     seen = []
     with folder_lock(tmp_path / "x.lock", "test"):
-        t = threading.Thread(target=lambda: seen.append(folder_lock(tmp_path / "x.lock", "test").__enter__()))
+        t = threading.Thread(
+            target=lambda: seen.append(folder_lock(tmp_path / "x.lock", "test").__enter__())
+        )
         t.start()
         time.sleep(0.2)
         assert seen == []  # still waiting

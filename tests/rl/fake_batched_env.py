@@ -21,25 +21,38 @@ from motif_rl.envs.spec import MAX_TASK_ENTITIES, load_pair_spec
 
 
 class FakeBatchedPairEnv(EnvBase):
-    def __init__(self, lengths, success_at=None, ignore_terminations=True, robot="widowxai", task="PushCube"):
+    def __init__(
+        self, lengths, success_at=None, ignore_terminations=True, robot="widowxai", task="PushCube"
+    ):
         N = len(lengths)
         super().__init__(batch_size=torch.Size([N]))
         self.embodiment, self.pair_spec = get_embodiment(robot), load_pair_spec(robot, task)
         self.lengths = torch.tensor(lengths).reshape(N, 1)
-        self.success_at = torch.tensor([-1 if s is None else s for s in (success_at or [None] * N)]).reshape(N, 1)
+        self.success_at = torch.tensor(
+            [-1 if s is None else s for s in (success_at or [None] * N)]
+        ).reshape(N, 1)
         self.ignore_terminations = ignore_terminations
         self.J, self.A = self.embodiment.proprio_dim // 2, self.embodiment.action_dim
         # asymmetric bounds, different in every dim
         low, high = -torch.linspace(1.0, 2.0, self.A), torch.linspace(1.5, 3.0, self.A)
         flag = Categorical(2, (N, 1), dtype=torch.bool)
         self.observation_spec = Composite(
-            {keys.PROPRIO: Unbounded((N, 2 * self.J)), keys.TCP_POSE: Unbounded((N, 7)),
-             keys.TASK_STATE: Unbounded((N, MAX_TASK_ENTITIES, 7)), keys.SUCCESS: flag.clone(), keys.SUCCESS_ONCE: flag.clone()},
+            {
+                keys.PROPRIO: Unbounded((N, 2 * self.J)),
+                keys.TCP_POSE: Unbounded((N, 7)),
+                keys.TASK_STATE: Unbounded((N, MAX_TASK_ENTITIES, 7)),
+                keys.SUCCESS: flag.clone(),
+                keys.SUCCESS_ONCE: flag.clone(),
+            },
             shape=(N,),
         )
-        self.action_spec = Bounded(low.expand(N, -1).clone(), high.expand(N, -1).clone(), (N, self.A))
+        self.action_spec = Bounded(
+            low.expand(N, -1).clone(), high.expand(N, -1).clone(), (N, self.A)
+        )
         self.reward_spec = Unbounded((N, 1))
-        self.done_spec = Composite({k: flag.clone() for k in (keys.DONE, keys.TERMINATED, keys.TRUNCATED)}, shape=(N,))
+        self.done_spec = Composite(
+            {k: flag.clone() for k in (keys.DONE, keys.TERMINATED, keys.TRUNCATED)}, shape=(N,)
+        )
         self.t = torch.zeros(N, 1, dtype=torch.long)
         self.episodes = torch.zeros(N, 1, dtype=torch.long)
         self.qpos = torch.zeros(N, self.J)
@@ -51,11 +64,20 @@ class FakeBatchedPairEnv(EnvBase):
     def _obs(self, success):
         N = self.batch_size[0]
         qvel = torch.zeros(N, self.J)
-        qvel[:, 0], qvel[:, 1], qvel[:, 2] = self.t[:, 0].float(), torch.arange(N).float(), self.episodes[:, 0].float()
+        qvel[:, 0], qvel[:, 1], qvel[:, 2] = (
+            self.t[:, 0].float(),
+            torch.arange(N).float(),
+            self.episodes[:, 0].float(),
+        )
         task_state = self.qpos[:, :1, None].expand(N, MAX_TASK_ENTITIES, 7) * torch.arange(1.0, 8.0)
         return TensorDict(
-            {keys.PROPRIO: torch.cat([self.qpos, qvel], -1), keys.TCP_POSE: self.qpos[:, :7].clone(), keys.TASK_STATE: task_state,
-             keys.SUCCESS: success, keys.SUCCESS_ONCE: self.success_once.clone()},
+            {
+                keys.PROPRIO: torch.cat([self.qpos, qvel], -1),
+                keys.TCP_POSE: self.qpos[:, :7].clone(),
+                keys.TASK_STATE: task_state,
+                keys.SUCCESS: success,
+                keys.SUCCESS_ONCE: self.success_once.clone(),
+            },
             batch_size=self.batch_size,
         )
 
@@ -86,8 +108,14 @@ class FakeBatchedPairEnv(EnvBase):
         terminated = success & (not self.ignore_terminations)
         truncated = self.t >= self.lengths
         td = self._obs(success)
-        td.update({keys.REWARD: -(self.qpos**2).sum(-1, keepdim=True), keys.TERMINATED: terminated,
-                   keys.TRUNCATED: truncated, keys.DONE: terminated | truncated})
+        td.update(
+            {
+                keys.REWARD: -(self.qpos**2).sum(-1, keepdim=True),
+                keys.TERMINATED: terminated,
+                keys.TRUNCATED: truncated,
+                keys.DONE: terminated | truncated,
+            }
+        )
         return td
 
     def _set_seed(self, seed):

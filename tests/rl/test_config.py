@@ -38,8 +38,16 @@ def test_ppo_refuses_progressive_exploration_and_random_base():
 
 
 def test_dotted_overrides_reach_sections_and_are_validated():
-    cfg = apply_overrides(ResidualConfig(), ["alpha=0.25", "sac.learning_rate=1e-3", "sac.net_arch=[64, 64]", "steps=500"])
-    assert cfg.alpha == 0.25 and cfg.sac.learning_rate == 1e-3 and cfg.sac.net_arch == [64, 64] and cfg.steps == 500
+    cfg = apply_overrides(
+        ResidualConfig(),
+        ["alpha=0.25", "sac.learning_rate=1e-3", "sac.net_arch=[64, 64]", "steps=500"],
+    )
+    assert (
+        cfg.alpha == 0.25
+        and cfg.sac.learning_rate == 1e-3
+        and cfg.sac.net_arch == [64, 64]
+        and cfg.steps == 500
+    )
     with pytest.raises(ConfigError, match="alpha must be > 0"):
         apply_overrides(ResidualConfig(), ["alpha=0"])
     with pytest.raises(ConfigError, match="unknown config key 'sac.lr'"):
@@ -51,9 +59,14 @@ def test_num_envs_is_the_gpu_sim_and_is_refused_without_cuda(monkeypatch):
 
     assert ResidualConfig().num_envs == 1 and ResidualConfig().eval_num_envs == 1
     monkeypatch.setattr(torch.cuda, "is_available", lambda: False)
-    with pytest.raises(ValueError, match=r"num_envs=256 runs ManiSkill's GPU-parallel sim \(physx_cuda\), which needs CUDA.*use num_envs=1 and workers=N"):
+    with pytest.raises(
+        ValueError,
+        match=r"num_envs=256 runs ManiSkill's GPU-parallel sim \(physx_cuda\), which needs CUDA.*use num_envs=1 and workers=N",
+    ):
         ResidualConfig(num_envs=256)
-    with pytest.raises(ValueError, match=r"eval_num_envs=50 runs ManiSkill's GPU-parallel sim.*use eval_num_envs=1"):
+    with pytest.raises(
+        ValueError, match=r"eval_num_envs=50 runs ManiSkill's GPU-parallel sim.*use eval_num_envs=1"
+    ):
         ResidualConfig(eval_num_envs=50)
     with pytest.raises(ConfigError, match="needs CUDA"):
         apply_overrides(ResidualConfig(), ["num_envs=256"])

@@ -63,12 +63,16 @@ def test_alpha_bounds_each_dimension(env):
     reached = np.zeros_like(limit, dtype=bool)
     for i in range(30):
         base = env.base_action.copy()
-        residual = np.sign(np.random.default_rng(i).normal(size=limit.shape)).astype(np.float32)  # the extremes +-1
+        residual = np.sign(np.random.default_rng(i).normal(size=limit.shape)).astype(
+            np.float32
+        )  # the extremes +-1
         obs, reward, terminated, truncated, info = env.step(residual)
         delta = np.abs(env.last_action - base)
         assert (delta <= limit + 1e-5).all()
         reached |= np.isclose(delta, limit, rtol=1e-4)
-        assert isinstance(reward, float) and not terminated  # ignore_terminations: success never terminates
+        assert (
+            isinstance(reward, float) and not terminated
+        )  # ignore_terminations: success never terminates
     assert reached[:-1].any()  # not everything was clipped away by the joint limits
 
 
@@ -80,14 +84,24 @@ class _HoldChunk(torch.nn.Module):
         self.hold, self.horizon = hold_policy(robot).module, horizon
 
     def forward(self, proprio):
-        return self.hold(proprio).unsqueeze(-2).expand(*proprio.shape[:-1], self.horizon, -1).clone()
+        return (
+            self.hold(proprio).unsqueeze(-2).expand(*proprio.shape[:-1], self.horizon, -1).clone()
+        )
 
 
 def test_chunking_base_actor_gives_the_phase_and_restarts_it_with_the_episode():
     from motif_rl.rl.env import ResidualEnv
 
-    inner = TensorDictModule(_HoldChunk(ROBOT, 4), in_keys=[keys.PROPRIO], out_keys=[keys.POLICY_ACTION_CHUNK])
-    actor = MultiStepActorWrapper(inner, n_steps=4, action_keys=[keys.ACTION], chunk_keys=[keys.POLICY_ACTION_CHUNK], replan_interval=2)
+    inner = TensorDictModule(
+        _HoldChunk(ROBOT, 4), in_keys=[keys.PROPRIO], out_keys=[keys.POLICY_ACTION_CHUNK]
+    )
+    actor = MultiStepActorWrapper(
+        inner,
+        n_steps=4,
+        action_keys=[keys.ACTION],
+        chunk_keys=[keys.POLICY_ACTION_CHUNK],
+        replan_interval=2,
+    )
     env = ResidualEnv(ROBOT, TASK, actor=actor)
     try:
         assert env.layout.phase

@@ -14,7 +14,9 @@ import torch
 pytestmark = [
     pytest.mark.sim,
     pytest.mark.cuda,
-    pytest.mark.skipif(not torch.cuda.is_available(), reason="needs CUDA (ManiSkill's GPU sim, physx_cuda)"),
+    pytest.mark.skipif(
+        not torch.cuda.is_available(), reason="needs CUDA (ManiSkill's GPU sim, physx_cuda)"
+    ),
 ]
 
 ROBOT, TASK = "widowxai", "PushCube"
@@ -44,16 +46,42 @@ print("VEC_ENV_OK")
 
 
 def test_batched_vec_env_on_the_gpu_sim():
-    proc = subprocess.run([sys.executable, "-c", VEC_ENV_CHECK], capture_output=True, text=True, timeout=600)
-    assert proc.returncode == 0 and "VEC_ENV_OK" in proc.stdout, proc.stdout[-3000:] + proc.stderr[-3000:]
+    proc = subprocess.run(
+        [sys.executable, "-c", VEC_ENV_CHECK], capture_output=True, text=True, timeout=600
+    )
+    assert proc.returncode == 0 and "VEC_ENV_OK" in proc.stdout, (
+        proc.stdout[-3000:] + proc.stderr[-3000:]
+    )
 
 
 def test_sac_200_steps_with_4_gpu_envs_and_gpu_evaluation(tmp_path):
     out = tmp_path / "run"
     cmd = [
-        sys.executable, "-m", "motif_rl.cli", "residual", "--policy", "hold", "--robot", ROBOT, "--task", TASK, "--steps", "200",
-        "--out", str(out), "num_envs=4", "eval_episodes=4", "eval_num_envs=4", "device=cuda", "progress_bar=false",
-        "checkpoint_every=100", "alpha=0.2", "sac.learning_starts=50", "sac.batch_size=32", "sac.buffer_size=1000", "sac.net_arch=[32,32]",
+        sys.executable,
+        "-m",
+        "motif_rl.cli",
+        "residual",
+        "--policy",
+        "hold",
+        "--robot",
+        ROBOT,
+        "--task",
+        TASK,
+        "--steps",
+        "200",
+        "--out",
+        str(out),
+        "num_envs=4",
+        "eval_episodes=4",
+        "eval_num_envs=4",
+        "device=cuda",
+        "progress_bar=false",
+        "checkpoint_every=100",
+        "alpha=0.2",
+        "sac.learning_starts=50",
+        "sac.batch_size=32",
+        "sac.buffer_size=1000",
+        "sac.net_arch=[32,32]",
     ]
     proc = subprocess.run(cmd, capture_output=True, text=True, timeout=900)
     assert proc.returncode == 0, proc.stdout[-3000:] + proc.stderr[-3000:]

@@ -16,9 +16,39 @@ pytestmark = pytest.mark.sim
 ROBOT, TASK = "widowxai", "PushCube"
 # Tiny sizes of every stage (as tests/policy/test_pipeline.py), so the pipeline trains in seconds.
 ALLOC = "{panda: {PushCube: few, PickCube: full}, xarm6: {PushCube: full, PickCube: full}, widowxai: {PushCube: full, PickCube: few}}"
-TOKENIZER = ["tokenizer.model.d_model=16", "tokenizer.model.latent_dim=8", "tokenizer.model.encoder_layers=1", "tokenizer.model.decoder_layers=1", "tokenizer.model.num_heads=2", "tokenizer.model.codebook_size=16", "tokenizer.model.discriminator_hidden=16", "tokenizer.train.batch_size=8", "tokenizer.train.max_steps=2"]
-PREDICTOR = ["predictor.model.dim=16", "predictor.model.depth=1", "predictor.model.heads=2", "predictor.model.dim_head=8", "predictor.encoders.context_dim=16", "predictor.encoders.state_hidden=16", "predictor.encoders.fixed_dim=8", "predictor.train.batch_size=8", "predictor.train.max_steps=2", "predictor.eval_windows=16"]
-POLICY = ["policy.model.hidden_size=16", "policy.model.num_layers=1", "policy.model.num_heads=2", "policy.model.projector_hidden=16", "policy.model.time_frequency_dim=16", "policy.train.batch_size=8", "policy.train.max_steps=2", "policy.train.val_batches=1"]
+TOKENIZER = [
+    "tokenizer.model.d_model=16",
+    "tokenizer.model.latent_dim=8",
+    "tokenizer.model.encoder_layers=1",
+    "tokenizer.model.decoder_layers=1",
+    "tokenizer.model.num_heads=2",
+    "tokenizer.model.codebook_size=16",
+    "tokenizer.model.discriminator_hidden=16",
+    "tokenizer.train.batch_size=8",
+    "tokenizer.train.max_steps=2",
+]
+PREDICTOR = [
+    "predictor.model.dim=16",
+    "predictor.model.depth=1",
+    "predictor.model.heads=2",
+    "predictor.model.dim_head=8",
+    "predictor.encoders.context_dim=16",
+    "predictor.encoders.state_hidden=16",
+    "predictor.encoders.fixed_dim=8",
+    "predictor.train.batch_size=8",
+    "predictor.train.max_steps=2",
+    "predictor.eval_windows=16",
+]
+POLICY = [
+    "policy.model.hidden_size=16",
+    "policy.model.num_layers=1",
+    "policy.model.num_heads=2",
+    "policy.model.projector_hidden=16",
+    "policy.model.time_frequency_dim=16",
+    "policy.train.batch_size=8",
+    "policy.train.max_steps=2",
+    "policy.train.val_batches=1",
+]
 
 
 @pytest.fixture(scope="module")
@@ -34,10 +64,27 @@ def motif_policy(tmp_path_factory):
 
     root = tmp_path_factory.mktemp("motif")
     saved = {k: os.environ.get(k) for k in ("MOTIF_DATA_CACHE", "MOTIF_HOME")}
-    os.environ["MOTIF_DATA_CACHE"], os.environ["MOTIF_HOME"] = str(root / "cache"), str(root / "home")
+    os.environ["MOTIF_DATA_CACHE"], os.environ["MOTIF_HOME"] = (
+        str(root / "cache"),
+        str(root / "home"),
+    )
     try:
-        syn = write_synthetic_dataset(root / "syn", tasks=["PushCube", "PickCube"], episodes_per_pair=4, min_steps=30, max_steps=40, seed=0)
-        data = ["data.source=demos", f"data.dataset_dir={syn}", f"data.allocation={ALLOC}", "data.shots=1", "data.full_demos=3", "data.val_fraction=0.25"]
+        syn = write_synthetic_dataset(
+            root / "syn",
+            tasks=["PushCube", "PickCube"],
+            episodes_per_pair=4,
+            min_steps=30,
+            max_steps=40,
+            seed=0,
+        )
+        data = [
+            "data.source=demos",
+            f"data.dataset_dir={syn}",
+            f"data.allocation={ALLOC}",
+            "data.shots=1",
+            "data.full_demos=3",
+            "data.val_fraction=0.25",
+        ]
         tok = train_tokenizer(load_recipe("cpu", data + TOKENIZER), root / "tok", progress=False)
         cfg, pcfg = load_predictor_recipe("cpu", data + TOKENIZER + PREDICTOR)
         pred = train_predictor(cfg, pcfg, root / "pred", tokenizer_checkpoint=tok, progress=False)
@@ -55,7 +102,13 @@ def _collect(env_seed, actor, frames=20):
     from motif_rl.envs import make_env
 
     env = TransformedEnv(make_env(ROBOT, TASK, seed=env_seed), InitTracker())
-    collector = Collector(env, actor, frames_per_batch=frames, total_frames=frames, exploration_type=ExplorationType.DETERMINISTIC)
+    collector = Collector(
+        env,
+        actor,
+        frames_per_batch=frames,
+        total_frames=frames,
+        exploration_type=ExplorationType.DETERMINISTIC,
+    )
     try:
         return next(iter(collector))
     finally:
@@ -81,14 +134,30 @@ def test_residual_env_and_actor_on_a_motif_base(motif_policy, tmp_path):
             obs, *_ = env.step(np.zeros(env.action_space.shape, dtype=np.float32))
             assert np.array_equal(env.last_action, proposed)
             phases.append(float(obs[-1]))
-        assert phases == pytest.approx([i / interval for i in range(interval)] + [0.0, 1 / interval])
+        assert phases == pytest.approx(
+            [i / interval for i in range(interval)] + [0.0, 1 / interval]
+        )
         # a zero-initialised residual, saved and reloaded as the refined policy
         model = make_model(ResidualConfig(sac=SACSection(net_arch=[16], buffer_size=10)), env)
-        ckpt = save_residual(tmp_path / "ckpt", residual=residual_from_sb3(model), action_map=env.residual_action, layout=env.layout,
-                             config={}, manifest={"robot": ROBOT, "task": TASK, "base_policy": motif_policy, "algo": "sac", "step": 0})
+        ckpt = save_residual(
+            tmp_path / "ckpt",
+            residual=residual_from_sb3(model),
+            action_map=env.residual_action,
+            layout=env.layout,
+            config={},
+            manifest={
+                "robot": ROBOT,
+                "task": TASK,
+                "base_policy": motif_policy,
+                "algo": "sac",
+                "step": 0,
+            },
+        )
     finally:
         env.close()
     refined = _collect(3, load_actor(ckpt, ROBOT))
     plain = _collect(3, load_policy(motif_policy, ROBOT, None))
     assert torch.equal(refined[keys.ACTION], refined[keys.BASE_ACTION])
-    assert torch.equal(refined[keys.ACTION], plain[keys.ACTION])  # start = the base policy, chunk queue and all
+    assert torch.equal(
+        refined[keys.ACTION], plain[keys.ACTION]
+    )  # start = the base policy, chunk queue and all

@@ -23,7 +23,12 @@ class _BoxEnv(gym.Env):
 
 
 def _model(algo, zero_init):
-    cfg = ResidualConfig(algo=algo, zero_init=zero_init, sac=SACSection(net_arch=[16, 16], buffer_size=10), ppo=PPOSection(net_arch=[16, 16], n_steps=8, batch_size=8))
+    cfg = ResidualConfig(
+        algo=algo,
+        zero_init=zero_init,
+        sac=SACSection(net_arch=[16, 16], buffer_size=10),
+        ppo=PPOSection(net_arch=[16, 16], n_steps=8, batch_size=8),
+    )
     return make_model(cfg, _BoxEnv())
 
 

@@ -22,10 +22,14 @@ def test_residual_moves_at_most_alpha_of_the_half_range_and_stays_in_bounds():
     out = act.combine(base, residual)
     limit = alpha * (HIGH - LOW) / 2
     assert bool(((out - base).abs() <= limit + 1e-6).all())
-    assert bool(((out - base).abs() >= limit - 1e-6).any())  # the bound is reached, not just respected
+    assert bool(
+        ((out - base).abs() >= limit - 1e-6).any()
+    )  # the bound is reached, not just respected
     assert bool((out >= LOW).all()) and bool((out <= HIGH).all())
 
 
 def test_normalize_maps_bounds_to_minus_one_and_one():
     act = ResidualAction(LOW, HIGH, torch.full((3,), 0.1))
-    assert torch.allclose(act.normalize(LOW), -torch.ones(3)) and torch.allclose(act.normalize(HIGH), torch.ones(3))
+    assert torch.allclose(act.normalize(LOW), -torch.ones(3)) and torch.allclose(
+        act.normalize(HIGH), torch.ones(3)
+    )

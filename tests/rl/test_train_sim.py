@@ -20,7 +20,16 @@ SMALL_SAC = SACSection(learning_starts=50, batch_size=32, buffer_size=1_000, net
 
 
 def _cfg(**kw):
-    base = {"policy": "hold", "robot": ROBOT, "task": TASK, "eval_episodes": 0, "progress_bar": False, "checkpoint_every": 80, "alpha": 0.2, "sac": SMALL_SAC}
+    base = {
+        "policy": "hold",
+        "robot": ROBOT,
+        "task": TASK,
+        "eval_episodes": 0,
+        "progress_bar": False,
+        "checkpoint_every": 80,
+        "alpha": 0.2,
+        "sac": SMALL_SAC,
+    }
     return ResidualConfig(**{**base, **kw})
 
 
@@ -41,9 +50,14 @@ def test_sac_run_saves_and_resumes(sac_run):
     assert json.loads((out / "sb3" / "step_00000200" / "state.json").read_text())["step"] == 200
     weights_200 = load_file(str(out / "checkpoints" / "step_00000200" / "model.safetensors"))
     assert weights_200.keys() == weights_160.keys()
-    assert any(not torch.equal(weights_160[k], weights_200[k]) for k in weights_160)  # training went on after the resume
+    assert any(
+        not torch.equal(weights_160[k], weights_200[k]) for k in weights_160
+    )  # training went on after the resume
     # the episode finished before the resume stays on the curve (a resume starts a new episode)
-    assert first["training_episodes"] == second["training_episodes"] == 1 and (out / "learning_curve.png").is_file()
+    assert (
+        first["training_episodes"] == second["training_episodes"] == 1
+        and (out / "learning_curve.png").is_file()
+    )
     assert any((out / "tb").rglob("events.out.tfevents*"))
 
 
@@ -56,10 +70,19 @@ def test_resume_refuses_another_pair_and_a_fresh_run_refuses_an_old_dir(sac_run)
 
 
 def test_ppo_smoke(tmp_path):
-    report = train_residual(_cfg(algo="ppo", steps=200, ppo=PPOSection(n_steps=100, batch_size=50, n_epochs=2, net_arch=[32, 32])), tmp_path)
+    report = train_residual(
+        _cfg(
+            algo="ppo",
+            steps=200,
+            ppo=PPOSection(n_steps=100, batch_size=50, n_epochs=2, net_arch=[32, 32]),
+        ),
+        tmp_path,
+    )
     assert report["env_steps"] == 200
     assert (tmp_path / "checkpoints" / "step_00000200" / "model.safetensors").is_file()
-    assert not (tmp_path / "sb3" / "step_00000200" / "replay_buffer.pkl").exists()  # on-policy: no buffer
+    assert not (
+        tmp_path / "sb3" / "step_00000200" / "replay_buffer.pkl"
+    ).exists()  # on-policy: no buffer
 
 
 def test_refined_actor_runs_in_a_torchrl_collector(sac_run):
@@ -68,8 +91,16 @@ def test_refined_actor_runs_in_a_torchrl_collector(sac_run):
 
     out = sac_run[0]
     env = TransformedEnv(make_env(ROBOT, TASK, seed=7), InitTracker())
-    actor = load_policy(str(out), ROBOT, env)  # a run dir resolves to its LATEST checkpoint, via ACTOR_LOADERS["residual"]
-    collector = Collector(env, actor, frames_per_batch=20, total_frames=20, exploration_type=ExplorationType.DETERMINISTIC)
+    actor = load_policy(
+        str(out), ROBOT, env
+    )  # a run dir resolves to its LATEST checkpoint, via ACTOR_LOADERS["residual"]
+    collector = Collector(
+        env,
+        actor,
+        frames_per_batch=20,
+        total_frames=20,
+        exploration_type=ExplorationType.DETERMINISTIC,
+    )
     try:
         batch = next(iter(collector))
     finally:
@@ -84,6 +115,8 @@ def test_refined_actor_runs_in_a_torchrl_collector(sac_run):
 def test_refined_policy_evaluates_through_motif_rl_eval(sac_run, tmp_path):
     from motif_rl.eval.runner import EvalRequest, rollout_pair
 
-    request = EvalRequest(policy=str(sac_run[0]), pairs=[(ROBOT, TASK)], out=str(tmp_path), episodes=1)
+    request = EvalRequest(
+        policy=str(sac_run[0]), pairs=[(ROBOT, TASK)], out=str(tmp_path), episodes=1
+    )
     (record,) = rollout_pair(request, ROBOT, TASK)
     assert record.length == 150 and record.seed >= 1_000_000

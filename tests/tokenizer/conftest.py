@@ -7,7 +7,17 @@ from motif_rl.config import TokenizerModelConfig
 
 
 def tiny_model_config(**kw) -> TokenizerModelConfig:
-    base = dict(d_model=16, latent_dim=8, encoder_layers=1, decoder_layers=1, num_heads=2, codebook_size=16, dropout=0.0, discriminator_hidden=16, discriminator_depth=1)
+    base = dict(
+        d_model=16,
+        latent_dim=8,
+        encoder_layers=1,
+        decoder_layers=1,
+        num_heads=2,
+        codebook_size=16,
+        dropout=0.0,
+        discriminator_hidden=16,
+        discriminator_depth=1,
+    )
     base.update(kw)
     return TokenizerModelConfig(**base)
 

@@ -34,14 +34,18 @@ def test_retrieval_on_hand_made_embeddings():
     good = cross_embodiment_retrieval(emb, robot, task, prog)
     assert good["accuracy"] == 1.0 and good["queries"] == 6
     assert good["chance"] == pytest.approx(1 / 3)
-    shuffled = emb[torch.tensor([0, 1, 2, 5, 3, 4])]  # robot 1's embeddings moved to the wrong windows
+    shuffled = emb[
+        torch.tensor([0, 1, 2, 5, 3, 4])
+    ]  # robot 1's embeddings moved to the wrong windows
     assert cross_embodiment_retrieval(shuffled, robot, task, prog)["accuracy"] == 0.0
 
 
 def test_linear_probe_separable_vs_random():
     g = torch.Generator().manual_seed(0)
     labels = torch.arange(300) % 3
-    feats = torch.nn.functional.one_hot(labels, 3).float() * 3 + 0.1 * torch.randn(300, 3, generator=g)
+    feats = torch.nn.functional.one_hot(labels, 3).float() * 3 + 0.1 * torch.randn(
+        300, 3, generator=g
+    )
     groups = torch.arange(300)
     assert linear_probe(feats, labels, groups, seed=0)["test_accuracy"] > 0.95
     noise = torch.randn(300, 3, generator=g)
@@ -51,7 +55,9 @@ def test_linear_probe_separable_vs_random():
 def test_analyze_windows_writes_report_and_plots(tmp_path, tiny_cfg):
     model = MotifTokenizer(tiny_cfg, 32)
     windows = torch.cat([window_batch(B=12, seed=s) for s in range(3)], 0)
-    report = analyze_windows(model, windows, tmp_path, robot_names=["panda", "xarm6", "widowxai"], task_names=["A", "B"])
+    report = analyze_windows(
+        model, windows, tmp_path, robot_names=["panda", "xarm6", "widowxai"], task_names=["A", "B"]
+    )
     assert report["windows"] == 36
     assert sum(report["codebook"]["counts"]) == 36 * 16
     assert 1.0 <= report["codebook"]["perplexity"] <= 16

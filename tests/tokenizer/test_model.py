@@ -19,12 +19,16 @@ def test_conv_output_length_paper_stack():
     assert conv_output_length(31, [5, 3], [2, 1]) == 16
 
 
-@pytest.mark.parametrize("H,strides,M", [(32, [2, 1], 16), (32, [2, 2], 8), (16, [1, 1], 16), (31, [2, 1], 16)])
+@pytest.mark.parametrize(
+    "H,strides,M", [(32, [2, 1], 16), (32, [2, 2], 8), (16, [1, 1], 16), (31, [2, 1], 16)]
+)
 def test_shapes_through_the_model(H, strides, M):
     cfg = tiny_model_config(conv_strides=strides, num_tokens=M)
     model = MotifTokenizer(cfg, H).eval()
     B = 3
-    z_e, z_q, codes, recon = model(torch.randn(B, H, 9), torch.rand(B, H), torch.ones(B, H, dtype=torch.bool))
+    z_e, z_q, codes, recon = model(
+        torch.randn(B, H, 9), torch.rand(B, H), torch.ones(B, H, dtype=torch.bool)
+    )
     assert z_e.shape == (B, M, cfg.latent_dim) and z_q.shape == z_e.shape
     assert codes.shape == (B, M) and codes.dtype == torch.int64
     assert recon.shape == (B, H, 9)
@@ -38,7 +42,9 @@ def test_straight_through_gradients_reach_the_encoder(tiny_cfg):
     enc_grads = [p.grad for p in model.encoder.parameters() if p.requires_grad]
     assert all(g is not None for g in enc_grads[:4])
     assert model.encoder.input_proj.weight.grad.abs().sum() > 0
-    assert model.quantizer.codebook.weight.grad is None  # the codebook learns from its own term only
+    assert (
+        model.quantizer.codebook.weight.grad is None
+    )  # the codebook learns from its own term only
 
 
 def test_padded_steps_do_not_change_the_tokens(tiny_cfg):

@@ -18,7 +18,12 @@ from motif_rl.train.checkpoint import (
 
 
 def _save(path, **kw):
-    args = dict(config={"a": 1, "nested": {"b": [1, 2]}}, model_state={"net.w": torch.randn(3, 2)}, normalization={"pose_mean": torch.zeros(9)}, manifest={"seed": 0})
+    args = dict(
+        config={"a": 1, "nested": {"b": [1, 2]}},
+        model_state={"net.w": torch.randn(3, 2)},
+        normalization={"pose_mean": torch.zeros(9)},
+        manifest={"seed": 0},
+    )
     args.update(kw)
     return save_checkpoint(path, **args)
 
@@ -27,21 +32,37 @@ def test_state_flattening_round_trip():
     opt = torch.optim.AdamW([torch.nn.Parameter(torch.randn(3))], lr=1e-3)
     opt.param_groups[0]["params"][0].grad = torch.ones(3)
     opt.step()
-    state = {"optimizer": opt.state_dict(), "tuple": (1, 2.5, None), "rng": torch.get_rng_state(), "ints": {3: "x"}}
+    state = {
+        "optimizer": opt.state_dict(),
+        "tuple": (1, 2.5, None),
+        "rng": torch.get_rng_state(),
+        "ints": {3: "x"},
+    }
     tensors = {}
     tree = flatten_state(state, tensors)
     back = unflatten_state(json.loads(json.dumps(tree)), tensors)
     assert back["tuple"] == (1, 2.5, None) and back["ints"] == {3: "x"}
     assert torch.equal(back["rng"], state["rng"])
-    assert torch.equal(back["optimizer"]["state"][0]["exp_avg"], state["optimizer"]["state"][0]["exp_avg"])
+    assert torch.equal(
+        back["optimizer"]["state"][0]["exp_avg"], state["optimizer"]["state"][0]["exp_avg"]
+    )
     with pytest.raises(TypeError, match="without pickle"):
         flatten_state({"f": object()}, {})
 
 
 def test_save_load_and_no_pickle(tmp_path, monkeypatch):
     w = torch.randn(3, 2)
-    path = _save(tmp_path / "ck", model_state={"net.w": w}, train_state={"step": 5, "x": torch.arange(3)})
-    assert sorted(p.name for p in path.iterdir()) == ["config.json", "manifest.json", "model.safetensors", "normalization.safetensors", "train_state.json", "train_state.safetensors"]
+    path = _save(
+        tmp_path / "ck", model_state={"net.w": w}, train_state={"step": 5, "x": torch.arange(3)}
+    )
+    assert sorted(p.name for p in path.iterdir()) == [
+        "config.json",
+        "manifest.json",
+        "model.safetensors",
+        "normalization.safetensors",
+        "train_state.json",
+        "train_state.safetensors",
+    ]
 
     def boom(*a, **k):
         raise AssertionError("pickle used")
@@ -86,15 +107,28 @@ def test_manager_latest_and_pruning(tmp_path):
     mgr = CheckpointManager(tmp_path, keep=2)
     assert mgr.latest() is None
     for step in (10, 20, 30):
-        mgr.save(step, config={}, model_state={"w": torch.zeros(1)}, normalization={}, manifest={"step": step})
+        mgr.save(
+            step,
+            config={},
+            model_state={"w": torch.zeros(1)},
+            normalization={},
+            manifest={"step": step},
+        )
     assert mgr.latest().name == "step_00000030"
-    assert sorted(p.name for p in (tmp_path / "checkpoints").glob("step_*")) == ["step_00000020", "step_00000030"]
+    assert sorted(p.name for p in (tmp_path / "checkpoints").glob("step_*")) == [
+        "step_00000020",
+        "step_00000030",
+    ]
     assert resolve_checkpoint(tmp_path) == mgr.latest()
 
 
 def test_config_mismatch_and_weight_mismatch_messages(tmp_path):
-    with pytest.raises(CheckpointError, match=r"tokenizer.model.d_model: 64 in checkpoint, 256 here"):
-        check_config_matches({"d_model": 64, "k": [5, 3]}, {"d_model": 256, "k": [5, 3]}, "tokenizer.model", tmp_path)
+    with pytest.raises(
+        CheckpointError, match=r"tokenizer.model.d_model: 64 in checkpoint, 256 here"
+    ):
+        check_config_matches(
+            {"d_model": 64, "k": [5, 3]}, {"d_model": 256, "k": [5, 3]}, "tokenizer.model", tmp_path
+        )
     check_config_matches({"k": [5, 3]}, {"k": (5, 3)}, "x")  # lists and tuples compare equal
     net = torch.nn.Linear(2, 3)
     with pytest.raises(CheckpointError, match=r"weight: \(3, 4\) in checkpoint, \(3, 2\) here"):

@@ -42,12 +42,28 @@ class TwoTermLoss(nn.Module):
 
     def forward(self, td):
         err = self.net(td["x"]) - td["y"]
-        return TensorDict({"loss_mse": err.pow(2).mean(), "loss_l2": 1e-3 * self.net.weight.pow(2).sum(), "abs_err": err.abs().mean().detach()}, batch_size=[])
+        return TensorDict(
+            {
+                "loss_mse": err.pow(2).mean(),
+                "loss_l2": 1e-3 * self.net.weight.pow(2).sum(),
+                "abs_err": err.abs().mean().detach(),
+            },
+            batch_size=[],
+        )
 
 
 def run(out, steps, resume=False, nan_after=None, max_steps=0, hooks=None):
     torch.manual_seed(0)
-    tcfg = TrainConfig(batch_size=8, epochs=steps // 8, max_steps=max_steps, lr=0.1, log_every=2, val_every=4, checkpoint_every=4, num_threads=1)
+    tcfg = TrainConfig(
+        batch_size=8,
+        epochs=steps // 8,
+        max_steps=max_steps,
+        lr=0.1,
+        log_every=2,
+        val_every=4,
+        checkpoint_every=4,
+        num_threads=1,
+    )
     generator = seed_everything(0)
     model = TwoTermLoss()
     optimizer = torch.optim.AdamW(model.parameters(), lr=tcfg.lr)
@@ -57,14 +73,38 @@ def run(out, steps, resume=False, nan_after=None, max_steps=0, hooks=None):
     src = Source(nan_after)
 
     def save(step, train_state):
-        return ckpts.save(step, config=config, model_state={f"toy.{k}": v for k, v in model.state_dict().items()}, normalization={}, manifest={"stage": "toy"}, train_state=train_state)
+        return ckpts.save(
+            step,
+            config=config,
+            model_state={f"toy.{k}": v for k, v in model.state_dict().items()},
+            normalization={},
+            manifest={"stage": "toy"},
+            train_state=train_state,
+        )
 
     hooks = hooks or {}
     final = fit(
-        name="toy", loss_module=model, sources=(src, src), tcfg=tcfg, config=config, config_prefix="toy", seed=0, ckpts=ckpts, generator=generator,
-        optimizer=optimizer, scheduler=scheduler, total_steps=min(steps, max_steps) if max_steps else steps, save=save,
-        load_weights=lambda ckpt, path: load_state_checked(model, ckpt.submodule_state("toy"), "toy", path),
-        validate=lambda: {"val/abs_err": 0.0}, resume=resume, dist_ctx=DistContext(device=torch.device("cpu")), progress=False, **hooks,
+        name="toy",
+        loss_module=model,
+        sources=(src, src),
+        tcfg=tcfg,
+        config=config,
+        config_prefix="toy",
+        seed=0,
+        ckpts=ckpts,
+        generator=generator,
+        optimizer=optimizer,
+        scheduler=scheduler,
+        total_steps=min(steps, max_steps) if max_steps else steps,
+        save=save,
+        load_weights=lambda ckpt, path: load_state_checked(
+            model, ckpt.submodule_state("toy"), "toy", path
+        ),
+        validate=lambda: {"val/abs_err": 0.0},
+        resume=resume,
+        dist_ctx=DistContext(device=torch.device("cpu")),
+        progress=False,
+        **hooks,
     )
     return final, model
 
@@ -88,11 +128,22 @@ def test_the_loss_goes_down_and_every_term_is_logged(tmp_path):
     series = {}
     for r in rows:
         series.setdefault(r["name"], []).append(float(r["value"]))
-    assert {"train/loss_mse", "train/loss_l2", "train/loss_total", "train/abs_err", "train/grad_norm", "train/lr", "val/abs_err"} <= set(series)
+    assert {
+        "train/loss_mse",
+        "train/loss_l2",
+        "train/loss_total",
+        "train/abs_err",
+        "train/grad_norm",
+        "train/lr",
+        "val/abs_err",
+    } <= set(series)
     assert series["train/loss_mse"][-1] < 0.5 * series["train/loss_mse"][0]
 
 
 def test_a_nan_loss_names_the_term_and_keeps_the_last_checkpoint(tmp_path):
-    with pytest.raises(NonFiniteLossError, match=r"non-finite at step 5 \(non-finite: loss_mse, abs_err\).*step_00000004.*lower toy\.train\.lr"):
+    with pytest.raises(
+        NonFiniteLossError,
+        match=r"non-finite at step 5 \(non-finite: loss_mse, abs_err\).*step_00000004.*lower toy\.train\.lr",
+    ):
         run(tmp_path / "a", 16, nan_after=5)
     assert CheckpointManager(tmp_path / "a").latest().name == "step_00000004"

@@ -15,7 +15,15 @@ from motif_rl import keys
 
 
 class ToyWindowSource:
-    def __init__(self, robots: int = 3, tasks: int = 2, episodes: int = 4, window: int = 32, seed: int = 0, nan_at_call: int | None = None):
+    def __init__(
+        self,
+        robots: int = 3,
+        tasks: int = 2,
+        episodes: int = 4,
+        window: int = 32,
+        seed: int = 0,
+        nan_at_call: int | None = None,
+    ):
         g = torch.Generator().manual_seed(seed)
         self.window = window
         self.episodes = []  # (robot, task, poses (T, 9))
@@ -24,10 +32,27 @@ class ToyWindowSource:
                 for _ in range(episodes):
                     T = int(torch.randint(40, 70, (1,), generator=g))
                     s = torch.linspace(0, 1, T)
-                    pos = torch.stack([torch.sin((t + 1) * math.pi * s), torch.cos((t + 1) * s), s * (1 + 0.3 * r)], -1) * (0.5 + 0.2 * r)
+                    pos = torch.stack(
+                        [
+                            torch.sin((t + 1) * math.pi * s),
+                            torch.cos((t + 1) * s),
+                            s * (1 + 0.3 * r),
+                        ],
+                        -1,
+                    ) * (0.5 + 0.2 * r)
                     pos = pos + 0.01 * torch.randn(T, 3, generator=g)
                     ang = 0.5 * s * (t + 1)
-                    rot6d = torch.stack([torch.cos(ang), torch.sin(ang), 0 * s, -torch.sin(ang), torch.cos(ang), 0 * s], -1)
+                    rot6d = torch.stack(
+                        [
+                            torch.cos(ang),
+                            torch.sin(ang),
+                            0 * s,
+                            -torch.sin(ang),
+                            torch.cos(ang),
+                            0 * s,
+                        ],
+                        -1,
+                    )
                     self.episodes.append((r, t, torch.cat([pos, rot6d], -1)))
         self.num_windows = sum(p.shape[0] for _, _, p in self.episodes)
         self.calls = 0
@@ -58,6 +83,13 @@ class ToyWindowSource:
             x[0, 0, 0] = float("nan")
         tids = torch.tensor(tid)
         return TensorDict(
-            {keys.POSE_WINDOW: x, keys.WINDOW_PROGRESS: torch.stack(prog), keys.WINDOW_MASK: torch.stack(mask), keys.ROBOT_ID: torch.tensor(rid), keys.TASK_ID: tids, keys.INSTRUCTION_ID: tids},
+            {
+                keys.POSE_WINDOW: x,
+                keys.WINDOW_PROGRESS: torch.stack(prog),
+                keys.WINDOW_MASK: torch.stack(mask),
+                keys.ROBOT_ID: torch.tensor(rid),
+                keys.TASK_ID: tids,
+                keys.INSTRUCTION_ID: tids,
+            },
             batch_size=[batch_size],
         )
