@@ -2,7 +2,8 @@
 and how much faster a second load of the same dataset is than the first (h5 parse).
 
 Dataset: the synthetic stand-in at paper scale (3 robots x 6 tasks x 50 demos, 60-140
-steps), interleaved split with K=10. One CPU thread. Run: ``.venv/bin/python bench/data_throughput.py``.
+steps), interleaved split with K=10. One CPU thread.
+Run: ``.venv/bin/python bench/data_throughput.py``.
 """
 
 from __future__ import annotations
@@ -51,7 +52,8 @@ def main() -> None:
         second = time.perf_counter() - t0
         assert not ds.from_cache and ds2.from_cache
         print(
-            f"[bench] {ds2.num_episodes} episodes, {len(ds2)} rows; first load {first:.2f} s (parse h5), second {second * 1e3:.1f} ms (memmap cache)"
+            f"[bench] {ds2.num_episodes} episodes, {len(ds2)} rows; "
+            f"first load {first:.2f} s (parse h5), second {second * 1e3:.1f} ms (memmap cache)"
         )
 
         s1 = StageIWindows(ds2, batch_size=128, window=32, seed=0)

@@ -3,12 +3,12 @@
     .venv/bin/python bench/ddp_scaling.py [--steps 40] [--batch 64] [--ranks 1,2]
 
 For each rank count N, runs ``torchrun --standalone --nproc-per-node N`` on this file in worker
-mode: the real Stage I loop (``train_tokenizer``) on the synthetic dataset (``data.source=synthetic``,
-18 pairs x 10 demos) at the cpu preset's model size, one torch thread per rank, ``--batch``
-windows per rank (weak scaling: N ranks train N x batch windows per step). The figure is the
-loop's own ``train/windows_per_s`` at its last step (windows of all ranks / seconds since the
-loop started; validation and checkpoints come after it). Ends with ``RESULT`` lines:
-``ddp_samples_per_s_<N>`` and ``ddp_speedup`` (largest N over 1 rank).
+mode: the real Stage I loop (``train_tokenizer``) on the synthetic dataset
+(``data.source=synthetic``, 18 pairs x 10 demos) at the cpu preset's model size, one torch thread
+per rank, ``--batch`` windows per rank (weak scaling: N ranks train N x batch windows per step).
+The figure is the loop's own ``train/windows_per_s`` at its last step (windows of all ranks /
+seconds since the loop started; validation and checkpoints come after it). Ends with ``RESULT``
+lines: ``ddp_samples_per_s_<N>`` and ``ddp_speedup`` (largest N over 1 rank).
 """
 
 from __future__ import annotations

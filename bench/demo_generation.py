@@ -26,7 +26,7 @@ def main() -> None:
     args = parser.parse_args()
     torch.set_num_threads(1)
 
-    from motif_rl.demos.format import validate_pair
+    from motif_rl.data.trajectory_check import validate_pair
     from motif_rl.demos.record import PairGenerationError, record_pair
     from motif_rl.envs.spec import list_tasks
 
@@ -48,7 +48,8 @@ def main() -> None:
                 total_demos += s.episodes
                 total_s += wall
                 print(
-                    f"{robot + '/' + task:<26} demos={s.episodes:>3} expert_success={s.success_rate:6.1%} demos_per_min={rate:7.1f}",
+                    f"{robot + '/' + task:<26} demos={s.episodes:>3} "
+                    f"expert_success={s.success_rate:6.1%} demos_per_min={rate:7.1f}",
                     flush=True,
                 )
     overall = 60 * total_demos / total_s

@@ -91,7 +91,9 @@ def main() -> None:
 
     from transformers import ByT5Tokenizer, Dinov2Config, Dinov2Model, T5Config, T5EncoderModel
 
-    if not args.quick:  # T5-base sizes; ByT5's byte tokenizer (t5's sentencepiece needs files): longer sequences, so pessimistic
+    # T5-base sizes; ByT5's byte tokenizer (t5's sentencepiece needs files): longer sequences, so
+    # pessimistic.
+    if not args.quick:
         t5 = T5EncoderModel(
             T5Config(d_model=768, d_kv=64, d_ff=3072, num_layers=12, num_heads=12, vocab_size=384)
         ).eval()
@@ -141,7 +143,8 @@ def main() -> None:
     results["perceiver_paper_ms"] = median_ms(lambda: paper_perc(paper_ctx), 2)
 
     print(
-        f"# batch={B} (state, lookup, perceiver), image batch={Bi} x 2 cameras, threads={args.threads}"
+        f"# batch={B} (state, lookup, perceiver), image batch={Bi} x 2 cameras, "
+        f"threads={args.threads}"
     )
     for name, value in results.items():
         print(f"RESULT {name}={value:.2f}")

@@ -85,7 +85,8 @@ def main() -> None:
         wrapped_ratios.append(w / r)
         collector_ratios.append(c / r)
         print(
-            f"{robot}/{task:<12} raw {r:7.1f} steps/s | wrapped {w:7.1f} ({w / r:.2f}x) | collector {c:7.1f} ({c / r:.2f}x)"
+            f"{robot}/{task:<12} raw {r:7.1f} steps/s | wrapped {w:7.1f} ({w / r:.2f}x) | "
+            f"collector {c:7.1f} ({c / r:.2f}x)"
         )
     print(f"RESULT env_overhead_ratio={statistics.mean(wrapped_ratios):.3f}")
     print(f"RESULT collector_overhead_ratio={statistics.mean(collector_ratios):.3f}")

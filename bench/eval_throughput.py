@@ -1,11 +1,12 @@
 """Throughput of the evaluation path (torchrl Collector + actor) vs the raw ManiSkill env.
 
-    .venv/bin/python bench/eval_throughput.py [--policy random|CKPT] [--robot panda] [--task PushCube] [--episodes 3]
+    .venv/bin/python bench/eval_throughput.py [--policy random|CKPT] [--robot panda]
+        [--task PushCube] [--episodes 3]
 
 Runs the same number of steps through raw ManiSkill with random actions and through
 ``motif_rl.eval.runner.rollout_pair`` (a Collector with the policy, episodes run to the
-time limit, env creation included), in one process after a warm-up episode. Ends with ``RESULT eval_overhead_ratio=<eval/raw steps/s>``
-and ``RESULT eval_steps_per_s=<x>``.
+time limit, env creation included), in one process after a warm-up episode. Ends with
+``RESULT eval_overhead_ratio=<eval/raw steps/s>`` and ``RESULT eval_steps_per_s=<x>``.
 """
 
 from __future__ import annotations
@@ -57,7 +58,8 @@ def main() -> None:
         records = rollout_pair(request, args.robot, args.task)
         eval_rate = sum(r.length for r in records) / (time.perf_counter() - t0)
     print(
-        f"[bench] {args.robot}/{args.task}, policy={args.policy}: raw {raw_rate:.1f} steps/s, eval path {eval_rate:.1f} steps/s"
+        f"[bench] {args.robot}/{args.task}, policy={args.policy}: "
+        f"raw {raw_rate:.1f} steps/s, eval path {eval_rate:.1f} steps/s"
     )
     print(f"RESULT eval_steps_per_s={eval_rate:.1f}")
     print(f"RESULT eval_overhead_ratio={eval_rate / raw_rate:.3f}")

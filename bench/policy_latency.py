@@ -55,9 +55,9 @@ def _stats():
 
 def _conditioning(preset: str):
     from motif_rl.config import TokenizerModelConfig
+    from motif_rl.config.predictor import EncoderConfig, PerceiverConfig
     from motif_rl.encoders import build_context_encoder
     from motif_rl.policy.conditioning import Conditioning
-    from motif_rl.predictor.config import EncoderConfig, PerceiverConfig
     from motif_rl.predictor.model import MotifPredictor
     from motif_rl.tokenizer.model import MotifTokenizer
 
@@ -97,13 +97,13 @@ def _conditioning(preset: str):
 
 
 def motif_actor(preset: str):
+    from motif_rl.config import load_recipe
     from motif_rl.data.buffer import padded_dims
     from motif_rl.policy.actor import make_actor
-    from motif_rl.policy.config import PRESETS
     from motif_rl.policy.flow import FlowMatching
     from motif_rl.policy.model import MotifFlowPolicy, PolicyShapes
 
-    pcfg = PRESETS[preset]()
+    pcfg = load_recipe(preset).policy
     cond = _conditioning(preset)
     p_max, a_max = padded_dims()
     m, d_e = cond.motif_shape
@@ -125,13 +125,16 @@ def motif_actor(preset: str):
 
 
 def dp_actor(sampler: str):
-    from motif_rl.baselines.diffusion_policy import DiffusionPolicy, cpu_dp_config
-    from motif_rl.baselines.train import DPSampler
+    from motif_rl.baselines.actor import DPSampler
+    from motif_rl.baselines.diffusion_policy import DiffusionPolicy
+    from motif_rl.config import load_recipe_sections
     from motif_rl.data.buffer import padded_dims
 
     p_max, a_max = padded_dims()
     return DPSampler(
-        DiffusionPolicy(cpu_dp_config(), 16, a_max, p_max, len(list_embodiments())).eval(),
+        DiffusionPolicy(
+            load_recipe_sections("cpu")[1], 16, a_max, p_max, len(list_embodiments())
+        ).eval(),
         "panda",
         sampler,
     )
@@ -188,7 +191,8 @@ def chunk_fn(actor, plain: bool):
 
 
 def cycle_fn(actor, plain: bool, steps: int):
-    """One plan + ``steps - 1`` steps from the chunk (MultiStepActorWrapper), as an env sees them between two plans."""
+    """One plan + ``steps - 1`` steps from the chunk (MultiStepActorWrapper), as an env sees them
+    between two plans."""
     td = observation()
 
     def run():
@@ -233,7 +237,8 @@ def gemm_floor_fn(actor):
 
 
 def env_step_ms(steps: int) -> tuple[float, float]:
-    """(wall ms, thread-CPU ms) per ``step_and_maybe_reset`` of ``make_env("panda", "PushCube")``, random actions."""
+    """(wall ms, thread-CPU ms) per ``step_and_maybe_reset`` of
+    ``make_env("panda", "PushCube")``, random actions."""
     from motif_rl.envs import make_env
 
     env = make_env("panda", "PushCube", seed=0)
@@ -338,7 +343,8 @@ def main() -> None:
     env_ms, env_cpu = env_step_ms(args.env_steps)
     chunk = rows["motif cpu: actor chunk, fast"][0]
     print(
-        f"threads={args.threads}  batch=1  n_action_steps={n_action_steps}  params: cpu {params['cpu']:.2f} M, paper {params['paper']:.2f} M"
+        f"threads={args.threads}  batch=1  n_action_steps={n_action_steps}  params: cpu "
+        f"{params['cpu']:.2f} M, paper {params['paper']:.2f} M"
     )
     print(f"{'what':48s} {'wall ms':>9s} {'cpu ms':>9s} {'x motif cpu chunk':>18s}")
     for name, (wall, cpu) in rows.items():
@@ -350,7 +356,8 @@ def main() -> None:
     }
     for m in ("fast", "plain"):
         print(
-            f"amortised motif cpu policy per env step, {m}: {step[m][0]:.2f} ms = {step[m][0] / env_ms:.3f} of an env step (CPU time: {step[m][1] / env_cpu:.3f})"
+            f"amortised motif cpu policy per env step, {m}: {step[m][0]:.2f} ms = "
+            f"{step[m][0] / env_ms:.3f} of an env step (CPU time: {step[m][1] / env_cpu:.3f})"
         )
     for name in (
         "motif paper: actor chunk, fast",
@@ -358,15 +365,19 @@ def main() -> None:
         "DP cpu: ddim (10 steps)",
     ):
         print(
-            f"  {name}: {rows[name][0] / n_action_steps / env_ms:.3f} of an env step (chunk / {n_action_steps})"
+            f"  {name}: {rows[name][0] / n_action_steps / env_ms:.3f} of an env step "
+            f"(chunk / {n_action_steps})"
         )
     floor_ms = next(v for k, v in rows.items() if k.startswith("motif cpu: gemm floor"))[0]
     floor_fraction = floor_ms / n_action_steps / env_ms
     print(
-        f"gemm floor per env step: {floor_ms / n_action_steps:.2f} ms = {floor_fraction:.3f} of an env step (the chunk's GEMMs alone, fp32, batch 1)"
+        f"gemm floor per env step: {floor_ms / n_action_steps:.2f} ms = {floor_fraction:.3f} of an "
+        "env step (the chunk's GEMMs alone, fp32, batch 1)"
     )
     print(
-        f"speed-up fast vs plain (wall): chunk {rows['motif cpu: actor chunk, plain'][0] / chunk:.2f}x, per env step {step['plain'][0] / step['fast'][0]:.2f}x"
+        "speed-up fast vs plain (wall): chunk "
+        f"{rows['motif cpu: actor chunk, plain'][0] / chunk:.2f}x, per env step "
+        f"{step['plain'][0] / step['fast'][0]:.2f}x"
     )
     print(f"RESULT chunk_ms={chunk:.2f}")
     print(f"RESULT policy_step_fraction={step['fast'][0] / env_ms:.3f}")

@@ -16,6 +16,7 @@ from collections.abc import Iterable
 from pathlib import Path
 
 from motif_rl.embodiment import EmbodimentSpec, get_embodiment, list_embodiments
+from motif_rl.io import atomic_directory
 from motif_rl.paths import maniskill_asset_dir
 
 ASSET_SOURCE_ENV = "MOTIF_ASSET_SOURCE"
@@ -60,18 +61,12 @@ def _copy_from_source(spec: EmbodimentSpec, source: Path, target: Path) -> None:
             f"point {ASSET_SOURCE_ENV} at a folder laid out like ManiSkill's asset dir "
             f"(robots/xarm6, robots/widowxai), or unset it to download with ManiSkill"
         )
-    # Copy next to the target, then rename: a killed copy never looks like a complete asset.
-    tmp = Path(tempfile.mkdtemp(prefix=f".{target.name}-", dir=target.parent))
-    try:
+    # Copied next to the target and swapped in whole: a killed copy never looks like a
+    # complete asset.
+    with atomic_directory(target) as tmp:
         shutil.copytree(src, tmp, dirs_exist_ok=True, copy_function=shutil.copy)
         for p in [tmp, *tmp.rglob("*")]:  # the source may be read-only; the copy must not be
             p.chmod(p.stat().st_mode | 0o200)
-        if target.exists():
-            shutil.rmtree(target)
-        tmp.rename(target)
-    finally:
-        if tmp.exists():
-            shutil.rmtree(tmp, ignore_errors=True)
 
 
 def _download(spec: EmbodimentSpec) -> None:

@@ -34,31 +34,12 @@ from tensordict import TensorDictBase
 from torchrl.envs.transforms import Transform
 
 from motif_rl import keys
+from motif_rl.geometry import normalize_quat, quat_to_matrix
 
 CANONICAL_DIM = 9  # [position (3), rot6d (6)]
 
 
 # -- rotations ---------------------------------------------------------------------
-def quat_to_matrix(q: torch.Tensor) -> torch.Tensor:
-    """Rotation matrices (..., 3, 3) of quaternions (..., 4) [qw, qx, qy, qz] (normalised here)."""
-    q = q / q.norm(dim=-1, keepdim=True).clamp_min(1e-12)
-    w, x, y, z = q.unbind(-1)
-    return torch.stack(
-        (
-            1 - 2 * (y * y + z * z),
-            2 * (x * y - w * z),
-            2 * (x * z + w * y),
-            2 * (x * y + w * z),
-            1 - 2 * (x * x + z * z),
-            2 * (y * z - w * x),
-            2 * (x * z - w * y),
-            2 * (y * z + w * x),
-            1 - 2 * (x * x + y * y),
-        ),
-        dim=-1,
-    ).reshape(*q.shape[:-1], 3, 3)
-
-
 def matrix_to_quat(m: torch.Tensor) -> torch.Tensor:
     """Quaternions (..., 4) [qw, qx, qy, qz] with qw >= 0 of rotation matrices (..., 3, 3)."""
     m00, m11, m22 = m[..., 0, 0], m[..., 1, 1], m[..., 2, 2]
@@ -143,21 +124,6 @@ def approach_alignment(axis: str) -> torch.Tensor:
 
 
 # -- KTC -------------------------------------------------------------------------------
-def quat_multiply(a: torch.Tensor, b: torch.Tensor) -> torch.Tensor:
-    """Hamilton product ``a * b`` of quaternions (..., 4) [qw, qx, qy, qz]."""
-    aw, ax, ay, az = a.unbind(-1)
-    bw, bx, by, bz = b.unbind(-1)
-    return torch.stack(
-        (
-            aw * bw - ax * bx - ay * by - az * bz,
-            aw * bx + ax * bw + ay * bz - az * by,
-            aw * by - ax * bz + ay * bw + az * bx,
-            aw * bz + ax * by - ay * bx + az * bw,
-        ),
-        dim=-1,
-    )
-
-
 def quat_rotate(q: torch.Tensor, v: torch.Tensor) -> torch.Tensor:
     """Rotate vectors (..., 3) by unit quaternions (..., 4)."""
     w, u = q[..., :1], q[..., 1:]
@@ -270,16 +236,17 @@ def decanonicalize_window(
     alignment: torch.Tensor | None = None,
     relative: bool = True,
 ) -> torch.Tensor:
-    """Inverse of :func:`canonicalize_window`: (..., H, 9) + first pose (..., 7) -> poses (..., H, 7).
+    """Inverse of :func:`canonicalize_window`: (..., H, 9) + first pose (..., 7) -> poses
+    (..., H, 7).
 
     ``alignment`` is the same (..., 4) quaternion given to :func:`canonicalize_window`."""
     if alignment is not None:
-        alignment = quat_to_matrix(alignment)
+        alignment = quat_to_matrix(normalize_quat(alignment))
     scale = torch.as_tensor(scale, dtype=window.dtype, device=window.device)
     pos = window[..., :3] * scale.reshape(*scale.shape, 1, 1)
     rot = rot6d_to_matrix(window[..., 3:])
     if relative:
-        rot0 = quat_to_matrix(first_pose[..., 3:])
+        rot0 = quat_to_matrix(normalize_quat(first_pose[..., 3:]))
         if alignment is not None:
             rot0 = rot0 @ alignment
         rot0 = rot0.unsqueeze(-3)  # (..., 1, 3, 3)
@@ -298,7 +265,8 @@ def approach_alignment_quat(axis: str) -> torch.Tensor:
 def embodiment_tables(
     robots: list[str] | None = None, *, align_approach_axis: bool = True
 ) -> tuple[torch.Tensor, torch.Tensor]:
-    """Per-robot KTC constants indexed by ``robot_id``: scales (R,) and alignment quaternions (R, 4)."""
+    """Per-robot KTC constants indexed by ``robot_id``: scales (R,) and alignment quaternions
+    (R, 4)."""
     from motif_rl.embodiment import get_embodiment, list_embodiments
 
     robots = robots or list_embodiments()

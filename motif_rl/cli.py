@@ -1,7 +1,7 @@
 """The ``motif-rl`` command line. Overrides are dotted ``key=value`` words after the options.
 
-Commands: ``assets``, ``envs check``, and (as their issues land) ``demos``, ``train``,
-``analyze``, ``eval``, ``report``, ``run``, ``sweep``, ``residual``.
+Commands: ``assets``, ``envs check``, ``demos``, ``train``, ``analyze``, ``eval``, ``report``,
+``run``, ``sweep``, ``residual``.
 """
 
 from __future__ import annotations
@@ -75,32 +75,9 @@ COMMAND_MODULES = {
 }
 
 
-def _not_yet(name: str):
-    def run(args) -> int:
-        print(
-            f"motif-rl {name}: not yet available in this version (see the open issues)",
-            file=sys.stderr,
-        )
-        return 2
-
-    return run
-
-
 def _register_command_modules(sub) -> None:
-    registered: set[str] = set()
     for module_name in dict.fromkeys(COMMAND_MODULES.values()):
-        try:
-            module = importlib.import_module(module_name)
-        except ModuleNotFoundError as err:
-            if err.name is None or not module_name.startswith(err.name):
-                raise  # the module exists but one of its imports is missing: a real error
-            continue
-        module.register(sub)
-        registered.update(c for c, m in COMMAND_MODULES.items() if m == module_name)
-    for name in COMMAND_MODULES:
-        if name not in registered:
-            p = sub.add_parser(name, help="(not yet available)")
-            p.set_defaults(func=_not_yet(name), accepts_any=True)
+        importlib.import_module(module_name).register(sub)
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -131,9 +108,7 @@ def build_parser() -> argparse.ArgumentParser:
 
 def main(argv: list[str] | None = None) -> int:
     parser = build_parser()
-    args, unknown = parser.parse_known_args(argv)
-    if unknown and not getattr(args, "accepts_any", False):
-        parser.error(f"unrecognized arguments: {' '.join(unknown)}")
+    args = parser.parse_args(argv)
     return args.func(args)
 
 

@@ -29,8 +29,14 @@ def quat_conjugate(q: torch.Tensor) -> torch.Tensor:
     return q * q.new_tensor([1.0, -1.0, -1.0, -1.0])
 
 
+def normalize_quat(q: torch.Tensor) -> torch.Tensor:
+    """Quaternions (..., 4) scaled to unit length (a zero quaternion stays zero)."""
+    return q / q.norm(dim=-1, keepdim=True).clamp_min(1e-12)
+
+
 def quat_to_matrix(q: torch.Tensor) -> torch.Tensor:
-    """Rotation matrices (..., 3, 3) of unit quaternions (..., 4)."""
+    """Rotation matrices (..., 3, 3) of unit quaternions (..., 4) [w, x, y, z] (not normalised
+    here: see :func:`normalize_quat`)."""
     w, x, y, z = q.unbind(-1)
     return torch.stack(
         (

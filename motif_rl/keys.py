@@ -47,7 +47,8 @@ ACTION_DIM_MASK = "action_dim_mask"  # (A_max,) bool: which action dims this rob
 PROPRIO_DIM_MASK = "proprio_dim_mask"  # (P_max,) bool: which proprio dims this robot has
 
 # Stage I tokenizer outputs (motif_rl.tokenizer writes them; Stages II/III read them)
-MOTIF_Z_E = "motif_z_e"  # (M, d_e) float: encoder tokens z_e of a pose window (Stage II regresses onto these)
+# (M, d_e) float: encoder tokens z_e of a pose window (Stage II regresses onto these)
+MOTIF_Z_E = "motif_z_e"
 MOTIF_Z_Q = "motif_z_q"  # (M, d_e) float: quantised tokens z_q (the chosen codebook vectors)
 MOTIF_CODES = "motif_codes"  # (M,) int64: codebook index of each token
 POSE_WINDOW_RECON = (
@@ -63,8 +64,11 @@ CONTEXT_MASK = "context_mask"  # (N_c,) bool: True for real context tokens
 MOTIF_PRED = "motif_pred"  # (M, d_e) float: predicted continuous motif tokens (z-hat)
 
 # Stage III actor (motif_rl.policy): rollout-time entries
-POLICY_PROPRIO = "policy_proprio"  # (P_max,) float: PROPRIO normalised per robot and zero-padded (the policy's input at rollout)
-POLICY_ACTION_CHUNK = "policy_action_chunk"  # (H_a, A) float: current action chunk in the env's action space (de-normalised)
+# (P_max,) float: PROPRIO normalised per robot and zero-padded (the policy's input at rollout)
+POLICY_PROPRIO = "policy_proprio"
+# (H_a, A) float: current action chunk in the env's action space (de-normalised)
+POLICY_ACTION_CHUNK = "policy_action_chunk"
 
 # Residual RL (motif_rl.rl): the combined actor keeps the frozen base actor's proposal
-BASE_ACTION = "base_action"  # (A,) float: the base actor's action before the residual correction (env action space)
+# (A,) float: the base actor's action before the residual correction (env action space)
+BASE_ACTION = "base_action"

@@ -1,4 +1,5 @@
-"""Held-out action-chunk error of trained policies: an offline check before (or instead of) rollouts.
+"""Held-out action-chunk error of trained policies: an offline check before (or in place of)
+rollouts.
 
 For ``--windows`` held-out Stage III windows of a recipe's split, each policy samples its
 action chunk from the window's observation (fixed initial noise, the same for every policy)
@@ -9,7 +10,8 @@ demonstrated first action (what a policy that stops moving would score).
 
     .venv/bin/python scripts/chunk_error.py --recipe sim-interleaved-cpu \\
         --policy runs/sim-interleaved-cpu/99a852b8cf/policy/checkpoints/step_00004700 \\
-        --dp runs/_stages/baseline_dp/6b2fa80bb4b2/checkpoints/step_00004700 data.dataset_dir=/tmp/demos_clean
+        --dp runs/_stages/baseline_dp/6b2fa80bb4b2/checkpoints/step_00004700 \\
+        data.dataset_dir=/tmp/demos_clean
 
 MOTIF policies are sampled as deployed (4 Euler steps, predicted motifs from the Stage II
 checkpoint they were trained with); the DP baseline with DDIM (its configured steps) and with
@@ -26,7 +28,8 @@ from motif_rl import keys
 
 
 def masked_mse_by_group(pred: torch.Tensor, batch, group: torch.Tensor) -> dict[str, float]:
-    """Masked MSE over real chunk steps and action dims: {"all", "full", "few"} (group 0 = full, 1 = few)."""
+    """Masked MSE over real chunk steps and action dims: {"all", "full", "few"} (group 0 = full,
+    1 = few)."""
     x1, step_mask, dim_mask = (
         batch[keys.ACTION_CHUNK],
         batch[keys.ACTION_CHUNK_MASK],
@@ -43,10 +46,10 @@ def masked_mse_by_group(pred: torch.Tensor, batch, group: torch.Tensor) -> dict[
 
 
 def motif_chunks(ckpt_dir: str, batch, noise: torch.Tensor) -> torch.Tensor:
+    from motif_rl.checkpoint import load_checkpoint
     from motif_rl.policy.actor import policy_from_checkpoint
     from motif_rl.policy.conditioning import load_conditioning
     from motif_rl.policy.flow import FlowMatching
-    from motif_rl.train.checkpoint import load_checkpoint
 
     ckpt = load_checkpoint(ckpt_dir)
     policy, pcfg = policy_from_checkpoint(ckpt)
@@ -69,8 +72,8 @@ def motif_chunks(ckpt_dir: str, batch, noise: torch.Tensor) -> torch.Tensor:
 
 
 def dp_chunks(ckpt_dir: str, batch, noise: torch.Tensor) -> dict[str, torch.Tensor]:
-    from motif_rl.baselines.train import dp_from_checkpoint
-    from motif_rl.train.checkpoint import load_checkpoint
+    from motif_rl.baselines.actor import dp_from_checkpoint
+    from motif_rl.checkpoint import load_checkpoint
 
     dp, dcfg = dp_from_checkpoint(load_checkpoint(ckpt_dir))
     obs = (
@@ -122,13 +125,13 @@ def main() -> None:
     )
     args = ap.parse_args()
     from motif_rl.config import load_recipe
-    from motif_rl.policy.train import make_stage3_sources
+    from motif_rl.data.sources import make_sources
     from motif_rl.predictor.metrics import pair_kind_table
 
     torch.set_num_threads(1)
     torch.manual_seed(args.seed)
     cfg = load_recipe(args.recipe, args.overrides)
-    _, val = make_stage3_sources(cfg, progress=False)
+    _, val = make_sources(cfg.data, "policy", progress=False)
     batch = val.sample(args.windows, torch.Generator().manual_seed(args.seed))
     table, _ = pair_kind_table(cfg.data.allocation)
     group = table[batch[keys.ROBOT_ID].reshape(-1).long(), batch[keys.TASK_ID].reshape(-1).long()]
@@ -144,7 +147,8 @@ def main() -> None:
         for path in args.dp:
             rows.update({f"{k} {path}": v for k, v in dp_chunks(path, batch, noise).items()})
     print(
-        f"held-out chunk MSE (normalised actions), {args.windows} windows of {args.recipe} ({int((group == 0).sum())} Full, {int((group == 1).sum())} Few)"
+        f"held-out chunk MSE (normalised actions), {args.windows} windows of {args.recipe} "
+        f"({int((group == 0).sum())} Full, {int((group == 1).sum())} Few)"
     )
     print(f"{'all':>8s} {'full':>8s} {'few':>8s}  what")
     for name, pred in rows.items():

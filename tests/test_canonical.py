@@ -1,4 +1,5 @@
-"""KTC: identity on the first pose, invariance to start pose / robot up to scale, ablation switch."""
+"""KTC: identity on the first pose, invariance to start pose / robot up to scale, ablation
+switch."""
 
 import math
 
@@ -15,10 +16,10 @@ from motif_rl.canonical import (
     decanonicalize_window,
     matrix_to_quat,
     matrix_to_rot6d,
-    quat_to_matrix,
     rot6d_to_matrix,
 )
 from motif_rl.embodiment import get_embodiment, robot_index
+from motif_rl.geometry import quat_to_matrix
 
 IDENTITY9 = torch.tensor([0.0, 0, 0, 1, 0, 0, 0, 1, 0])
 
@@ -71,7 +72,8 @@ def test_identity_on_first_pose():
 
 
 def test_matches_matrix_reference():
-    """The quaternion implementation equals R_0^T (p - p_0) / s and R_0^T R_i written with matrices."""
+    """The quaternion implementation equals R_0^T (p - p_0) / s and R_0^T R_i written with
+    matrices."""
     g = torch.Generator().manual_seed(2)
     poses = random_motion(gen=g)
     out = canonicalize_window(poses, 1.7)
@@ -104,7 +106,8 @@ def test_invariant_to_start_pose_and_scale(seed):
 
 
 def test_alignment_makes_robots_with_different_tcp_axes_agree():
-    """Panda approaches along TCP z, WidowX AI along x: with alignment a downward push reads the same."""
+    """Panda approaches along TCP z, WidowX AI along x: with alignment a downward push reads the
+    same."""
     g = torch.Generator().manual_seed(6)
     motion = random_motion(gen=g)
     a_x = approach_alignment("x").double()

@@ -2,7 +2,13 @@ import math
 
 import torch
 
-from motif_rl.geometry import poses_in_frame, quat_conjugate, quat_multiply, quat_to_matrix
+from motif_rl.geometry import (
+    normalize_quat,
+    poses_in_frame,
+    quat_conjugate,
+    quat_multiply,
+    quat_to_matrix,
+)
 
 
 def _quat_z(angle: float) -> torch.Tensor:
@@ -34,3 +40,8 @@ def test_poses_in_frame_matches_matrix_inverse():
     torch.testing.assert_close(
         rot @ quat_to_matrix(local[0, :, 3:]), quat_to_matrix(poses[0, :, 3:]), atol=1e-5, rtol=1e-5
     )
+
+
+def test_normalize_quat_makes_scaled_quaternions_give_the_same_rotation():
+    q = torch.nn.functional.normalize(torch.randn(5, 4, dtype=torch.float64), dim=-1)
+    torch.testing.assert_close(quat_to_matrix(normalize_quat(3.0 * q)), quat_to_matrix(q))

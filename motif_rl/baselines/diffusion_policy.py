@@ -2,7 +2,8 @@
 
     observation tokens: [proprio (P_max) + robot one-hot] , TCP pose , E task-state entities
         --Linear each--> (B, 2 + E, D)                                       cross-attended
-    noisy chunk a_k (B, H_a, A_max) --Linear--> (B, H_a, D) + pos --DiT(adaLN on k)--> --Linear--> eps_hat (B, H_a, A_max)
+    noisy chunk a_k (B, H_a, A_max) --Linear--> (B, H_a, D) + pos
+        --DiT(adaLN on k)--> --Linear--> eps_hat (B, H_a, A_max)
 
     train : k ~ U{0..K-1}, eps ~ N(0, I), a_k = sqrt(abar_k) a_0 + sqrt(1 - abar_k) eps,
             L = masked MSE(eps_hat, eps)                         (K = 100, squared-cosine betas)
@@ -19,7 +20,7 @@ paper's DP), one observation step (the paper's DP uses 2; Stage III windows carr
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import torch
 from tensordict import TensorDict, TensorDictBase
@@ -27,73 +28,27 @@ from torch import nn
 from torchrl.objectives import LossModule
 
 from motif_rl import keys
-from motif_rl.config.train import TrainConfig
+from motif_rl.config.diffusion_policy import DiffusionPolicyConfig
 from motif_rl.nn.dit import DiT
 from motif_rl.nn.time_embedding import bucket_sinusoid
 from motif_rl.policy.flow import masked_mse
 
 
-def _check(ok: bool, message: str) -> None:
-    if not ok:
-        raise ValueError(message)
-
-
-@dataclass
-class DiffusionPolicyConfig:
-    """Diffusion Policy baseline (recipe section ``baseline_dp:``)."""
-
-    hidden_size: int = 256  # transformer width (DP transformer variant: 256)
-    num_layers: int = 8  # transformer blocks (DP transformer variant: 8)
-    num_heads: int = 4  # attention heads
-    dropout: float = 0.1  # dropout in attention/MLP
-    num_train_steps: int = 100  # K: DDPM diffusion steps (DP: 100)
-    ddim_steps: int = 10  # denoising steps of the DDIM sampler at inference
-    sampler: str = "ddim"  # inference sampler of the actor: "ddpm" (K steps) or "ddim"
-    n_action_steps: int = 8  # actions executed per chunk (DP: 8 of 16)
-    noise_seed: int = 0  # fixed initial noise under DETERMINISTIC exploration
-    train: TrainConfig = field(
-        default_factory=lambda: TrainConfig(batch_size=64, epochs=60)
-    )  # optimisation (paper: batch 64)
-
-    def __post_init__(self):
-        for name in (
-            "hidden_size",
-            "num_layers",
-            "num_heads",
-            "num_train_steps",
-            "ddim_steps",
-            "n_action_steps",
-        ):
-            _check(
-                getattr(self, name) >= 1,
-                f"baseline_dp.{name} must be >= 1, got {getattr(self, name)}",
-            )
-        _check(
-            self.hidden_size % self.num_heads == 0,
-            f"baseline_dp.hidden_size must be divisible by num_heads, got {self.hidden_size}, {self.num_heads}",
-        )
-        _check(
-            self.ddim_steps <= self.num_train_steps,
-            f"baseline_dp.ddim_steps ({self.ddim_steps}) must be <= num_train_steps ({self.num_train_steps})",
-        )
-        _check(
-            self.sampler in ("ddpm", "ddim"),
-            f"baseline_dp.sampler must be 'ddpm' or 'ddim', got {self.sampler!r}",
-        )
-
-
-def cpu_dp_config() -> DiffusionPolicyConfig:
-    return DiffusionPolicyConfig(
-        hidden_size=128,
-        num_layers=4,
-        num_heads=4,
-        dropout=0.0,
-        train=TrainConfig(batch_size=64, epochs=4, lr=1e-3, num_threads=1),
+def build_diffusion_policy(dcfg: DiffusionPolicyConfig, shapes: dict) -> DiffusionPolicy:
+    """The network for a checkpoint's ``shapes`` (action_horizon, action/proprio dims,
+    num_robots)."""
+    return DiffusionPolicy(
+        dcfg,
+        shapes["action_horizon"],
+        shapes["action_dim_max"],
+        shapes["proprio_dim_max"],
+        shapes["num_robots"],
     )
 
 
 class NoiseSchedule(nn.Module):
-    """DDPM with squared-cosine betas (``squaredcos_cap_v2``, DP's default), epsilon prediction; DDIM sampling."""
+    """DDPM with squared-cosine betas (``squaredcos_cap_v2``, DP's default), epsilon prediction;
+    DDIM sampling."""
 
     def __init__(self, num_steps: int = 100, max_beta: float = 0.999):
         super().__init__()
@@ -140,7 +95,8 @@ class NoiseSchedule(nn.Module):
 
 
 class DiffusionPolicy(nn.Module):
-    """``forward(a_k, k, proprio, robot_id, tcp_pose, task_state, task_state_mask) -> eps_hat (B, H_a, A_max)``."""
+    """``forward(a_k, k, proprio, robot_id, tcp_pose, task_state, task_state_mask)`` ->
+    eps_hat (B, H_a, A_max)."""
 
     def __init__(
         self,
@@ -221,7 +177,8 @@ class DiffusionPolicy(nn.Module):
         steps: int | None = None,
         stochastic: bool = True,
     ) -> torch.Tensor:
-        """A normalised chunk (B, H_a, A_max) from ``noise`` by DDPM (all K steps) or DDIM (``steps``)."""
+        """A normalised chunk (B, H_a, A_max) from ``noise`` by DDPM (all K steps) or DDIM
+        (``steps``)."""
         ctx = self.prepare(proprio, robot_id, tcp_pose, task_state, task_state_mask)
         sch, x, B = self.schedule, noise, noise.shape[0]
         if sampler == "ddpm":

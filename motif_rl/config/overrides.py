@@ -15,7 +15,8 @@ import yaml
 
 
 class ConfigError(ValueError):
-    """A recipe, override or config dict that does not fit the schema (the message says how to fix it)."""
+    """A recipe, override or config dict that does not fit the schema (the message says how to
+    fix it)."""
 
 
 def _hints(cls) -> dict[str, Any]:
@@ -27,7 +28,8 @@ def _type_name(hint) -> str:
 
 
 def coerce(value: Any, hint: Any, key: str) -> Any:
-    """``value`` (a YAML/JSON object, or a command-line string) converted to ``hint`` or a ConfigError."""
+    """``value`` (a YAML/JSON object, or a command-line string) converted to ``hint`` or a
+    ConfigError."""
     origin = typing.get_origin(hint)
     if isinstance(value, str) and hint is not str:
         if hint is float:
@@ -67,8 +69,19 @@ def coerce(value: Any, hint: Any, key: str) -> Any:
     raise ConfigError(f"{key}: unsupported field type {_type_name(hint)}")
 
 
+def deep_merge(base: dict[str, Any], top: dict[str, Any] | None) -> dict[str, Any]:
+    """A copy of ``base`` with ``top`` merged in: mappings merge key by key, other values
+    replace."""
+    out = copy.deepcopy(base)
+    for key, value in (top or {}).items():
+        both = isinstance(value, dict) and isinstance(out.get(key), dict)
+        out[key] = deep_merge(out[key], value) if both else copy.deepcopy(value)
+    return out
+
+
 def from_dict(cls, data: dict[str, Any] | None, prefix: str = ""):
-    """Build dataclass ``cls`` from ``data`` (missing keys keep their defaults; unknown keys fail)."""
+    """Build dataclass ``cls`` from ``data`` (missing keys keep their defaults; unknown keys
+    fail)."""
     data = {} if data is None else data
     if not isinstance(data, dict):
         raise ConfigError(f"{prefix or 'config'} must be a mapping, got {data!r}")
@@ -78,7 +91,8 @@ def from_dict(cls, data: dict[str, Any] | None, prefix: str = ""):
     if unknown:
         where = prefix.rstrip(".") or "the recipe"
         raise ConfigError(
-            f"unknown key(s) {', '.join(prefix + u for u in unknown)} in {where}; valid keys: {', '.join(prefix + f for f in fields)}"
+            f"unknown key(s) {', '.join(prefix + u for u in unknown)} in {where}; valid keys: "
+            f"{', '.join(prefix + f for f in fields)}"
         )
     kwargs = {}
     for name, value in data.items():
@@ -129,7 +143,8 @@ def set_dotted(data: dict[str, Any], cls, dotted: str, raw: Any) -> None:
             if dataclasses.is_dataclass(hint):
                 if last:
                     raise ConfigError(
-                        f"{here} is a section; set one of its keys, e.g. {valid_keys(hint, here + '.')[0]}=..."
+                        f"{here} is a section; set one of its keys, e.g. "
+                        f"{valid_keys(hint, here + '.')[0]}=..."
                     )
                 node, node_cls = node.setdefault(part, {}), hint
                 continue
@@ -139,7 +154,8 @@ def set_dotted(data: dict[str, Any], cls, dotted: str, raw: Any) -> None:
                 raise ConfigError(f"{here}: {'.'.join(parts[:i])} is not a mapping")
             if part not in node:
                 raise ConfigError(
-                    f"unknown key {here!r}; valid: {', '.join('.'.join(parts[:i]) + '.' + k for k in node)}"
+                    f"unknown key {here!r}; valid: "
+                    f"{', '.join('.'.join(parts[:i]) + '.' + k for k in node)}"
                 )
             hint = typing.get_args(hint)[1]
         if last:

@@ -4,33 +4,43 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+from motif_rl.config.validate import check as _check
+
 METHODS = ("motif", "diffusion-policy")
-
-
-def _check(ok: bool, message: str) -> None:
-    if not ok:
-        raise ValueError(message)
 
 
 @dataclass
 class RunConfig:
     """Which method a recipe trains, and its demonstration generation and evaluation settings."""
 
-    method: str = "motif"  # "motif" (Stages I -> II -> III; policy.motif picks predicted/none/ground_truth) or "diffusion-policy" (the DP baseline on the same data and split)
-    label: str = ""  # method name in results.json and comparison reports ("" = the recipe name)
-    generate_demos: bool = True  # generate the demos the allocation needs into data.dataset_dir when missing (data.source="demos")
-    demo_extra: int = (
-        2  # demos generated per pair beyond data.full_demos (held-out validation episodes)
-    )
-    demo_workers: int = 2  # processes generating demos (one pair each at a time)
-    demo_seed: int = 0  # base demo seed (attempt i uses motif_rl.seeds.demo_seed(demo_seed, i))
-    eval: bool = True  # evaluate the trained policy with `motif-rl eval` at the end
-    eval_pairs: str = "all"  # "all", "few", "full" or "robot:Task,..." (pairs of data.allocation)
-    eval_episodes: int = 50  # evaluation episodes per pair (the paper: 50)
-    eval_workers: int = 2  # pairs evaluated in parallel processes
-    eval_num_envs: int = 1  # envs of a pair stepped together (> 1: ManiSkill's GPU sim, needs CUDA)
-    eval_video: int = 0  # MP4 rollouts saved per pair
-    eval_seed: int = 0  # base evaluation seed (episode seeds are >= 1,000,000)
+    # "motif" (Stages I -> II -> III; policy.motif picks predicted/none/ground_truth) or
+    # "diffusion-policy" (the DP baseline on the same data and split)
+    method: str = "motif"
+    # method name in results.json and comparison reports ("" = the recipe name)
+    label: str = ""
+    # generate the demos the allocation needs into data.dataset_dir when missing
+    # (data.source="demos")
+    generate_demos: bool = True
+    # demos generated per pair beyond data.full_demos (held-out validation episodes)
+    demo_extra: int = 2
+    # processes generating demos (one pair each at a time)
+    demo_workers: int = 2
+    # base demo seed (attempt i uses motif_rl.seeds.demo_seed(demo_seed, i))
+    demo_seed: int = 0
+    # evaluate the trained policy with `motif-rl eval` at the end
+    eval: bool = True
+    # "all", "few", "full" or "robot:Task,..." (pairs of data.allocation)
+    eval_pairs: str = "all"
+    # evaluation episodes per pair (the paper: 50)
+    eval_episodes: int = 50
+    # pairs evaluated in parallel processes
+    eval_workers: int = 2
+    # envs of a pair stepped together (> 1: ManiSkill's GPU sim, needs CUDA)
+    eval_num_envs: int = 1
+    # MP4 rollouts saved per pair
+    eval_video: int = 0
+    # base evaluation seed (episode seeds are >= 1,000,000)
+    eval_seed: int = 0
 
     def __post_init__(self):
         _check(

@@ -8,35 +8,43 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
-
-def _check(ok: bool, message: str) -> None:
-    if not ok:
-        raise ValueError(message)
+from motif_rl.config.validate import check as _check
 
 
 @dataclass
 class TrainConfig:
     """Optimisation and bookkeeping of one stage's training loop (paper Table 8)."""
 
-    batch_size: int = 128  # windows per optimiser step
-    epochs: int = (
-        20  # passes over the training windows (one epoch = num_windows / batch_size steps)
-    )
-    max_steps: int = 0  # stop after this many steps (0 = run all epochs); for smoke tests
-    lr: float = 1e-4  # peak learning rate (AdamW)
-    weight_decay: float = 0.01  # AdamW weight decay
-    betas: list[float] = field(default_factory=lambda: [0.9, 0.999])  # AdamW betas
-    warmup_ratio: float = 0.05  # share of steps with linear warm-up, then cosine decay to 0
-    grad_clip: float = 1.0  # max global gradient norm (0 = no clipping)
-    log_every: int = 10  # steps between metric rows (TensorBoard + CSV)
-    val_every: int = 0  # steps between validation passes (0 = once per epoch)
-    val_batches: int = 4  # batches per validation pass
-    checkpoint_every: int = (
-        0  # steps between checkpoints (0 = once per epoch); the last one is always written
-    )
-    keep_checkpoints: int = 2  # how many step checkpoints to keep (the newest)
-    num_threads: int = 0  # torch CPU threads (0 = leave torch's default)
-    amp: bool = False  # bf16 autocast of the training forward on CUDA (ignored on CPU; no grad scaler needed for bf16)
+    # windows per optimiser step
+    batch_size: int = 128
+    # passes over the training windows (one epoch = num_windows / batch_size steps)
+    epochs: int = 20
+    # stop after this many steps (0 = run all epochs); for smoke tests
+    max_steps: int = 0
+    # peak learning rate (AdamW)
+    lr: float = 1e-4
+    # AdamW weight decay
+    weight_decay: float = 0.01
+    # AdamW betas
+    betas: list[float] = field(default_factory=lambda: [0.9, 0.999])
+    # share of steps with linear warm-up, then cosine decay to 0
+    warmup_ratio: float = 0.05
+    # max global gradient norm (0 = no clipping)
+    grad_clip: float = 1.0
+    # steps between metric rows (TensorBoard + CSV)
+    log_every: int = 10
+    # steps between validation passes (0 = once per epoch)
+    val_every: int = 0
+    # batches per validation pass
+    val_batches: int = 4
+    # steps between checkpoints (0 = once per epoch); the last one is always written
+    checkpoint_every: int = 0
+    # how many step checkpoints to keep (the newest)
+    keep_checkpoints: int = 2
+    # torch CPU threads (0 = leave torch's default)
+    num_threads: int = 0
+    # bf16 autocast of the training forward on CUDA (ignored on CPU; no grad scaler needed for bf16)
+    amp: bool = False
 
     def __post_init__(self):
         _check(

@@ -1,4 +1,5 @@
-"""Demonstrations in a TorchRL ``TensorDictReplayBuffer`` over a ``LazyMemmapStorage``, cached on disk.
+"""Demonstrations in a TorchRL ``TensorDictReplayBuffer`` over a ``LazyMemmapStorage``, cached
+on disk.
 
 ``load_demonstrations(dir, split=...)`` reads the chosen episodes of every pair once,
 pads them to the widest robot, and writes them into a memory-mapped storage under
@@ -16,7 +17,6 @@ from __future__ import annotations
 import hashlib
 import json
 import os
-import shutil
 from dataclasses import asdict, dataclass
 from pathlib import Path
 
@@ -29,6 +29,7 @@ from motif_rl.data.normalization import NormalizationStats, compute_stats
 from motif_rl.data.smoothing import SmoothingConfig, smooth_tcp_poses
 from motif_rl.data.split import SplitSelection, SplitSpec, select_episodes
 from motif_rl.data.trajectory_file import DataFormatError, find_pair_files, read_pair_file
+from motif_rl.io import atomic_directory
 
 CACHE_FORMAT = 1  # bump when the stored layout changes: old caches are then rebuilt
 SUBSETS = ("train", "val")
@@ -204,7 +205,8 @@ def load_demonstrations(
         split: allocation table + K (:class:`~motif_rl.data.split.SplitSpec`).
         subset: "train" (the kept episodes) or "val" (the validation episodes after them).
         smoothing: optional Kalman/RTS smoothing of TCP poses (off by default).
-        cache_root: where memmap caches live (default ``$MOTIF_DATA_CACHE`` or ``$MOTIF_HOME/data-cache``).
+        cache_root: where memmap caches live (default ``$MOTIF_DATA_CACHE`` or
+            ``$MOTIF_HOME/data-cache``).
         rebuild: ignore an existing cache and parse the h5 files again.
         progress: show a tqdm bar while parsing.
     """
@@ -218,7 +220,8 @@ def load_demonstrations(
     pairs = {pf.pair: pf for pf in pair_files}
     if not any(getattr(sel, subset) for sel in selection.pairs.values()):
         raise ValueError(
-            f"the split leaves no {subset!r} episodes in {dataset_dir} (val needs split.val_fraction > 0 and spare demos)"
+            f"the split leaves no {subset!r} episodes in {dataset_dir} (val needs "
+            "split.val_fraction > 0 and spare demos)"
         )
     root = Path(cache_root) if cache_root is not None else default_cache_root()
     cache_dir = root / _cache_key(pairs, selection, subset, smoothing)
@@ -255,75 +258,69 @@ def _build(
     cameras = tuple(c for c in CAMERAS if c in cams)
     n_rows = sum(pf.episodes[pos].num_steps + 1 for pf, pos in chosen)
 
-    tmp = cache_dir.parent / f"{cache_dir.name}.tmp-{os.getpid()}"
-    shutil.rmtree(tmp, ignore_errors=True)
-    tmp.mkdir(parents=True)
-    storage = LazyMemmapStorage(n_rows, scratch_dir=tmp / "storage", existsok=True)
-    records, row, handles = [], 0, {}
-    try:
-        for i, (pf, pos) in enumerate(
-            tqdm(chosen, desc="[data] reading demos", disable=not progress, unit="ep")
-        ):
-            if pf.h5_path not in handles:
-                for h in handles.values():
-                    h.close()
-                handles = {pf.h5_path: h5py.File(pf.h5_path, "r")}
-            ep = pf.episodes[pos]
-            td = read_episode(pf, ep, i, h5_file=handles[pf.h5_path], cameras=cameras)
-            if smoothing.enabled:
-                td[keys.TCP_POSE] = torch.from_numpy(
-                    smooth_tcp_poses(td[keys.TCP_POSE].numpy(), smoothing)
+    # Built in a temp folder and swapped in whole (a rebuild replaces the old cache).
+    with atomic_directory(cache_dir) as tmp:
+        storage = LazyMemmapStorage(n_rows, scratch_dir=tmp / "storage", existsok=True)
+        records, row, handles = [], 0, {}
+        try:
+            for i, (pf, pos) in enumerate(
+                tqdm(chosen, desc="[data] reading demos", disable=not progress, unit="ep")
+            ):
+                if pf.h5_path not in handles:
+                    for h in handles.values():
+                        h.close()
+                    handles = {pf.h5_path: h5py.File(pf.h5_path, "r")}
+                ep = pf.episodes[pos]
+                td = read_episode(pf, ep, i, h5_file=handles[pf.h5_path], cameras=cameras)
+                if smoothing.enabled:
+                    td[keys.TCP_POSE] = torch.from_numpy(
+                        smooth_tcp_poses(td[keys.TCP_POSE].numpy(), smoothing)
+                    )
+                n = td.shape[0]
+                td[keys.PROPRIO] = torch.nn.functional.pad(
+                    td[keys.PROPRIO], (0, p_max - td[keys.PROPRIO].shape[-1])
                 )
-            n = td.shape[0]
-            td[keys.PROPRIO] = torch.nn.functional.pad(
-                td[keys.PROPRIO], (0, p_max - td[keys.PROPRIO].shape[-1])
-            )
-            td[keys.ACTION] = torch.nn.functional.pad(
-                td[keys.ACTION], (0, a_max - td[keys.ACTION].shape[-1])
-            )
-            storage.set(torch.arange(row, row + n), td)
-            records.append(
-                EpisodeRecord(
-                    episode_id=i,
-                    robot=pf.robot,
-                    task=pf.task,
-                    position=pos,
-                    maniskill_episode_id=ep.episode_id,
-                    seed=ep.seed,
-                    start=row,
-                    length=n,
-                    source=str(pf.h5_path),
+                td[keys.ACTION] = torch.nn.functional.pad(
+                    td[keys.ACTION], (0, a_max - td[keys.ACTION].shape[-1])
                 )
-            )
-            row += n
-    finally:
-        for h in handles.values():
-            h.close()
-    storage.dumps(tmp / "storage")
-    data = TensorDict.load_memmap(tmp / "storage")
-    stats = compute_stats(
-        data[keys.PROPRIO], data[keys.ACTION], data[keys.ROBOT_ID], list_embodiments()
-    )
-    instructions = {instruction_index(pf.task): pf.instruction for pf, _ in chosen}
-    meta = {
-        "format": CACHE_FORMAT,
-        "subset": subset,
-        "num_steps": n_rows,
-        "padded_dims": [p_max, a_max],
-        "rgb_keys": [CAMERAS[c] for c in cameras],
-        "episodes": [asdict(r) for r in records],
-        "selection": selection.to_manifest(),
-        "stats": stats.to_json(),
-        "instructions": {str(k): v for k, v in sorted(instructions.items())},
-        "smoothing": asdict(smoothing),
-    }
-    (tmp / "meta.json").write_text(json.dumps(meta))
-    del storage, data
-    if cache_dir.exists():  # rebuild: move the old cache aside first, then swap in the new one
-        old = cache_dir.parent / f"{cache_dir.name}.old-{os.getpid()}"
-        os.replace(cache_dir, old)
-        shutil.rmtree(old, ignore_errors=True)
-    os.replace(tmp, cache_dir)
+                storage.set(torch.arange(row, row + n), td)
+                records.append(
+                    EpisodeRecord(
+                        episode_id=i,
+                        robot=pf.robot,
+                        task=pf.task,
+                        position=pos,
+                        maniskill_episode_id=ep.episode_id,
+                        seed=ep.seed,
+                        start=row,
+                        length=n,
+                        source=str(pf.h5_path),
+                    )
+                )
+                row += n
+        finally:
+            for h in handles.values():
+                h.close()
+        storage.dumps(tmp / "storage")
+        data = TensorDict.load_memmap(tmp / "storage")
+        stats = compute_stats(
+            data[keys.PROPRIO], data[keys.ACTION], data[keys.ROBOT_ID], list_embodiments()
+        )
+        instructions = {instruction_index(pf.task): pf.instruction for pf, _ in chosen}
+        meta = {
+            "format": CACHE_FORMAT,
+            "subset": subset,
+            "num_steps": n_rows,
+            "padded_dims": [p_max, a_max],
+            "rgb_keys": [CAMERAS[c] for c in cameras],
+            "episodes": [asdict(r) for r in records],
+            "selection": selection.to_manifest(),
+            "stats": stats.to_json(),
+            "instructions": {str(k): v for k, v in sorted(instructions.items())},
+            "smoothing": asdict(smoothing),
+        }
+        (tmp / "meta.json").write_text(json.dumps(meta))
+        del storage, data
 
 
 __all__ = [

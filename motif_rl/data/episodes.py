@@ -3,11 +3,14 @@
 Row layout (T actions, T + 1 observations)::
 
     row t      :  0        1        ...   T-1        T
-    obs        :  o_0      o_1      ...   o_{T-1}    o_T       (proprio, tcp_pose, task_state, rgb)
-    action     :  a_0      a_1      ...   a_{T-1}    a_{T-1}*  (* copy: the last row has no real action)
+    obs        :  o_0      o_1      ...   o_{T-1}    o_T         (1)
+    action     :  a_0      a_1      ...   a_{T-1}    a_{T-1}*    (2)
     progress   :  0        1/T      ...   (T-1)/T    1
-    done       :  F        F        ...   F          T         (marks the final row, = episode end)
-    terminated :  F        term_0   ...   term_{T-2} term_{T-1} (row t: the env terminated on reaching o_t)
+    done       :  F        F        ...   F          T           (3)
+    terminated :  F        term_0   ...   term_{T-2} term_{T-1}  (4)
+
+(1) proprio, tcp_pose, task_state, rgb; (2) * copy: the last row has no real action;
+(3) marks the final row, = episode end; (4) row t: the env terminated on reaching o_t.
 
 A row "has a real action" iff it is not ``done``: windows use ``~done`` for the action
 chunk mask. ``truncated`` and ``success`` are shifted like ``terminated``.

@@ -62,7 +62,8 @@ class SplitSpec:
             for task, kind in row.items():
                 if kind not in ALLOCATION_KINDS:
                     raise ValueError(
-                        f"split.allocation.{robot}.{task} must be one of {ALLOCATION_KINDS}, got {kind!r}"
+                        f"split.allocation.{robot}.{task} must be one of {ALLOCATION_KINDS}, got "
+                        f"{kind!r}"
                     )
 
     def kind(self, robot: str, task: str) -> str:
@@ -118,7 +119,8 @@ class SplitSelection:
 
 
 def select_episodes(pair_files: list, spec: SplitSpec | None) -> SplitSelection:
-    """Apply ``spec`` to the pairs found on disk (:class:`~motif_rl.data.trajectory_file.PairFile` list).
+    """Apply ``spec`` to the pairs found on disk (a list of
+    :class:`~motif_rl.data.trajectory_file.PairFile`).
 
     Raises ValueError naming the pair for: a "few"/"full" pair without a file, a "few" pair
     with zero demos, K larger than the available demos.
@@ -139,8 +141,9 @@ def select_episodes(pair_files: list, spec: SplitSpec | None) -> SplitSelection:
                 if name not in by_name or not by_name[name].episodes:
                     which = "Few pair" if kind == "few" else "Full pair"
                     raise ValueError(
-                        f"{which} {name} has zero demos in the dataset (no {robot}/{task}.h5 or an empty one); "
-                        f"generate them (`motif-rl demos generate`) or set split.allocation.{robot}.{task}=none"
+                        f"{which} {name} has zero demos in the dataset (no {robot}/{task}.h5 or an "
+                        "empty one); generate them (`motif-rl demos generate`) or set "
+                        f"split.allocation.{robot}.{task}=none"
                     )
     pairs = {}
     for name, pf in sorted(by_name.items(), key=lambda kv: _table_order(kv[1].robot, kv[1].task)):
@@ -154,7 +157,8 @@ def select_episodes(pair_files: list, spec: SplitSpec | None) -> SplitSelection:
             n = spec.wanted(pf.robot, pf.task)
             if kind == "few" and n > available:
                 raise ValueError(
-                    f"Few pair {name}: K={n} demos requested but {pf.h5_path} holds only {available}; lower split.shots or generate more demos"
+                    f"Few pair {name}: K={n} demos requested but {pf.h5_path} holds only "
+                    f"{available}; lower split.shots or generate more demos"
                 )
             n = min(n, available)
         n_val = 0 if spec is None else min(math.ceil(spec.val_fraction * n), available - n)

@@ -1,4 +1,4 @@
-"""A synthetic demonstration dataset in exactly the agreed trajectory format (for tests and the CPU path).
+"""A synthetic demonstration dataset in the trajectory format (for tests and the CPU path).
 
 ``write_synthetic_dataset(dir, seed=0)`` writes ``dir/manifest.json`` and, per pair,
 ``dir/<robot>/<Task>.h5`` + ``.json`` as ManiSkill's ``RecordEpisode`` would on a motif-rl
@@ -10,18 +10,21 @@ maps them onto each other up to noise). Joint trajectories are smooth curves of 
 size per robot; they are not kinematically consistent with the TCP path.
 
 >>> from motif_rl.data.synthetic import write_synthetic_dataset
->>> write_synthetic_dataset("/tmp/syn", robots=["panda", "xarm6"], tasks=["PushCube"], episodes_per_pair=4)
+>>> write_synthetic_dataset(
+...     "/tmp/syn", robots=["panda", "xarm6"], tasks=["PushCube"], episodes_per_pair=4
+... )
 """
 
 from __future__ import annotations
 
-import json
-import os
 import zlib
 from pathlib import Path
 
 import h5py
 import numpy as np
+
+from motif_rl.data.trajectory_file import FORMAT_VERSION, MANIFEST, pair_paths, progress
+from motif_rl.io import atomic_output, atomic_write_json
 
 CONTROL_FREQ = 20  # Hz, ManiSkill's default control frequency
 
@@ -126,7 +129,7 @@ def synthetic_episode(
         "success": success,
         "terminated": success.copy(),
         "truncated": np.zeros(T, dtype=bool),
-        "progress": (np.arange(n) / T).astype(np.float32),
+        "progress": progress(T),
     }
 
 
@@ -140,17 +143,15 @@ def write_pair_file(
     rgb: bool = False,
     rgb_size: int = 16,
 ) -> Path:
-    """Write ``out_dir/<robot>/<task>.h5`` + ``.json`` in the agreed format (atomic per file)."""
+    """Write ``out_dir/<robot>/<task>.h5`` + ``.json`` in the trajectory format (atomic per
+    file, h5 first)."""
     from motif_rl.embodiment import get_embodiment
     from motif_rl.envs.spec import load_pair_spec
 
     spec, pair = get_embodiment(robot), load_pair_spec(robot, task)
-    folder = Path(out_dir) / robot
-    folder.mkdir(parents=True, exist_ok=True)
-    h5_path, json_path = folder / f"{task}.h5", folder / f"{task}.json"
-    tmp_h5 = folder / f".{task}.h5.tmp-{os.getpid()}"
+    h5_path, json_path = pair_paths(out_dir, robot, task)
     meta_eps = []
-    with h5py.File(tmp_h5, "w") as f:
+    with atomic_output(h5_path) as tmp_h5, h5py.File(tmp_h5, "w") as f:
         for i, (ep, seed) in enumerate(zip(episodes, seeds)):
             g = f.create_group(f"traj_{i}")
             T = ep["actions"].shape[0]
@@ -200,17 +201,14 @@ def write_pair_file(
         "commit_info": None,
         "episodes": meta_eps,
         "motif": {
-            "format_version": 1,
+            "format_version": FORMAT_VERSION,
             "robot": robot,
             "task": task,
             "instruction": pair.instruction,
             "control_mode": spec.control_mode,
         },
     }
-    tmp_json = folder / f".{task}.json.tmp-{os.getpid()}"
-    tmp_json.write_text(json.dumps(meta, indent=1))
-    os.replace(tmp_h5, h5_path)
-    os.replace(tmp_json, json_path)
+    atomic_write_json(json_path, meta, indent=1, newline=False)
     return h5_path
 
 
@@ -226,7 +224,10 @@ def write_synthetic_dataset(
     rgb: bool = False,
     pose_noise: float = 0.0,
 ) -> Path:
-    """Write a synthetic dataset; ``episodes_per_pair`` may be a dict {"robot/Task": n}. Returns ``out_dir``."""
+    """Write a synthetic dataset and return ``out_dir``.
+
+    ``episodes_per_pair`` may be a dict ``{"robot/Task": n}`` (pairs not named get none).
+    """
     from motif_rl.embodiment import list_embodiments
     from motif_rl.envs.spec import list_tasks
     from motif_rl.seeds import demo_seed
@@ -265,7 +266,5 @@ def write_synthetic_dataset(
                 "episodes": n_eps,
                 "seeds": seeds,
             }
-    tmp = out / f".manifest.json.tmp-{os.getpid()}"
-    tmp.write_text(json.dumps(manifest, indent=1))
-    os.replace(tmp, out / "manifest.json")
+    atomic_write_json(out / MANIFEST, manifest, indent=1, newline=False)
     return out

@@ -1,20 +1,28 @@
-"""Read and validate ManiSkill trajectory files (``<Task>.h5`` + ``<Task>.json``) of one pair.
+"""The trajectory format of a demonstration dataset, its reader and its checks.
 
-The format (agreed with the demos side; docs/data.md): ManiSkill's ``RecordEpisode``
+A dataset ``DIR`` holds ``manifest.json`` and, per pair, ``DIR/<robot>/<Task>.h5`` +
+``DIR/<robot>/<Task>.json`` (docs/data.md, docs/datasets.md): ManiSkill's ``RecordEpisode``
 output on a motif-rl variant env, obs mode ``state_dict``, control mode = the robot's
 ``pd_joint_pos``. Per kept episode the h5 holds a group ``traj_<episode_id>`` with
 ``actions`` (T, A), ``terminated``/``truncated``/``success`` (T,), ``obs/agent/qpos`` and
 ``qvel`` (T+1, J), ``obs/extra/motif_tcp_pose`` (T+1, 7), ``obs/extra/motif_task_state``
-(T+1, E, 7), optional ``progress`` (T+1,) and optional ``obs/sensor_data/<cam>/rgb``
-(T+1, H, W, 3). The json sidecar lists the episodes in file (= generation) order.
+(T+1, E, 7), ``progress`` (T+1,) = t / T (optional when read) and optional
+``obs/sensor_data/<cam>/rgb`` (T+1, H, W, 3). The json sidecar lists the episodes in file
+(= generation) order and a top-level ``"motif"`` block (format version, robot, task, ...).
 
-Every problem raises :class:`DataFormatError` naming the file, the pair and the fix.
+Two checks, both raising :class:`DataFormatError` naming the file, the pair and the fix:
+
+- :func:`read_pair_file` / :func:`read_episode_arrays`: what the data loader reads; any
+  ``RecordEpisode`` file of a variant env passes (the ``motif`` block is optional).
+- :func:`motif_rl.data.trajectory_check.validate_pair`: the demos' own check of a pair they
+  wrote (``motif`` block, successful episodes only, ``progress`` and ``env_states`` present).
 """
 
 from __future__ import annotations
 
 import hashlib
 import json
+import os
 import re
 from dataclasses import dataclass
 from pathlib import Path
@@ -22,14 +30,59 @@ from pathlib import Path
 import h5py
 import numpy as np
 
+from motif_rl.io import atomic_write_json
+
 FORMAT_VERSION = 1
+MANIFEST = "manifest.json"
 # ManiSkill camera uids that motif-rl reads as RGB observations, and the key each becomes.
 CAMERAS = {"base_camera": "rgb_base", "wrist_camera": "rgb_wrist"}
 _GYM_ID = re.compile(r"^Motif-(?P<task>[A-Za-z0-9]+)-(?P<robot>[A-Za-z0-9_]+)-v\d+$")
 
 
 class DataFormatError(ValueError):
-    """A trajectory file is missing, corrupt, or does not follow the agreed format."""
+    """A trajectory file is missing, corrupt, or does not follow the trajectory format."""
+
+
+def pair_paths(root: str | os.PathLike, robot: str, task: str) -> tuple[Path, Path]:
+    """``(h5, json)`` paths of one pair inside dataset ``root``."""
+    base = Path(root) / robot / task
+    return base.with_suffix(".h5"), base.with_suffix(".json")
+
+
+def progress(num_steps: int) -> np.ndarray:
+    """(T+1,) float32 normalised time t / T, t = 0..T."""
+    if num_steps < 1:
+        raise ValueError("an episode needs at least one step")
+    return (np.arange(num_steps + 1, dtype=np.float64) / num_steps).astype(np.float32)
+
+
+def read_json(path: Path) -> dict:
+    """A json object (sidecar or manifest); :class:`DataFormatError` if missing or corrupt."""
+    try:
+        with open(path) as f:
+            data = json.load(f)
+    except FileNotFoundError:
+        raise DataFormatError(f"{path}: missing") from None
+    except (json.JSONDecodeError, UnicodeDecodeError) as err:
+        raise DataFormatError(
+            f"{path}: not valid JSON ({err}); delete it and rerun `motif-rl demos generate`"
+        ) from None
+    if not isinstance(data, dict):
+        raise DataFormatError(f"{path}: expected a JSON object at the top level")
+    return data
+
+
+def write_json(path: Path, data: dict) -> None:
+    """Write a sidecar or manifest atomically: indent 2, no final newline, numpy values as JSON."""
+    atomic_write_json(path, data, indent=2, newline=False, default=_json_default)
+
+
+def _json_default(x):
+    if isinstance(x, np.generic):
+        return x.item()
+    if isinstance(x, np.ndarray):
+        return x.tolist()
+    raise TypeError(f"not JSON serialisable: {type(x).__name__}")
 
 
 @dataclass(frozen=True)
@@ -85,7 +138,8 @@ def find_pair_files(dataset_dir: str | Path) -> list[Path]:
     root = Path(dataset_dir)
     if not root.is_dir():
         raise DataFormatError(
-            f"dataset directory {root} does not exist; generate demos with `motif-rl demos generate` or point at a folder of <robot>/<Task>.h5 files"
+            f"dataset directory {root} does not exist; generate demos with `motif-rl demos "
+            "generate` or point at a folder of <robot>/<Task>.h5 files"
         )
     files = sorted(root.glob("*/*.h5"))
     if not files:
@@ -93,7 +147,8 @@ def find_pair_files(dataset_dir: str | Path) -> list[Path]:
     return files
 
 
-def _read_json(path: Path) -> dict:
+def _read_sidecar(path: Path) -> dict:
+    """The json sidecar of a ``<Task>.h5``, which must hold an ``episodes`` list."""
     if not path.exists():
         raise DataFormatError(
             f"{path} is missing: every <Task>.h5 needs its ManiSkill json sidecar next to it"
@@ -116,7 +171,8 @@ def _identify(meta: dict, h5_path: Path) -> tuple[str, str, str]:
         version = motif.get("format_version", FORMAT_VERSION)
         if version != FORMAT_VERSION:
             raise DataFormatError(
-                f"{h5_path}: motif format_version {version}, this motif-rl reads version {FORMAT_VERSION}"
+                f"{h5_path}: motif format_version {version}, this motif-rl reads version "
+                f"{FORMAT_VERSION}"
             )
         return str(motif["robot"]), str(motif["task"]), str(motif.get("instruction", ""))
     env_id = str((meta.get("env_info") or {}).get("env_id", ""))
@@ -124,8 +180,8 @@ def _identify(meta: dict, h5_path: Path) -> tuple[str, str, str]:
     if match:
         return match["robot"], match["task"], ""
     raise DataFormatError(
-        f"{h5_path}: cannot tell which robot/task it holds (no 'motif' block in the json and env_id "
-        f"{env_id!r} is not a motif-rl variant 'Motif-<Task>-<robot>-v1'); record demos on "
+        f"{h5_path}: cannot tell which robot/task it holds (no 'motif' block in the json and "
+        f"env_id {env_id!r} is not a motif-rl variant 'Motif-<Task>-<robot>-v1'); record demos on "
         'make_maniskill_env(robot, task) or add {"motif": {"robot": ..., "task": ...}} to the json'
     )
 
@@ -138,7 +194,7 @@ def read_pair_file(h5_path: str | Path, *, check_h5: bool = True) -> PairFile:
 
     h5_path = Path(h5_path)
     json_path = h5_path.with_suffix(".json")
-    meta = _read_json(json_path)
+    meta = _read_sidecar(json_path)
     robot, task, instruction = _identify(meta, h5_path)
     pair = f"{robot}/{task}"
     try:
@@ -159,15 +215,16 @@ def read_pair_file(h5_path: str | Path, *, check_h5: bool = True) -> PairFile:
     modes |= {str(m) for m in (env_mode, motif_mode) if m is not None}
     if len(modes) > 1:
         raise DataFormatError(
-            f"{json_path} ({pair}): mixed control modes {sorted(modes)}; one action space per robot is "
-            f"needed ({spec.control_mode}) - convert with ManiSkill's replay_trajectory "
+            f"{json_path} ({pair}): mixed control modes {sorted(modes)}; one action space per "
+            f"robot is needed ({spec.control_mode}) - convert with ManiSkill's replay_trajectory "
             f"--target-control-mode {spec.control_mode}"
         )
     mode = modes.pop() if modes else spec.control_mode
     if mode != spec.control_mode:
         raise DataFormatError(
             f"{json_path} ({pair}): control mode {mode!r}, but {robot}'s action space is "
-            f"{spec.control_mode!r} - convert with ManiSkill's replay_trajectory --target-control-mode {spec.control_mode}"
+            f"{spec.control_mode!r} - convert with ManiSkill's replay_trajectory "
+            f"--target-control-mode {spec.control_mode}"
         )
 
     episodes = []
@@ -189,7 +246,8 @@ def read_pair_file(h5_path: str | Path, *, check_h5: bool = True) -> PairFile:
                 for k, ep in enumerate(episodes):
                     if ep.group not in f:
                         raise DataFormatError(
-                            f"{h5_path} ({pair}): {json_path.name} lists episode {ep.episode_id} but the h5 has no group {ep.group} (truncated file?)"
+                            f"{h5_path} ({pair}): {json_path.name} lists episode {ep.episode_id} "
+                            f"but the h5 has no group {ep.group} (truncated file?)"
                         )
                     if "actions" not in f[ep.group]:
                         raise DataFormatError(
@@ -207,7 +265,8 @@ def read_pair_file(h5_path: str | Path, *, check_h5: bool = True) -> PairFile:
                     )
         except OSError as err:
             raise DataFormatError(
-                f"{h5_path} ({pair}): cannot read the HDF5 file ({err}); it is corrupt or truncated - regenerate or re-download it"
+                f"{h5_path} ({pair}): cannot read the HDF5 file ({err}); it is corrupt or "
+                "truncated - regenerate or re-download it"
             ) from None
     return PairFile(
         robot=robot,
@@ -241,7 +300,10 @@ def read_episode_arrays(
     spec = get_embodiment(pair.robot)
     g = episode.group
     where = f"{pair.h5_path} ({pair.pair}, {g})"
-    tcp_hint = " (missing TCP poses: record with a motif-rl variant env, which adds obs/extra/motif_tcp_pose, or replay the file through one)"
+    tcp_hint = (
+        " (missing TCP poses: record with a motif-rl variant env, which adds "
+        "obs/extra/motif_tcp_pose, or replay the file through one)"
+    )
     try:
         out = {
             "actions": _dataset(f, f"{g}/actions", where),
@@ -292,7 +354,8 @@ def read_episode_arrays(
     for name, shape in expect.items():
         if tuple(out[name].shape) != shape:
             raise DataFormatError(
-                f"{where}: '{name}' has shape {tuple(out[name].shape)}, expected {shape} ({pair.robot}: A={spec.action_dim}, J={spec.num_joints}, T={T})"
+                f"{where}: '{name}' has shape {tuple(out[name].shape)}, expected {shape} "
+                f"({pair.robot}: A={spec.action_dim}, J={spec.num_joints}, T={T})"
             )
     ts = out["task_state"]
     if ts.ndim != 3 or ts.shape[0] != T + 1 or ts.shape[2] != 7:
@@ -305,11 +368,13 @@ def read_episode_arrays(
         if bad.any():
             step = int(np.argwhere(bad)[0][0])
             raise DataFormatError(
-                f"{where}: '{name}' holds NaN/inf (first at step {step}); drop or regenerate this episode"
+                f"{where}: '{name}' holds NaN/inf (first at step {step}); drop or regenerate this "
+                "episode"
             )
     q = np.linalg.norm(out["tcp_pose"][:, 3:], axis=-1)
     if not np.allclose(q, 1.0, atol=1e-2):
         raise DataFormatError(
-            f"{where}: TCP quaternions are not unit length (|q| in [{q.min():.3f}, {q.max():.3f}]); expected [x,y,z,qw,qx,qy,qz]"
+            f"{where}: TCP quaternions are not unit length (|q| in [{q.min():.3f}, "
+            f"{q.max():.3f}]); expected [x,y,z,qw,qx,qy,qz]"
         )
     return out

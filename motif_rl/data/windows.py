@@ -1,4 +1,5 @@
-"""Training windows drawn with TorchRL's ``SliceSampler`` from a :class:`~motif_rl.data.buffer.DemoDataset`.
+"""Training windows drawn with TorchRL's ``SliceSampler`` from a
+:class:`~motif_rl.data.buffer.DemoDataset`.
 
 One window = L consecutive storage rows of one episode, starting at row t::
 

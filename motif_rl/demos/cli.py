@@ -48,7 +48,7 @@ def cmd_inspect(args) -> int:
 
 
 def cmd_render(args) -> int:
-    from motif_rl.demos.format import DemoFormatError
+    from motif_rl.data.trajectory_file import DataFormatError
     from motif_rl.demos.render import render_dataset
 
     try:
@@ -59,7 +59,7 @@ def cmd_render(args) -> int:
             tasks=None if args.tasks == "all" else _csv(args.tasks),
             max_episodes=args.max_episodes,
         )
-    except (DemoFormatError, FileExistsError, KeyError) as err:
+    except (DataFormatError, FileExistsError, KeyError) as err:
         print(f"error: {err}", file=sys.stderr)
         return 1
     return 0

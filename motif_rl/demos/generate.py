@@ -18,13 +18,13 @@ from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from motif_rl.demos.format import (
+from motif_rl.data.trajectory_check import validate_pair
+from motif_rl.data.trajectory_file import (
     MANIFEST,
-    DemoFormatError,
-    atomic_write_json,
+    DataFormatError,
     pair_paths,
     read_json,
-    validate_pair,
+    write_json,
 )
 from motif_rl.demos.record import PairGenerationError, record_pair
 
@@ -84,7 +84,8 @@ def _init_worker(queue) -> None:
 def _run_pair(cfg: GenerateConfig, robot: str, task: str, update=None) -> tuple[str, str, str]:
     """Record one pair; returns (robot, task, error message or "").
 
-    Progress goes to ``update(robot, task, successes, attempts)`` in-process, else to the worker's queue.
+    Progress goes to ``update(robot, task, successes, attempts)`` in-process, else to the
+    worker's queue.
     """
 
     def report(successes: int, attempts: int) -> None:
@@ -97,7 +98,7 @@ def _run_pair(cfg: GenerateConfig, robot: str, task: str, update=None) -> tuple[
         record_pair(
             cfg.out, robot, task, cfg.num, cfg.seed, cfg.max_attempts, cfg.commit_every, report
         )
-    except (PairGenerationError, DemoFormatError) as err:
+    except (PairGenerationError, DataFormatError) as err:
         return robot, task, str(err)
     except Exception as err:  # a crash in one pair must not hide the others' results
         return robot, task, f"pair {robot}/{task}: {type(err).__name__}: {err}"
@@ -105,7 +106,10 @@ def _run_pair(cfg: GenerateConfig, robot: str, task: str, update=None) -> tuple[
 
 
 def generate(cfg: GenerateConfig) -> dict[tuple[str, str], str]:
-    """Generate every pair of ``cfg``; returns ``{(robot, task): error}`` for pairs that fell short."""
+    """Generate every pair of ``cfg``.
+
+    Returns ``{(robot, task): error}`` for the pairs that fell short.
+    """
     from tqdm import tqdm
 
     cfg.out.mkdir(parents=True, exist_ok=True)
@@ -202,7 +206,7 @@ def write_manifest(cfg: GenerateConfig) -> dict:
                         generation_s=round(s.generation_s, 1),
                         seeds=s.seeds,
                     )
-                except DemoFormatError as err:
+                except DataFormatError as err:
                     entry["error"] = str(err)
             pairs[f"{robot}/{task}"] = entry
     robots = sorted(
@@ -219,12 +223,15 @@ def write_manifest(cfg: GenerateConfig) -> dict:
         "tasks": tasks,
         "num_per_pair": max(cfg.num, int(old.get("num_per_pair", 0))),
         "base_seed": cfg.seed,
-        "seed_rule": "attempt i of a pair uses seed base_seed + i (motif_rl.seeds.demo_seed); evaluation seeds are >= 1000000",
+        "seed_rule": (
+            "attempt i of a pair uses seed base_seed + i (motif_rl.seeds.demo_seed); "
+            "evaluation seeds are >= 1000000"
+        ),
         "pairs": merged_pairs,
         "versions": _versions(),
         "commands": commands,
         "updated": time.strftime("%Y-%m-%dT%H:%M:%S"),
         "host_cpus": os.cpu_count(),
     }
-    atomic_write_json(path, manifest)
+    write_json(path, manifest)
     return manifest

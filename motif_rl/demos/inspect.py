@@ -6,7 +6,8 @@ from pathlib import Path
 
 import numpy as np
 
-from motif_rl.demos.format import MANIFEST, DemoFormatError, PairSummary, read_json, validate_pair
+from motif_rl.data.trajectory_check import PairSummary, validate_pair
+from motif_rl.data.trajectory_file import MANIFEST, DataFormatError, read_json
 
 
 def dataset_pairs(root: Path) -> list[tuple[str, str]]:
@@ -34,27 +35,32 @@ def inspect_dataset(root: str | Path) -> tuple[list[PairSummary], list[str]]:
     for robot, task in pairs:
         try:
             s = validate_pair(root, robot, task, full=True)
-        except (DemoFormatError, KeyError) as err:
+        except (DataFormatError, KeyError) as err:
             problems.append(str(err.args[0] if isinstance(err, KeyError) else err))
             continue
         summaries.append(s)
         want = requested.get(f"{robot}/{task}", 0)
         if s.episodes < want:
             problems.append(
-                f"pair {robot}/{task}: partial, {s.episodes}/{want} episodes; rerun `motif-rl demos generate` to fill it in"
+                f"pair {robot}/{task}: partial, {s.episodes}/{want} episodes; rerun `motif-rl "
+                "demos generate` to fill it in"
             )
     return summaries, problems
 
 
 def format_table(summaries: list[PairSummary]) -> str:
-    head = f"{'pair':<26} {'episodes':>8} {'len mean':>8} {'min':>4} {'max':>4} {'expert ok':>9} {'demos/min':>9} {'size':>8}"
+    head = (
+        f"{'pair':<26} {'episodes':>8} {'len mean':>8} {'min':>4} {'max':>4} {'expert ok':>9} "
+        f"{'demos/min':>9} {'size':>8}"
+    )
     rows = [head, "-" * len(head)]
     for s in summaries:
         lengths = np.asarray(s.lengths)
         rate = f"{s.success_rate:.0%}" if s.attempts else "n/a"
         speed = f"{60 * s.successes / s.generation_s:.1f}" if s.generation_s > 0 else "n/a"
         rows.append(
-            f"{s.robot + '/' + s.task:<26} {s.episodes:>8} {lengths.mean():>8.1f} {lengths.min():>4} {lengths.max():>4} "
-            f"{rate + f' ({s.successes}/{s.attempts})':>9} {speed:>9} {s.h5_bytes / 2**20:>6.1f}MB"
+            f"{s.robot + '/' + s.task:<26} {s.episodes:>8} {lengths.mean():>8.1f} "
+            f"{lengths.min():>4} {lengths.max():>4} {rate + f' ({s.successes}/{s.attempts})':>9} "
+            f"{speed:>9} {s.h5_bytes / 2**20:>6.1f}MB"
         )
     return "\n".join(rows)

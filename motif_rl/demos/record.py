@@ -17,16 +17,16 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 
-from motif_rl.demos.format import (
+from motif_rl.data.trajectory_check import validate_pair
+from motif_rl.data.trajectory_file import (
     FORMAT_VERSION,
-    DemoFormatError,
-    atomic_write_json,
+    DataFormatError,
     pair_paths,
     progress,
-    publish,
     read_json,
-    validate_pair,
+    write_json,
 )
+from motif_rl.io import atomic_output
 from motif_rl.seeds import demo_seed
 
 ProgressFn = Callable[[int, int], None]  # (successes so far, attempts so far)
@@ -59,7 +59,7 @@ def committed_state(root: Path, robot: str, task: str, base_seed: int) -> PairSt
         return PairState(base_seed=base_seed, failures={})
     try:
         validate_pair(root, robot, task, full=False)
-    except DemoFormatError as err:
+    except DataFormatError as err:
         print(f"[demos] {robot}/{task}: discarding inconsistent files ({err})", flush=True)
         for p in (h5_path, json_path):
             p.unlink(missing_ok=True)
@@ -67,8 +67,8 @@ def committed_state(root: Path, robot: str, task: str, base_seed: int) -> PairSt
     gen = read_json(json_path)["motif"]["generation"]
     if int(gen["base_seed"]) != base_seed:
         raise PairGenerationError(
-            f"{json_path} was generated with --seed {gen['base_seed']}, this run uses --seed {base_seed}; "
-            "use the same seed to extend it, or a new --out directory"
+            f"{json_path} was generated with --seed {gen['base_seed']}, this run uses --seed "
+            f"{base_seed}; use the same seed to extend it, or a new --out directory"
         )
     return PairState(
         episodes=len(read_json(json_path)["episodes"]),
@@ -89,30 +89,22 @@ def _commit(
     from motif_rl.envs.spec import load_pair_spec
 
     h5_path, json_path = pair_paths(root, robot, task)
-    h5_path.parent.mkdir(parents=True, exist_ok=True)
     old = read_json(json_path) if json_path.exists() else None
     episodes = list(old["episodes"]) if old else []
     recorder._h5_file.flush()
     rec_json = recorder._json_data
     rec_eps = {ep["episode_id"]: ep for ep in rec_json["episodes"]}
-    fd, tmp_h5 = tempfile.mkstemp(prefix=f".{h5_path.name}.", suffix=".tmp", dir=h5_path.parent)
-    os.close(fd)
-    try:
-        with h5py.File(tmp_h5, "w") as dst:
-            if old:
-                with h5py.File(h5_path, "r") as src:
-                    for k in range(len(episodes)):
-                        src.copy(src[f"traj_{k}"], dst, name=f"traj_{k}")
-            for rid in new_ids:
-                k = len(episodes)
-                recorder._h5_file.copy(recorder._h5_file[f"traj_{rid}"], dst, name=f"traj_{k}")
-                ep = dict(rec_eps[rid], episode_id=k)
-                dst[f"traj_{k}"].create_dataset("progress", data=progress(int(ep["elapsed_steps"])))
-                episodes.append(ep)
-        publish(tmp_h5, h5_path)
-    finally:
-        if os.path.exists(tmp_h5):
-            os.unlink(tmp_h5)
+    with atomic_output(h5_path) as tmp_h5, h5py.File(tmp_h5, "w") as dst:
+        if old:
+            with h5py.File(h5_path, "r") as src:
+                for k in range(len(episodes)):
+                    src.copy(src[f"traj_{k}"], dst, name=f"traj_{k}")
+        for rid in new_ids:
+            k = len(episodes)
+            recorder._h5_file.copy(recorder._h5_file[f"traj_{rid}"], dst, name=f"traj_{k}")
+            ep = dict(rec_eps[rid], episode_id=k)
+            dst[f"traj_{k}"].create_dataset("progress", data=progress(int(ep["elapsed_steps"])))
+            episodes.append(ep)
     spec, pair = get_embodiment(robot), load_pair_spec(robot, task)
     meta = {k: v for k, v in rec_json.items() if k != "episodes"}
     meta["episodes"] = episodes
@@ -131,7 +123,7 @@ def _commit(
             "failures": state.failures,
         },
     }
-    atomic_write_json(json_path, meta)
+    write_json(json_path, meta)
 
 
 def record_pair(
@@ -210,11 +202,12 @@ def record_pair(
     if state.episodes == 0:
         raise PairGenerationError(
             f"pair {robot}/{task}: zero successful episodes in {state.attempts} expert attempts "
-            f"(seeds {demo_seed(base_seed, 0)}..{demo_seed(base_seed, state.attempts - 1)}); failures: {state.failures}"
+            f"(seeds {demo_seed(base_seed, 0)}..{demo_seed(base_seed, state.attempts - 1)}); "
+            f"failures: {state.failures}"
         )
     if state.episodes < num:
         raise PairGenerationError(
-            f"pair {robot}/{task}: only {state.episodes}/{num} successful episodes in {state.attempts} attempts "
-            f"(max {max_attempts}); failures: {state.failures}"
+            f"pair {robot}/{task}: only {state.episodes}/{num} successful episodes in "
+            f"{state.attempts} attempts (max {max_attempts}); failures: {state.failures}"
         )
     return state

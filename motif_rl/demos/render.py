@@ -7,15 +7,15 @@ dataset field (``progress``, the ``motif`` block) and only adds
 
 from __future__ import annotations
 
-import os
 import shutil
-import tempfile
 from pathlib import Path
 
 import numpy as np
 
-from motif_rl.demos.format import atomic_write_json, pair_paths, publish, read_json, validate_pair
+from motif_rl.data.trajectory_check import validate_pair
+from motif_rl.data.trajectory_file import MANIFEST, pair_paths, read_json, write_json
 from motif_rl.demos.inspect import dataset_pairs
+from motif_rl.io import atomic_output
 
 
 def render_pair(
@@ -32,15 +32,16 @@ def render_pair(
     summary = validate_pair(src, robot, task, full=True)
     src_h5, src_json = pair_paths(src, robot, task)
     dst_h5, dst_json = pair_paths(dst, robot, task)
-    dst_h5.parent.mkdir(parents=True, exist_ok=True)
     meta = read_json(src_json)
     count = summary.episodes if max_episodes is None else min(max_episodes, summary.episodes)
     env = make_maniskill_env(robot, task, obs="rgb")
     base = env.unwrapped
-    fd, tmp = tempfile.mkstemp(prefix=f".{dst_h5.name}.", suffix=".tmp", dir=dst_h5.parent)
-    os.close(fd)
     try:
-        with h5py.File(src_h5, "r") as fin, h5py.File(tmp, "w") as fout:
+        with (
+            atomic_output(dst_h5) as tmp,
+            h5py.File(src_h5, "r") as fin,
+            h5py.File(tmp, "w") as fout,
+        ):
             for k in tqdm(range(count), desc=f"render {robot}/{task}", unit="ep"):
                 name = f"traj_{k}"
                 fin.copy(fin[name], fout, name=name)
@@ -60,15 +61,12 @@ def render_pair(
                         compression="gzip",
                         compression_opts=4,
                     )
-        publish(tmp, dst_h5)
     finally:
         env.close()
-        if os.path.exists(tmp):
-            os.unlink(tmp)
     meta["episodes"] = meta["episodes"][:count]
     meta["motif"]["obs"] = "rgb"
     meta["motif"]["rendered_from"] = str(src_h5)
-    atomic_write_json(dst_json, meta)
+    write_json(dst_json, meta)
     return count
 
 
@@ -93,8 +91,8 @@ def render_dataset(src, dst, robots=None, tasks=None, max_episodes: int | None =
         raise KeyError(f"{src}: no pairs match robots={robots} tasks={tasks}")
     for robot, task in pairs:
         render_pair(src, dst, robot, task, max_episodes)
-    if (src / "manifest.json").exists():
-        manifest = read_json(src / "manifest.json")
+    if (src / MANIFEST).exists():
+        manifest = read_json(src / MANIFEST)
         manifest["pairs"] = {
             k: v for k, v in manifest["pairs"].items() if tuple(k.split("/", 1)) in pairs
         }
@@ -102,5 +100,5 @@ def render_dataset(src, dst, robots=None, tasks=None, max_episodes: int | None =
         if max_episodes is not None:
             for v in manifest["pairs"].values():
                 v["requested"] = min(v.get("requested", 0), max_episodes)
-        atomic_write_json(dst / "manifest.json", manifest)
+        write_json(dst / MANIFEST, manifest)
     shutil.rmtree(dst / ".tmp", ignore_errors=True)

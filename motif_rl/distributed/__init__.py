@@ -1,11 +1,12 @@
 """Scaling past one process on existing engines: torchrun + DistributedDataParallel for the three
-stages and the DP baseline, per-rank window sampling, sharded evaluation (docs/scaling.md).
+stages and the DP baseline, per-rank window sampling (docs/scaling.md; the sharded evaluation is
+``motif_rl.eval.distributed``).
 
 - ``context``: :class:`DistContext` (rank, world size, local rank, device, is_main) from torchrun's
-  environment, logged-scalar all-reduce, rank-0-only checkpoints/metrics, per-rank seeds, bf16 autocast;
+  environment, logged-scalar all-reduce, rank-0-only checkpoints/metrics, per-rank seeds, bf16
+  autocast;
 - ``ddp``: :func:`wrap_ddp` (DDP around a TorchRL loss module), :func:`sync_from_main`;
-- ``launch``: ``--nproc N`` re-launches a command under ``torch.distributed.run`` (stdlib only);
-- ``eval``: :func:`run_distributed_evaluation`, pairs sharded over ranks into one output dir.
+- ``launch``: ``--nproc N`` re-launches a command under ``torch.distributed.run`` (stdlib only).
 
 Names are loaded lazily so that the CLI can import ``launch`` without torch.
 """
@@ -21,7 +22,6 @@ _EXPORTS = {
     "wrap_ddp": "ddp",
     "sync_from_main": "ddp",
     "parameters_in_sync": "ddp",
-    "run_distributed_evaluation": "eval",
 }
 
 

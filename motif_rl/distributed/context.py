@@ -1,4 +1,4 @@
-"""``DistContext``: who this process is in a ``torchrun`` job, and the few collectives the loops use.
+"""``DistContext``: who this process is in a ``torchrun`` job; the few collectives the loops use.
 
     torchrun --nproc-per-node N -m motif_rl.cli train tokenizer --recipe cpu
         -> every process: RANK, WORLD_SIZE, LOCAL_RANK, MASTER_ADDR/PORT in its environment
@@ -22,18 +22,9 @@ import torch.distributed as dist
 
 
 def launched_by_torchrun() -> bool:
-    """True inside a process started by ``torchrun`` / ``torch.distributed.run`` with several ranks."""
+    """True inside a process started by ``torchrun`` / ``torch.distributed.run`` with several
+    ranks."""
     return int(os.environ.get("WORLD_SIZE", "1")) > 1
-
-
-class _NoLogger:
-    """What non-main ranks log metrics to: nothing (rank 0 writes metrics.csv and TensorBoard)."""
-
-    def log(self, step: int, values: dict[str, float]) -> None:
-        pass
-
-    def close(self) -> None:
-        pass
 
 
 @dataclass(frozen=True)
@@ -74,7 +65,9 @@ class DistContext:
             if device.type == "cuda":
                 if local >= torch.cuda.device_count():
                     raise RuntimeError(
-                        f"rank {rank} has LOCAL_RANK={local} but this node has {torch.cuda.device_count()} CUDA devices: start at most that many processes per node (--nproc-per-node)"
+                        f"rank {rank} has LOCAL_RANK={local} but this node has "
+                        f"{torch.cuda.device_count()} CUDA devices: start at most that many "
+                        "processes per node (--nproc-per-node)"
                     )
                 device = torch.device("cuda", local)
                 torch.cuda.set_device(device)
@@ -107,8 +100,8 @@ class DistContext:
         return batch_size * self.world_size
 
     def manifest_fields(self, batch_size: int, lr: float) -> dict:
-        """What a checkpoint manifest records about the run's parallelism: ``{"distributed": {...}}``
-        under torchrun, nothing for one process."""
+        """What a checkpoint manifest records about the run's parallelism:
+        ``{"distributed": {...}}`` under torchrun, nothing for one process."""
         if not self.distributed:
             return {}
         return {
@@ -137,7 +130,9 @@ class DistContext:
             else ("bf16 autocast asked but off (CUDA only)" if amp_asked else "fp32")
         )
         print(
-            f"[train {name}] {where}: batch {batch_size} per rank x {self.world_size} = effective batch {self.effective_batch_size(batch_size)}; peak lr {lr:g} (not rescaled with the batch); {amp}",
+            f"[train {name}] {where}: batch {batch_size} per rank x {self.world_size} = effective "
+            f"batch {self.effective_batch_size(batch_size)}; peak lr {lr:g} (not rescaled with "
+            f"the batch); {amp}",
             flush=True,
         )
 
@@ -198,7 +193,7 @@ class DistContext:
         built, so every rank starts from the same weights."""
         if self.rank == 0:
             return generator
-        from motif_rl.train.rng import seed_everything
+        from motif_rl.rng import seed_everything
 
         generator.set_state(
             seed_everything(seed + self.rank).get_state()
@@ -206,10 +201,11 @@ class DistContext:
         return generator
 
     def rank_rng_states(self, generator: torch.Generator) -> list[dict] | None:
-        """Every rank's RNG states (collective) for the checkpoint's ``train_state``; None on one rank."""
+        """Every rank's RNG states (collective) for the checkpoint's ``train_state``; None on one
+        rank."""
         if not self.distributed:
             return None
-        from motif_rl.train.rng import capture_rng
+        from motif_rl.rng import capture_rng
 
         return self.all_gather_object(capture_rng(generator))
 
@@ -221,7 +217,7 @@ class DistContext:
         rank: its streams restart from ``seed + r + step`` (rank 0 continues exactly)."""
         if self.rank == 0:
             return
-        from motif_rl.train.rng import restore_rng, seed_everything
+        from motif_rl.rng import restore_rng, seed_everything
 
         states = train_state.get("rank_rng") or []
         if len(states) == self.world_size:
@@ -235,14 +231,6 @@ class DistContext:
         rank_rng = self.rank_rng_states(generator)
         path = save(step, rank_rng) if self.is_main else None
         return Path(self.broadcast_object(str(path)))
-
-    def logger(self, run_dir, start_step: int = 0):
-        """``MetricsLogger`` on rank 0, a logger that drops everything on the other ranks."""
-        if not self.is_main:
-            return _NoLogger()
-        from motif_rl.train.metrics import MetricsLogger
-
-        return MetricsLogger(run_dir, start_step=start_step)
 
     def autocast(self):
         """bf16 autocast on CUDA when ``amp`` is on; otherwise a no-op context."""

@@ -38,7 +38,8 @@ class DDPLoss(nn.Module):
     gradient all-reduce in backward.
 
     find_unused_parameters: True where a forward may leave parameters out, e.g. Stage III's
-    per-robot projectors when a rank's batch holds no window of that robot (costs one graph walk a step).
+    per-robot projectors when a rank's batch holds no window of that robot (costs one graph walk
+    a step).
     """
 
     def __init__(
@@ -59,7 +60,7 @@ class DDPLoss(nn.Module):
 def wrap_ddp(
     loss_module: nn.Module, ctx: DistContext, find_unused_parameters: bool = True
 ) -> nn.Module:
-    """The module the training step calls: ``loss_module`` itself on one rank, a ``DDPLoss`` on several.
+    """The module the training step calls: ``loss_module`` on one rank, a ``DDPLoss`` on several.
 
     Wrapping broadcasts rank 0's parameters and buffers to the others (collective).
     """
@@ -85,7 +86,8 @@ def sync_from_main(module: nn.Module, ctx: DistContext) -> None:
 
 
 def parameters_in_sync(module: nn.Module, ctx: DistContext) -> bool:
-    """True when every rank holds the same parameters of ``module`` (collective; sha256 of the weights)."""
+    """True when every rank holds the same parameters of ``module`` (collective; sha256 of the
+    weights)."""
     if not ctx.distributed:
         return True
     from motif_rl.encoders.frozen import state_sha256

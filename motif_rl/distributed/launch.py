@@ -1,7 +1,8 @@
-"""``--nproc N``: start the same ``motif-rl`` command again under ``torch.distributed.run`` (torchrun).
+"""``--nproc N``: rerun the same ``motif-rl`` command under ``torch.distributed.run`` (torchrun).
 
     motif-rl train tokenizer --recipe cpu --nproc 2 tokenizer.train.epochs=1
-        == torchrun --standalone --nproc-per-node 2 -m motif_rl.cli train tokenizer --recipe cpu tokenizer.train.epochs=1
+        == torchrun --standalone --nproc-per-node 2 -m motif_rl.cli train tokenizer --recipe cpu \\
+           tokenizer.train.epochs=1
 
 One node only (``--standalone``: torchrun picks a free local port); for several nodes call
 torchrun yourself (docs/scaling.md). Stdlib only: the CLI modules import this at parse time.
@@ -21,8 +22,8 @@ def add_nproc_option(parser) -> None:
         type=int,
         default=1,
         metavar="N",
-        help="train with N processes on this machine (torchrun, DistributedDataParallel; gloo on CPU, NCCL on GPUs); "
-        "batch_size is per process, so the effective batch is N x batch_size",
+        help="train with N processes on this machine (torchrun, DistributedDataParallel; gloo on "
+        "CPU, NCCL on GPUs); batch_size is per process, so the effective batch is N x batch_size",
     )
 
 
@@ -31,7 +32,8 @@ def command_words(
 ) -> list[str]:
     """The words of ``motif-rl <command> ...`` that reproduce parsed ``args`` (without ``--nproc``).
 
-    options: attribute names of ``--name VALUE`` options (None = not given); flags: of ``--name`` switches.
+    options: attribute names of ``--name VALUE`` options (None = not given).
+    flags: attribute names of ``--name`` switches.
     """
     words = list(command)
     for name in options:

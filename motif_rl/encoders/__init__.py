@@ -1,4 +1,5 @@
-"""Context encoders for Stage II/III behind one interface: observation + instruction -> context tokens.
+"""Context encoders for Stage II/III behind one interface: observation + instruction ->
+context tokens.
 
 - ``state``: task state (object/goal poses) -> one token per entity (trained; the CPU default);
 - ``vision``: DINOv2 (frozen, ``transformers``) or a small CNN (trained); base + wrist cameras;

@@ -1,8 +1,8 @@
 """The one interface: observation + language encoders -> CONTEXT_TOKENS, CONTEXT_MASK.
 
-    part "state"    : TASK_STATE, TASK_STATE_MASK   -> (B, E, D_s)   --Linear--> (B, E, D_c)   + type emb
-    part "vision"   : RGB_BASE, RGB_WRIST           -> (B, C*P, D_v) --Linear--> (B, C*P, D_c) + type emb
-    part "language" : INSTRUCTION_ID                -> (B, L, D_l)   --Linear--> (B, L, D_c)   + type emb
+    "state"    : TASK_STATE, TASK_STATE_MASK   -> (B, E, D_s)   --Linear--> (B, E, D_c)   + type emb
+    "vision"   : RGB_BASE, RGB_WRIST           -> (B, C*P, D_v) --Linear--> (B, C*P, D_c) + type emb
+    "language" : INSTRUCTION_ID                -> (B, L, D_l)   --Linear--> (B, L, D_c)   + type emb
     concat along tokens -> CONTEXT_TOKENS (B, N_c, D_c), CONTEXT_MASK (B, N_c)
 
 Each part is an ``nn.Module`` with ``in_keys``, ``out_dim``, ``frozen`` and ``identity()``,
@@ -47,13 +47,14 @@ class ContextEncoder(nn.Module):
             masks.append(m.to(t.device))
         return torch.cat(tokens, dim=1), torch.cat(masks, dim=1)  # (B, N_c, D_c), (B, N_c)
 
-    # -- checkpoints: trained weights + cached language table; frozen backbones are re-loaded --------
+    # -- checkpoints: trained weights + cached language table; frozen backbones are re-loaded ----
     def checkpoint_state(self) -> dict[str, torch.Tensor]:
-        """State dict without the weights of frozen pretrained backbones (recorded by hash instead)."""
+        """State dict without the weights of frozen pretrained backbones (recorded by hash
+        instead)."""
         return {k: v for k, v in self.state_dict().items() if f".{BACKBONE_ATTR}." not in f".{k}"}
 
     def load_checkpoint_state(self, state: dict[str, torch.Tensor], where: str = "") -> None:
-        from motif_rl.train.checkpoint import CheckpointError
+        from motif_rl.checkpoint import CheckpointError
 
         own = self.checkpoint_state()
         missing, unexpected = sorted(set(own) - set(state)), sorted(set(state) - set(own))
@@ -64,12 +65,14 @@ class ContextEncoder(nn.Module):
         ]
         if missing or unexpected or shapes:
             raise CheckpointError(
-                f"the context-encoder weights in {where} do not fit the encoders built from its config: missing {missing[:6]}, unexpected {unexpected[:6]} {shapes[:6]}"
+                f"the context-encoder weights in {where} do not fit the encoders built from its "
+                f"config: missing {missing[:6]}, unexpected {unexpected[:6]} {shapes[:6]}"
             )
         self.load_state_dict(state, strict=False)
 
     def identity(self) -> dict:
-        """Which encoders this context uses and their weights' identity (for the checkpoint manifest)."""
+        """Which encoders this context uses and their weights' identity (for the checkpoint
+        manifest)."""
         return {
             "context_dim": self.context_dim,
             "parts": {n: p.identity() for n, p in self.parts.items()},
@@ -93,11 +96,13 @@ class ContextModule(TensorDictModule):
             hint = ""
             if any(k in (keys.RGB_BASE, keys.RGB_WRIST) for k in missing):
                 hint = (
-                    " The recipe's vision encoder needs camera images: record demonstrations with RGB "
-                    "(cameras in the env spec) or set predictor.encoders.vision=none (the state observation)."
+                    " The recipe's vision encoder needs camera images: record demonstrations "
+                    "with RGB (cameras in the env spec) or set predictor.encoders.vision=none "
+                    "(the state observation)."
                 )
             raise KeyError(
-                f"the context encoders need {missing}, which the batch lacks (it has {sorted(map(str, tensordict.keys()))}).{hint}"
+                f"the context encoders need {missing}, which the batch lacks "
+                f"(it has {sorted(map(str, tensordict.keys()))}).{hint}"
             )
         return super().forward(tensordict, *args, **kwargs)
 

@@ -14,7 +14,8 @@ from pathlib import Path
 import torch
 from torch import nn
 
-BACKBONE_ATTR = "backbone"  # attribute name of a FrozenBackbone inside an encoder (checkpoints skip its weights)
+# Attribute name of a FrozenBackbone inside an encoder (checkpoints skip its weights).
+BACKBONE_ATTR = "backbone"
 
 
 class FrozenBackbone(nn.Module):
@@ -46,7 +47,8 @@ def state_sha256(module: nn.Module | dict[str, torch.Tensor]) -> str:
 
 
 def weights_source(name_or_path: str) -> tuple[str, bool]:
-    """(source, is_local): a local directory, or a Hugging Face hub id like ``facebook/dinov2-base``.
+    """(source, is_local): a local directory, or a Hugging Face hub id like
+    ``facebook/dinov2-base``.
 
     A value that looks like a path (absolute, ``./``, ``~``, or an existing folder) must exist.
     """
@@ -67,6 +69,7 @@ def missing_weights_message(
     return (
         f"{what} weights not found at {source!r}. Get them on a machine with network access, e.g.\n"
         f"    huggingface-cli download {hub_id} --local-dir /path/to/{hub_id.split('/')[-1]}\n"
-        f"(or python -c \"from transformers import AutoModel; AutoModel.from_pretrained('{hub_id}').save_pretrained('/path/to/dir')\"),\n"
+        f'(or python -c "from transformers import AutoModel; '
+        f"AutoModel.from_pretrained('{hub_id}').save_pretrained('/path/to/dir')\"),\n"
         f"copy the folder here and set {field}=/path/to/dir; or use {cpu_alternative}"
     )

@@ -30,7 +30,8 @@ def canonical_quaternion_sign(pose: torch.Tensor) -> torch.Tensor:
 
 
 class TaskStateEncoder(nn.Module):
-    """``forward(task_state (B, E, 7), mask (B, E)[, tcp_pose (B, 7)]) -> (tokens (B, E[+1], D), mask)``."""
+    """``forward(task_state (B, E, 7), mask (B, E)[, tcp_pose (B, 7)])
+    -> (tokens (B, E[+1], D), mask)``."""
 
     frozen = False
 
@@ -56,7 +57,8 @@ class TaskStateEncoder(nn.Module):
             or task_state.shape[1] + int(self.include_tcp) != self.slot.shape[0]
         ):
             raise ValueError(
-                f"task_state must be (B, {self.slot.shape[0] - int(self.include_tcp)}, 7) poses, got {tuple(task_state.shape)}"
+                f"task_state must be (B, {self.slot.shape[0] - int(self.include_tcp)}, 7) poses, "
+                f"got {tuple(task_state.shape)}"
             )
         poses, mask = task_state, mask.bool()
         if self.include_tcp:

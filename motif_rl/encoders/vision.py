@@ -49,7 +49,8 @@ def preprocess_images(images: torch.Tensor, size: int) -> torch.Tensor:
 
 
 class SmallCNNImageEncoder(nn.Module):
-    """(B, 3, S, S) -> (B, (S/8)^2, D): conv(3->c, s2) - conv(c->2c, s2) - conv(2c->D, s2) + positions."""
+    """(B, 3, S, S) -> (B, (S/8)^2, D): conv(3->c, s2) - conv(c->2c, s2) - conv(2c->D, s2) +
+    positions."""
 
     frozen = False
 
@@ -127,7 +128,8 @@ class Dinov2ImageEncoder(nn.Module):
 
 
 class MultiCameraEncoder(nn.Module):
-    """``forward(*images (B, H, W, 3) one per camera) -> (tokens (B, C * P, D), mask (B, C * P))``."""
+    """``forward(*images (B, H, W, 3) one per camera)
+    -> (tokens (B, C * P, D), mask (B, C * P))``."""
 
     def __init__(self, image_encoder: nn.Module, cameras: list[str]):
         super().__init__()

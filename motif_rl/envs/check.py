@@ -57,4 +57,7 @@ def format_row(c: PairCheck) -> str:
     pair = f"{c.robot}/{c.task}"
     if not c.ok:
         return f"{pair:<26} FAIL  {c.error}"
-    return f"{pair:<26} OK    action_dim={c.action_dim:<2} steps/s={c.steps_per_s:7.1f}  obs={','.join(c.obs_keys)}"
+    return (
+        f"{pair:<26} OK    action_dim={c.action_dim:<2} steps/s={c.steps_per_s:7.1f}  "
+        f"obs={','.join(c.obs_keys)}"
+    )

@@ -13,7 +13,6 @@ smaller robot gets the same task, shrunk into its reach. Cameras follow the same
 
 from __future__ import annotations
 
-import copy
 import os
 from dataclasses import dataclass, field
 from functools import cache
@@ -22,6 +21,7 @@ from typing import Any
 
 import yaml
 
+from motif_rl.config.overrides import deep_merge
 from motif_rl.embodiment import get_embodiment, list_embodiments
 
 MAX_TASK_ENTITIES = 3  # task_state holds up to this many (pose) entities; unused rows are masked
@@ -115,13 +115,6 @@ def _read_yaml(path: Path) -> dict:
     return data
 
 
-def _merge(base: dict, override: dict) -> dict:
-    out = copy.deepcopy(base)
-    for k, v in (override or {}).items():
-        out[k] = _merge(out[k], v) if isinstance(v, dict) and isinstance(out.get(k), dict) else v
-    return out
-
-
 @cache
 def _task_files(spec_dir: Path) -> dict[str, Path]:
     return {p.stem: p for p in sorted((spec_dir / "tasks").glob("*.yaml"))}
@@ -180,11 +173,11 @@ def _load_pair_spec(robot: str, task: str, spec_dir: Path) -> PairSpec:
     if unknown:
         raise ValueError(f"{task_path}: robots.{robot} has unknown keys {sorted(unknown)}")
     # Precedence: task-wide < robot defaults < task's per-robot override.
-    merged = _merge(
+    merged = deep_merge(
         {k: task_data.get(k) or {} for k in ("attrs", "cameras")},
         {k: robot_data.get(k) or {} for k in ("attrs", "cameras")},
     )
-    merged = _merge(merged, {k: per_robot.get(k) or {} for k in ("attrs", "cameras")})
+    merged = deep_merge(merged, {k: per_robot.get(k) or {} for k in ("attrs", "cameras")})
     layout = per_robot.get("layout", robot_data.get("layout", task_data.get("layout"))) or {}
     entities = tuple(task_data.get("entities") or ())
     if not 1 <= len(entities) <= MAX_TASK_ENTITIES:

@@ -207,7 +207,10 @@ def variant_class(robot: str, task: str) -> type[BaseEnv]:
             "pair_spec": spec,
             "embodiment": embodiment,
             "SUPPORTED_ROBOTS": [embodiment.robot_uid],
-            "__doc__": f"{task} for {embodiment.display_name} (motif-rl variant of {spec.upstream_env_id}).",
+            "__doc__": (
+                f"{task} for {embodiment.display_name} "
+                f"(motif-rl variant of {spec.upstream_env_id})."
+            ),
         },
     )
     if spec.gym_id not in REGISTERED_ENVS:

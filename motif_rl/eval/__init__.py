@@ -1,7 +1,7 @@
 """Evaluation: the paper's metrics, results files, tables, plots and resumable output.
 
 - ``protocol``: the Few/Full allocation (paper Table 2a) and ``"robot/Task"`` pair names
-- ``metrics``: episode records, per-pair success with Wilson intervals, Global/Transfer
+- ``metrics``: episode outcomes, per-pair success with Wilson intervals, Global/Transfer
 - ``results``: results.json / results.csv (atomic writes, checked reads)
 - ``resume``: per-pair output files so a partial evaluation can resume
 - ``tables``, ``plots``, ``report``: markdown tables, PNG plots, multi-run comparison
@@ -10,7 +10,7 @@
 
 from motif_rl.eval.metrics import (
     Aggregate,
-    EpisodeRecord,
+    EpisodeOutcome,
     PairResult,
     aggregate,
     aggregate_results,
@@ -32,7 +32,7 @@ __all__ = [
     "FULL",
     "PAPER_ALLOCATION",
     "Aggregate",
-    "EpisodeRecord",
+    "EpisodeOutcome",
     "PairResult",
     "aggregate",
     "aggregate_results",

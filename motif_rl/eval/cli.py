@@ -10,7 +10,7 @@ import sys
 
 def cmd_eval(args) -> int:
     from motif_rl.distributed.context import launched_by_torchrun
-    from motif_rl.distributed.eval import run_distributed_evaluation
+    from motif_rl.eval.distributed import run_distributed_evaluation
     from motif_rl.eval.policies import PolicyError, policy_allocation, policy_metadata
     from motif_rl.eval.protocol import select_pairs
     from motif_rl.eval.results import ResultsError
@@ -85,8 +85,8 @@ def register(subparsers) -> None:
     p = subparsers.add_parser(
         "eval",
         help="roll a policy out on (robot, task) pairs and write results.json, tables and plots",
-        description="Evaluate a policy checkpoint (or 'random'/'hold') with TorchRL collectors. Rerunning the same "
-        "command resumes: finished pairs are kept, crashed ones retried.",
+        description="Evaluate a policy checkpoint (or 'random'/'hold') with TorchRL collectors. "
+        "Rerunning the same command resumes: finished pairs are kept, crashed ones retried.",
     )
     p.add_argument(
         "--policy",
@@ -129,8 +129,9 @@ def register(subparsers) -> None:
     p = subparsers.add_parser(
         "report",
         help="merge evaluation runs into one comparison table and plot",
-        description="Merge several evaluation runs (methods x shot counts) into comparison.md/.csv/.json "
-        "and PNG plots. Each RUN_DIR holds a results.json (or eval/results.json).",
+        description="Merge several evaluation runs (methods x shot counts) into "
+        "comparison.md/.csv/.json and PNG plots. Each RUN_DIR holds a results.json (or "
+        "eval/results.json).",
     )
     p.add_argument(
         "run_dirs",

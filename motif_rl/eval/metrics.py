@@ -34,7 +34,7 @@ METRICS = ("success_once", "success_at_end")  # which per-episode flag a rate co
 
 
 @dataclass(frozen=True)
-class EpisodeRecord:
+class EpisodeOutcome:
     """One evaluation rollout of one (robot, task) pair."""
 
     # Robot name (motif_rl.embodiment), e.g. "panda".
@@ -70,7 +70,7 @@ class EpisodeRecord:
         return asdict(self)
 
     @classmethod
-    def from_dict(cls, d: Mapping) -> EpisodeRecord:
+    def from_dict(cls, d: Mapping) -> EpisodeOutcome:
         return cls(
             robot=str(d["robot"]),
             task=str(d["task"]),
@@ -128,7 +128,8 @@ class PairResult:
         for name in ("successes_once", "successes_at_end"):
             if not 0 <= getattr(self, name) <= self.episodes:
                 raise ValueError(
-                    f"{self.pair}: {name}={getattr(self, name)} outside [0, episodes={self.episodes}]"
+                    f"{self.pair}: {name}={getattr(self, name)} outside [0, "
+                    f"episodes={self.episodes}]"
                 )
 
     @property
@@ -193,7 +194,7 @@ class PairResult:
         )
 
 
-def summarize_pair(records: Iterable[EpisodeRecord], few: bool) -> PairResult:
+def summarize_pair(records: Iterable[EpisodeOutcome], few: bool) -> PairResult:
     """Count the rollouts of ONE pair into a :class:`PairResult`."""
     records = list(records)
     if not records:
@@ -206,7 +207,8 @@ def summarize_pair(records: Iterable[EpisodeRecord], few: bool) -> PairResult:
     seeds = [r.seed for r in records]
     if len(set(seeds)) != len(seeds):
         raise ValueError(
-            f"{records[0].pair}: duplicate episode seeds {sorted(s for s in set(seeds) if seeds.count(s) > 1)}"
+            f"{records[0].pair}: duplicate episode seeds "
+            f"{sorted(s for s in set(seeds) if seeds.count(s) > 1)}"
         )
     n = len(records)
     return PairResult(
@@ -257,9 +259,9 @@ def aggregate(
     """Global / Transfer / per-robot / Cross-Emb. metrics from per-pair rates (percent).
 
     ``rates`` is keyed by ``"robot/Task"`` or ``(robot, task)``. A pair outside the
-    allocation (or marked ``"none"`` there) is an error. A pair of the allocation missing from ``rates`` is an error
-    unless ``require_complete=False``; then every mean runs over the pairs present and
-    the missing ones are listed in ``Aggregate.missing``.
+    allocation (or marked ``"none"`` there) is an error. A pair of the allocation missing from
+    ``rates`` is an error unless ``require_complete=False``; then every mean runs over the pairs
+    present and the missing ones are listed in ``Aggregate.missing``.
     """
     allocation = validate_allocation(allocation)
     by_pair: dict[tuple[str, str], float] = {}
@@ -277,7 +279,8 @@ def aggregate(
     )
     if missing and require_complete:
         raise ValueError(
-            f"results are missing pair(s) {', '.join(missing)}; evaluate them or pass require_complete=False"
+            f"results are missing pair(s) {', '.join(missing)}; evaluate them or pass "
+            "require_complete=False"
         )
     if not by_pair:
         raise ValueError("no pair rates to aggregate")

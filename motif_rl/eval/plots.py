@@ -12,8 +12,8 @@ import os
 from collections.abc import Mapping, Sequence
 from pathlib import Path
 
-from motif_rl.eval.results import atomic_write_bytes
 from motif_rl.eval.tables import table_axes
+from motif_rl.io import atomic_write_bytes
 
 PAPER_SHOTS = (1, 3, 5, 10, 50)
 

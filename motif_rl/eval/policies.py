@@ -5,24 +5,46 @@ commands the current arm joint positions with the gripper open (a deterministic
 do-nothing policy, used as a base policy in tests).
 
 A checkpoint's ``manifest.json`` names its ``stage``; :data:`ACTOR_LOADERS` maps a stage
-to the function that turns the checkpoint into a TorchRL actor for one robot. Stages
-register here as they land (the MOTIF policy, the baselines).
+to the function that turns the checkpoint into a TorchRL actor for one robot:
+
+    policy            the MOTIF policy              motif_rl.policy.actor.load_actor
+    diffusion_policy  the Diffusion Policy baseline motif_rl.baselines.actor.load_dp_actor
+    gt_motif_oracle   the gt-motif upper bound      motif_rl.policy.oracle.load_oracle_actor
+    residual          a policy refined by residual RL: its base policy (recorded in the
+                      checkpoint) through :func:`load_policy`, plus the residual
+                      (motif_rl.residual.actor.load_residual_actor)
 """
 
 from __future__ import annotations
 
-import importlib
 import json
+from collections.abc import Callable
 from pathlib import Path
 
 import torch
+from tensordict.nn import TensorDictModuleBase
 
-# manifest "stage" -> "module:function" with signature (ckpt_dir, robot) -> TensorDictModule
-ACTOR_LOADERS: dict[str, str] = {
-    "policy": "motif_rl.policy:load_actor",
-    "diffusion_policy": "motif_rl.baselines:load_actor",
-    "residual": "motif_rl.rl:load_actor",
-    "gt_motif_oracle": "motif_rl.recipes.oracle:load_actor",
+from motif_rl.baselines.actor import load_dp_actor
+from motif_rl.policy.actor import load_actor as load_motif_actor
+from motif_rl.policy.oracle import ORACLE_STAGE, load_oracle_actor
+from motif_rl.residual.actor import RESIDUAL_STAGE, load_residual_actor
+
+
+def load_refined_actor(ckpt_dir: Path, robot: str) -> TensorDictModuleBase:
+    """The residual RL policy of ``ckpt_dir``, its base policy loaded by :func:`load_policy`."""
+    return load_residual_actor(ckpt_dir, robot, load_base=_load_base_policy)
+
+
+def _load_base_policy(spec: str, robot: str) -> TensorDictModuleBase:
+    return load_policy(spec, robot, None)  # no env: a base policy needs no action spec
+
+
+# manifest "stage" -> loader (ckpt_dir, robot) -> TorchRL actor
+ACTOR_LOADERS: dict[str, Callable[[Path, str], TensorDictModuleBase]] = {
+    "policy": load_motif_actor,
+    "diffusion_policy": load_dp_actor,
+    RESIDUAL_STAGE: load_refined_actor,
+    ORACLE_STAGE: load_oracle_actor,
 }
 
 
@@ -52,7 +74,8 @@ def policy_allocation(spec: str) -> dict | None:
 
 
 def policy_metadata(spec: str) -> dict:
-    """What a report needs to label the policy's run: ``shots`` (K of its training split) when its manifest records it."""
+    """What a report needs to label the policy's run: ``shots`` (K of its training split) when
+    its manifest records it."""
     if spec in BUILTIN_POLICIES:
         return {}
     dataset = _manifest(Path(spec).expanduser().resolve()).get("dataset") or {}
@@ -73,19 +96,12 @@ def load_policy(spec: str, robot: str, env):
         return hold_policy(robot)
     path = Path(spec).expanduser().resolve()
     stage = _manifest(path).get("stage")
-    target = ACTOR_LOADERS.get(stage)
-    if target is None:
+    loader = ACTOR_LOADERS.get(stage)
+    if loader is None:
         raise PolicyError(
             f"{path}: a checkpoint of stage {stage!r} cannot act; evaluate a policy checkpoint "
             f"(stages {', '.join(ACTOR_LOADERS)}) or 'random'"
         )
-    module_name, fn_name = target.split(":")
-    try:
-        loader = getattr(importlib.import_module(module_name), fn_name)
-    except (ModuleNotFoundError, AttributeError) as err:
-        raise PolicyError(
-            f"{path}: loading stage {stage!r} needs {target}, which is not available ({err})"
-        ) from None
     return loader(path, robot)
 
 
@@ -117,7 +133,7 @@ def hold_policy(robot: str):
 def _manifest(path: Path) -> dict:
     if not path.is_dir():
         raise PolicyError(f"--policy {path}: not a checkpoint directory (nor 'random' / 'hold')")
-    from motif_rl.train.checkpoint import resolve_checkpoint
+    from motif_rl.checkpoint import resolve_checkpoint
 
     ckpt = resolve_checkpoint(path)
     try:

@@ -43,14 +43,16 @@ def parse_pair_key(key: str) -> tuple[str, str]:
 
 
 def validate_allocation(allocation: Mapping[str, Mapping[str, str]]) -> Allocation:
-    """A clean copy of ``allocation`` (values lower-cased, ``"none"`` pairs dropped), or ValueError."""
+    """A clean copy of ``allocation`` (values lower-cased, ``"none"`` pairs dropped), or
+    ValueError."""
     if not isinstance(allocation, Mapping) or not allocation:
         raise ValueError("allocation must be a non-empty {robot: {task: 'few'|'full'}} table")
     clean: Allocation = {}
     for robot, row in allocation.items():
         if not isinstance(row, Mapping) or not row:
             raise ValueError(
-                f"allocation row for robot {robot!r} must be a non-empty {{task: 'few'|'full'}} table"
+                f"allocation row for robot {robot!r} must be a non-empty {{task: 'few'|'full'}} "
+                "table"
             )
         clean[str(robot)] = {}
         for task, kind in row.items():

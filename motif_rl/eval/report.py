@@ -29,12 +29,12 @@ from pathlib import Path
 from motif_rl.eval.results import (
     RESULTS_JSON,
     ResultsError,
-    atomic_write_text,
     dumps_json,
     load_results,
     write_results,
 )
 from motif_rl.eval.tables import FEW_LEGEND, detail_table, run_report_markdown, summary_table
+from motif_rl.io import atomic_write_text
 
 MANIFEST = "manifest.json"
 
@@ -91,7 +91,8 @@ def find_results_file(run_dir: str | os.PathLike) -> Path:
     if not run_dir.exists():
         raise ResultsError(f"{run_dir}: no such run directory")
     raise ResultsError(
-        f"{run_dir}: no {RESULTS_JSON} in it (nor in {run_dir / 'eval'}); run `motif-rl eval --out {run_dir}` first"
+        f"{run_dir}: no {RESULTS_JSON} in it (nor in {run_dir / 'eval'}); run `motif-rl eval --out "
+        f"{run_dir}` first"
     )
 
 
@@ -162,7 +163,10 @@ def merge_runs(
                 plot_pair_bars_compare(
                     group,
                     out_dir / name,
-                    title=f"success_once per pair, K={shots if shots is not None else '?'} (hatched = Few)",
+                    title=(
+                        f"success_once per pair, K={shots if shots is not None else '?'} "
+                        "(hatched = Few)"
+                    ),
                 )
             )
     return written

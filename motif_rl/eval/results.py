@@ -27,12 +27,12 @@ import io
 import json
 import math
 import os
-import tempfile
 from collections.abc import Iterable, Mapping
 from pathlib import Path
 
-from motif_rl.eval.metrics import EpisodeRecord, PairResult, aggregate_results, pooled_interval
+from motif_rl.eval.metrics import EpisodeOutcome, PairResult, aggregate_results, pooled_interval
 from motif_rl.eval.protocol import allocation_pairs, check_pairs, pair_key, validate_allocation
+from motif_rl.io import atomic_write_text
 
 SCHEMA = "motif-rl/eval-results"
 SCHEMA_VERSION = 1
@@ -53,28 +53,6 @@ class ResultsError(ValueError):
     """A results file that is missing, unreadable or does not follow the schema."""
 
 
-def atomic_write_text(path: str | os.PathLike, text: str) -> Path:
-    """Write ``text`` to ``path`` via a temp file in the same folder and ``os.replace``."""
-    return atomic_write_bytes(path, text.encode("utf-8"))
-
-
-def atomic_write_bytes(path: str | os.PathLike, data: bytes) -> Path:
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
-    try:
-        with os.fdopen(fd, "wb") as f:
-            f.write(data)
-            f.flush()
-            os.fsync(f.fileno())
-        os.replace(tmp, path)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-        raise
-    return path
-
-
 def dumps_json(obj) -> str:
     """Strict JSON (NaN/inf refused), indented, newline-terminated."""
     return json.dumps(obj, indent=2, allow_nan=False) + "\n"
@@ -84,7 +62,7 @@ def build_results(
     pairs: Iterable[PairResult],
     allocation: Mapping[str, Mapping[str, str]],
     metadata: Mapping | None = None,
-    episodes: Iterable[EpisodeRecord] | None = None,
+    episodes: Iterable[EpisodeOutcome] | None = None,
     errors: Iterable[Mapping] | None = None,
     require_complete: bool = False,
 ) -> dict:
@@ -104,7 +82,8 @@ def build_results(
     for p in pairs:
         if p.few != (allocation[p.robot][p.task] == "few"):
             raise ValueError(
-                f"{p.pair}: few={p.few} disagrees with the allocation ({allocation[p.robot][p.task]})"
+                f"{p.pair}: few={p.few} disagrees with the allocation "
+                f"({allocation[p.robot][p.task]})"
             )
     order = {pair_key(r, t): i for i, (r, t) in enumerate(allocation_pairs(allocation))}
     pairs.sort(key=lambda p: order[p.pair])
@@ -214,7 +193,8 @@ def validate_results(results, source: str) -> None:
             or entry["episodes"] <= 0
         ):
             raise ResultsError(
-                f"{source}: pairs[{key!r}].episodes must be a positive integer, got {entry['episodes']!r}"
+                f"{source}: pairs[{key!r}].episodes must be a positive integer, got "
+                f"{entry['episodes']!r}"
             )
         if not isinstance(entry["few"], bool):
             raise ResultsError(f"{source}: pairs[{key!r}].few must be true or false")
@@ -225,9 +205,9 @@ def pair_results(results: Mapping) -> list[PairResult]:
     return [PairResult.from_dict(k, v) for k, v in results["pairs"].items()]
 
 
-def episode_records(results: Mapping) -> list[EpisodeRecord]:
-    """Per-episode records stored in a results dictionary (empty if none were kept)."""
-    return [EpisodeRecord.from_dict(e) for e in results.get("episodes", [])]
+def episode_outcomes(results: Mapping) -> list[EpisodeOutcome]:
+    """Per-episode outcomes stored in a results dictionary (empty if none were kept)."""
+    return [EpisodeOutcome.from_dict(e) for e in results.get("episodes", [])]
 
 
 CSV_COLUMNS = (

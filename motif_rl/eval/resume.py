@@ -4,8 +4,9 @@ Layout of an evaluation output dir (the eval runner writes it pair by pair)::
 
     OUT/
       eval_run.json                 identity of the run (policy, episodes, seed, ...)
-      pairs/<robot>__<Task>.json    a finished pair: its PairResult and episode records
-      errors/<robot>__<Task>.json   a pair whose env crashed (pair, seed, message); retried on resume
+      pairs/<robot>__<Task>.json    a finished pair: its PairResult and episode outcomes
+      errors/<robot>__<Task>.json   a pair whose env crashed (pair, seed, message); retried on
+                                    resume
       results.json, results.csv     rebuilt from pairs/ after every pair (see results.py)
 
 A second evaluation into the same dir with the same identity resumes: finished pairs
@@ -20,15 +21,10 @@ import shutil
 from collections.abc import Iterable, Mapping
 from pathlib import Path
 
-from motif_rl.eval.metrics import EpisodeRecord, PairResult, summarize_pair
+from motif_rl.eval.metrics import EpisodeOutcome, PairResult, summarize_pair
 from motif_rl.eval.protocol import pair_key
-from motif_rl.eval.results import (
-    RESULTS_CSV,
-    RESULTS_JSON,
-    ResultsError,
-    atomic_write_text,
-    dumps_json,
-)
+from motif_rl.eval.results import RESULTS_CSV, RESULTS_JSON, ResultsError, dumps_json
+from motif_rl.io import atomic_write_text
 
 RUN_FILE = "eval_run.json"
 PAIRS_DIR = "pairs"
@@ -67,7 +63,8 @@ def claim_output_dir(
             )
     elif has_results and not overwrite:
         raise OutputDirInUse(
-            f"{out_dir} already holds evaluation results of an unknown run; choose another --out or pass --overwrite"
+            f"{out_dir} already holds evaluation results of an unknown run; choose another --out "
+            "or pass --overwrite"
         )
     if overwrite:
         for sub in (PAIRS_DIR, ERRORS_DIR):
@@ -79,7 +76,7 @@ def claim_output_dir(
 
 
 def save_pair(
-    out_dir: str | os.PathLike, episodes: Iterable[EpisodeRecord], few: bool
+    out_dir: str | os.PathLike, episodes: Iterable[EpisodeOutcome], few: bool
 ) -> PairResult:
     """Record a finished pair (all its episodes); refuse if that pair is already finished."""
     episodes = list(episodes)
@@ -104,17 +101,19 @@ def save_pair_error(
     return entry
 
 
-def finished_pairs(out_dir: str | os.PathLike) -> dict[str, tuple[PairResult, list[EpisodeRecord]]]:
+def finished_pairs(
+    out_dir: str | os.PathLike,
+) -> dict[str, tuple[PairResult, list[EpisodeOutcome]]]:
     """``{"robot/Task": (PairResult, episodes)}`` for every finished pair in ``out_dir``."""
     folder = Path(out_dir) / PAIRS_DIR
-    done: dict[str, tuple[PairResult, list[EpisodeRecord]]] = {}
+    done: dict[str, tuple[PairResult, list[EpisodeOutcome]]] = {}
     if not folder.is_dir():
         return done
     for path in sorted(folder.glob("*.json")):
         data = _read_json(path)
         try:
             result = PairResult.from_dict(data["pair"], data["result"])
-            episodes = [EpisodeRecord.from_dict(e) for e in data["episodes"]]
+            episodes = [EpisodeOutcome.from_dict(e) for e in data["episodes"]]
         except (KeyError, TypeError, ValueError) as err:
             raise ResultsError(
                 f"{path}: not a finished-pair file ({err}); delete it to re-run that pair"
@@ -142,7 +141,8 @@ def pending_pairs(
 
 
 def _write_new(path: Path, text: str) -> None:
-    """Atomically create ``path``; FileExistsError if it exists (finished results are never replaced)."""
+    """Atomically create ``path``; FileExistsError if it exists (finished results are never
+    replaced)."""
     if path.exists():
         raise FileExistsError(
             f"{path} already exists: that pair is finished and its results are kept"

@@ -11,7 +11,7 @@ worker, a torchrl ``Collector`` runs the pair's episodes, one batch per episode:
 
 With ``num_envs > 1`` (CUDA only) the env is ManiSkill's GPU-parallel sim and one batch
 holds ``num_envs`` whole episodes side by side, (num_envs, T); the same wrapper and collector.
-``motif_rl.distributed.eval`` spreads the pairs over torchrun ranks (``evaluate_pairs`` per rank).
+``motif_rl.eval.distributed`` spreads the pairs over torchrun ranks (``evaluate_pairs`` per rank).
 
 Episodes run to the time limit (success does not end them) so that both the paper's
 criterion (``success_once``) and ``success_at_end`` are measured. Each finished pair is
@@ -26,7 +26,7 @@ import traceback
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
-from motif_rl.eval.metrics import EpisodeRecord
+from motif_rl.eval.metrics import EpisodeOutcome
 
 
 @dataclass
@@ -43,7 +43,8 @@ class EvalRequest:
     episodes: int = 50
     # Pairs evaluated at the same time, each in its own process.
     workers: int = 1
-    # Envs of a pair stepped together in one process: > 1 is ManiSkill's GPU sim (physx_cuda, needs CUDA).
+    # Envs of a pair stepped together in one process: > 1 is ManiSkill's GPU sim (physx_cuda,
+    # needs CUDA).
     num_envs: int = 1
     # Base evaluation seed: episode i of a pair uses motif_rl.seeds.eval_seed(seed, i).
     seed: int = 0
@@ -74,7 +75,8 @@ class EvalRequest:
 
             if not torch.cuda.is_available():
                 raise ValueError(
-                    f"--num-envs {self.num_envs} needs CUDA (ManiSkill's GPU sim, physx_cuda); on a CPU use --num-envs 1 and more --workers"
+                    f"--num-envs {self.num_envs} needs CUDA (ManiSkill's GPU sim, physx_cuda); on "
+                    "a CPU use --num-envs 1 and more --workers"
                 )
         if self.video < 0 or self.video > self.episodes:
             raise ValueError(f"--video must be in [0, episodes={self.episodes}], got {self.video}")
@@ -106,8 +108,8 @@ def _resolve(target: str):
     return getattr(importlib.import_module(module), name)
 
 
-def rollout_pair(request: EvalRequest, robot: str, task: str) -> list[EpisodeRecord]:
-    """Evaluate one pair in this process; returns its episode records."""
+def rollout_pair(request: EvalRequest, robot: str, task: str) -> list[EpisodeOutcome]:
+    """Evaluate one pair in this process; returns its episode outcomes."""
     import torch
     from torchrl.collectors import Collector
     from torchrl.envs import InitTracker, TransformedEnv
@@ -125,11 +127,11 @@ def rollout_pair(request: EvalRequest, robot: str, task: str) -> list[EpisodeRec
         # InitTracker adds `is_init`: chunked actors re-plan on it (a no-op for the others).
         return TransformedEnv(make_pair_env(*args, **kwargs), InitTracker())
 
-    records: list[EpisodeRecord] = []
+    records: list[EpisodeOutcome] = []
 
-    def record(td, seed: int) -> EpisodeRecord:
+    def record(td, seed: int) -> EpisodeOutcome:
         nxt = td["next"]
-        return EpisodeRecord(
+        return EpisodeOutcome(
             robot=robot,
             task=task,
             seed=seed,
@@ -197,7 +199,8 @@ def rollout_pair(request: EvalRequest, robot: str, task: str) -> list[EpisodeRec
                     seed = int(batch[keys.EPISODE_SEED][i, 0])
                     if seed != rest[len(records) - request.video]:
                         raise RuntimeError(
-                            f"{robot}/{task}: collector batch is not one whole episode (seed {seed})"
+                            f"{robot}/{task}: collector batch is not one whole episode (seed "
+                            f"{seed})"
                         )
                     records.append(record(batch[i], seed))
         finally:
@@ -230,8 +233,8 @@ def evaluate_pairs(
     progress: bool = True,
     total: int | None = None,
 ) -> None:
-    """Evaluate the pairs ``todo`` into ``request.out``, each in its own process (``request.workers``
-    at a time); ``total``: pairs of the whole run, for the progress bar."""
+    """Evaluate the pairs ``todo`` into ``request.out``, each in its own process
+    (``request.workers`` at a time); ``total``: pairs of the whole run, for the progress bar."""
     from tqdm import tqdm
 
     from motif_rl.eval.protocol import is_few
@@ -293,7 +296,8 @@ def run_evaluation(request: EvalRequest, progress: bool = True) -> dict:
 
 
 def write_reports(request: EvalRequest, allocation: dict) -> dict:
-    """Rebuild results.json (+ tables, plots) from the finished pairs in ``request.out``; returns it."""
+    """Rebuild results.json (+ tables, plots) from the finished pairs in ``request.out``; returns
+    it."""
     from motif_rl.eval.policies import describe_policy
     from motif_rl.eval.report import write_run_report
     from motif_rl.eval.resume import rebuild_results

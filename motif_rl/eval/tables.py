@@ -16,7 +16,10 @@ from collections.abc import Mapping, Sequence
 
 Run = tuple[str, "int | None", Mapping]
 
-FEW_LEGEND = "**Bold** cells are Few pairs (K-shot targets); the others are Full (data.full_demos demos; the paper: 50). Rates in %; – = not evaluated."
+FEW_LEGEND = (
+    "**Bold** cells are Few pairs (K-shot targets); the others are Full (data.full_demos demos; "
+    "the paper: 50). Rates in %; – = not evaluated."
+)
 
 
 def pct(x) -> str:
@@ -165,7 +168,8 @@ def pair_table(res: Mapping) -> str:
 
 
 def run_report_markdown(res: Mapping, title: str = "Evaluation results") -> str:
-    """The ``results.md`` of one evaluation: headline numbers, the paper-layout table, per-pair detail."""
+    """The ``results.md`` of one evaluation: headline numbers, the paper-layout table, per-pair
+    detail."""
     meta = res.get("metadata", {})
     label = str(meta.get("method", "policy"))
     shots = meta.get("shots")
@@ -176,13 +180,15 @@ def run_report_markdown(res: Mapping, title: str = "Evaluation results") -> str:
         out += [f"Run: {facts}", ""]
     if not res.get("complete", True):
         out += [
-            f"**Incomplete**: not evaluated yet: {', '.join(res.get('missing_pairs', []))}. Means run over the pairs present.",
+            f"**Incomplete**: not evaluated yet: {', '.join(res.get('missing_pairs', []))}. Means "
+            "run over the pairs present.",
             "",
         ]
     out += [
         f"- Global: {pct(res['global'])}{_ci_text(ci.get('global'))}",
         f"- Transfer: {pct(res['transfer'])}{_ci_text(ci.get('transfer'))}",
-        f"- Cross-Emb. Global: {pct(res['cross_emb_global'])}; Cross-Emb. Transfer: {pct(res['cross_emb_transfer'])}",
+        f"- Cross-Emb. Global: {pct(res['cross_emb_global'])}; Cross-Emb. Transfer: "
+        f"{pct(res['cross_emb_transfer'])}",
         "",
         "## Success rate (success_once, the paper's criterion)",
         "",

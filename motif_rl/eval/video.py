@@ -12,6 +12,8 @@ from pathlib import Path
 
 import numpy as np
 
+from motif_rl.io import atomic_output
+
 BORDER = 8
 GREEN, RED = np.array([40, 200, 60], np.uint8), np.array([220, 40, 40], np.uint8)
 
@@ -41,10 +43,7 @@ def write_video(
     """Write the labelled MP4 atomically and return its path."""
     import imageio
 
-    out = Path(out_dir)
-    out.mkdir(parents=True, exist_ok=True)
-    path = out / f"{robot}_{task}_seed{seed}_{'success' if success else 'failure'}.mp4"
-    tmp = path.with_name(f".{path.stem}.tmp.mp4")
-    imageio.mimwrite(tmp, label_frames(frames, success), fps=fps, macro_block_size=1)
-    os.replace(tmp, path)
+    path = Path(out_dir) / f"{robot}_{task}_seed{seed}_{'success' if success else 'failure'}.mp4"
+    with atomic_output(path, suffix=".mp4") as tmp:
+        imageio.mimwrite(tmp, label_frames(frames, success), fps=fps, macro_block_size=1)
     return path

@@ -9,9 +9,10 @@ merging vertices (trimesh's hull of ``link_3.stl`` has duplicate vertices otherw
 from __future__ import annotations
 
 import os
-import tempfile
 import xml.etree.ElementTree as ET
 from pathlib import Path
+
+from motif_rl.io import atomic_write_bytes
 
 CONVEX_SUFFIX = ".convex.stl"
 
@@ -67,14 +68,6 @@ def ensure_convex_collision_meshes(urdf_path: str | os.PathLike) -> list[Path]:
                 "at a writable copy of the robot assets (`motif-rl assets`)"
             )
         hull = watertight_convex_hull(mesh_path)
-        fd, tmp = tempfile.mkstemp(prefix=f".{target.name}.", suffix=".tmp", dir=target.parent)
-        try:
-            with os.fdopen(fd, "wb") as f:
-                f.write(hull.export(file_type="stl"))
-            os.chmod(tmp, 0o644)
-            os.replace(tmp, target)
-        finally:
-            if os.path.exists(tmp):
-                os.unlink(tmp)
+        atomic_write_bytes(target, hull.export(file_type="stl"))
         written.append(target)
     return written

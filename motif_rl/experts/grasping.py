@@ -94,7 +94,8 @@ def place_and_release(
     pre_height: float = 0.05,
     retreat: float = 0.05,
 ) -> None:
-    """Carry the grasped actor ``held`` until its centre is at ``target`` (from above), open, retreat."""
+    """Carry the grasped actor ``held`` until its centre is at ``target`` (from above), open,
+    retreat."""
     tcp = tcp_pose(planner)
     place = sapien.Pose(tcp.p + (target - actor_position(held)), tcp.q)
     planner.move_to(above(place, pre_height), what="pre-place", tilt=True)

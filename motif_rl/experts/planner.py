@@ -168,7 +168,8 @@ class EmbodimentPlanner(TwoFingerGripperMotionPlanningSolver):
 
     # -- planning ------------------------------------------------------------------
     def tilted(self, pose: sapien.Pose, tilt: float) -> sapien.Pose:
-        """``pose`` rotated about its origin so its approach leans ``tilt`` rad away from the base."""
+        """``pose`` rotated about its origin so its approach leans ``tilt`` rad away from the
+        base."""
         radial = pose.p - self.base_pose.p
         radial[2] = 0.0
         if tilt == 0.0 or np.linalg.norm(radial) < 1e-6:

@@ -7,6 +7,7 @@ from motif_rl.experts.pushing import push_to
 
 
 def solve(planner: EmbodimentPlanner) -> None:
-    # The goal lies behind the cube (towards the robot): pushing towards it from the far side is a pull.
+    # The goal lies behind the cube (towards the robot): pushing towards it from the far side is a
+    # pull.
     env = planner.base_env
     push_to(planner, env.obj, env.goal_region, half_size=float(env.cube_half_size))

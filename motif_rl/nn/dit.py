@@ -3,11 +3,11 @@
 One block (Peebles & Xie's adaLN-Zero, plus a cross-attention sub-layer)::
 
     x (B, N, D), cond (B, D), context (B, N_c, D) + mask (B, N_c)
-    shift/scale/gate (9 x (B, D)) = Linear(SiLU(cond))             zero-initialised: block = identity at init
+    shift/scale/gate (9 x (B, D)) = Linear(SiLU(cond))    zero-initialised: block = identity at init
     x = x + gate1 * SelfAttn(LN(x) * (1 + scale1) + shift1)
     x = x + gate2 * CrossAttn(q=LN(x) * (1 + scale2) + shift2, kv=context, key mask)
     x = x + gate3 * MLP(LN(x) * (1 + scale3) + shift3)
-    out = Linear(LN(x) * (1 + scale) + shift)                      final adaLN layer
+    out = Linear(LN(x) * (1 + scale) + shift)             final adaLN layer
 
 Attention is written here (not ``nn.MultiheadAttention``) so that the context's key/value
 projections can be computed once per action chunk and reused by every integration step
@@ -17,7 +17,7 @@ Inference fast path (``DiT.time_modulation`` + ``DiT.infer``; no autograd, eval 
 the same parameters; ``forward`` is untouched and is what training runs)::
 
     flow times of one chunk (S,) --time embedding--> cond (S, D) --every ada Linear, once-->
-        per step s, per block: shift/(1 + scale)/gate (9, D)          cached by the policy across chunks
+        per step s, per block: shift/(1 + scale)/gate (9, D)  cached by the policy across chunks
     block: layer_norm(x, weight=1 + scale, bias=shift) -> attention/MLP -> addcmul(x, gate, .)
     last block: queries, cross-attention and MLP for the last ``n_out`` tokens only (the
         action tokens the decoder reads; keys/values still see every token)
@@ -40,8 +40,9 @@ def _linear(layer: nn.Linear, x: torch.Tensor) -> torch.Tensor:
 
 
 def gelu_tanh_(x: torch.Tensor) -> torch.Tensor:
-    """In place, ``F.gelu(x, approximate="tanh")`` written as x * sigmoid(2 sqrt(2/pi) (x + 0.044715 x^3))
-    (0.5 (1 + tanh z) = sigmoid(2z)): equal up to float rounding, ~1.3x faster than torch's kernel on this CPU."""
+    """In place, ``F.gelu(x, approximate="tanh")`` written as
+    x * sigmoid(2 sqrt(2/pi) (x + 0.044715 x^3)) (0.5 (1 + tanh z) = sigmoid(2z)): equal up to
+    float rounding, ~1.3x faster than torch's kernel on this CPU."""
     u = x * x
     u.mul_(0.044715 * 2 * _SQRT_2_OVER_PI).add_(2 * _SQRT_2_OVER_PI).mul_(x).sigmoid_()
     return x.mul_(u)
@@ -106,7 +107,8 @@ class Attention(nn.Module):
         kv: tuple[torch.Tensor, torch.Tensor],
         mask: torch.Tensor | None = None,
     ) -> torch.Tensor:
-        """:meth:`forward` without dropout: queries ``x`` (B, N_q, D), ``kv`` from :meth:`infer_keys_values` or the context cache."""
+        """:meth:`forward` without dropout: queries ``x`` (B, N_q, D), ``kv`` from
+        :meth:`infer_keys_values` or the context cache."""
         h = F.scaled_dot_product_attention(self._heads(_linear(self.q, x)), *kv, attn_mask=mask)
         B, _, N, _ = h.shape
         return _linear(self.out, h.transpose(1, 2).reshape(B, N, -1))
@@ -161,9 +163,10 @@ class DiTBlock(nn.Module):
         context_any: torch.Tensor | None,
         n_out: int | None = None,
     ) -> torch.Tensor:
-        """:meth:`forward` for inference: ``mod`` = this flow step's (shift1, 1 + scale1, gate1, ...)
-        9 x (D,) from :meth:`DiT.time_modulation`; ``n_out``: compute only the last ``n_out``
-        tokens' outputs (B, n_out, D) (their keys/values still come from all N tokens)."""
+        """:meth:`forward` for inference: ``mod`` = this flow step's
+        (shift1, 1 + scale1, gate1, ...) 9 x (D,) from :meth:`DiT.time_modulation`; ``n_out``:
+        compute only the last ``n_out`` tokens' outputs (B, n_out, D) (their keys/values still
+        come from all N tokens)."""
         s1, c1, g1, s2, c2, g2, s3, c3, g3 = mod
         D = (x.shape[-1],)
         h = F.layer_norm(x, D, c1, s1, self.norm1.eps)  # LN(x) * (1 + scale) + shift in one kernel
@@ -190,7 +193,8 @@ class DiTBlock(nn.Module):
 class DiT(nn.Module):
     """Stack of :class:`DiTBlock` + final adaLN layer.
 
-    ``forward(x (B, N, D), cond (B, D), context (B, N_c, D) | cache, context_mask (B, N_c)) -> (B, N, D)``.
+    ``forward(x (B, N, D), cond (B, D), context (B, N_c, D) | cache, context_mask (B, N_c))
+    -> (B, N, D)``.
     The context must already be in the trunk's width ``D`` (the caller projects it).
     """
 
@@ -209,7 +213,8 @@ class DiT(nn.Module):
         nn.init.zeros_(self.ada_out[1].bias)
 
     def context_cache(self, context: torch.Tensor) -> list[tuple[torch.Tensor, torch.Tensor]]:
-        """Per-block cross-attention keys/values of ``context`` (B, N_c, D): compute once, reuse per step."""
+        """Per-block cross-attention keys/values of ``context`` (B, N_c, D): compute once, reuse
+        per step."""
         return [blk.cross_attn.keys_values(context) for blk in self.blocks]
 
     def forward(
@@ -231,9 +236,9 @@ class DiT(nn.Module):
     def time_modulation(
         self, cond: torch.Tensor
     ) -> list[tuple[list[tuple[torch.Tensor, ...]], tuple[torch.Tensor, torch.Tensor]]]:
-        """cond (S, D), one row per flow step -> per step: (per block its 9 adaLN terms (D,) with the
-        scales as 1 + scale, the final layer's (shift, 1 + scale)). One ada Linear per block for
-        all S steps; for a batch whose samples share the flow time (sampling)."""
+        """cond (S, D), one row per flow step -> per step: (per block its 9 adaLN terms (D,) with
+        the scales as 1 + scale, the final layer's (shift, 1 + scale)). One ada Linear per block
+        for all S steps; for a batch whose samples share the flow time (sampling)."""
         S, D = cond.shape
         c = F.silu(cond)
         per_block = []
@@ -270,9 +275,10 @@ class DiT(nn.Module):
         context_any: torch.Tensor | None = None,
         n_out: int | None = None,
     ) -> torch.Tensor:
-        """:meth:`forward` for inference: x (B, N, D), ``step`` one entry of :meth:`time_modulation`,
-        ``cache`` from :meth:`context_cache`, masks from :meth:`inference_masks` ->
-        (B, n_out or N, D): with ``n_out`` only the last ``n_out`` tokens are produced."""
+        """:meth:`forward` for inference: x (B, N, D), ``step`` one entry of
+        :meth:`time_modulation`, ``cache`` from :meth:`context_cache`, masks from
+        :meth:`inference_masks` -> (B, n_out or N, D): with ``n_out`` only the last ``n_out``
+        tokens are produced."""
         blocks, (shift, scale) = step
         last = len(self.blocks) - 1
         for i, (blk, kv, mod) in enumerate(zip(self.blocks, cache, blocks)):

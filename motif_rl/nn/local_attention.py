@@ -30,7 +30,8 @@ def local_attention_mask(length: int, neighborhood: int, device=None) -> torch.T
 
 
 class LocalAttentionTransformer(nn.Module):
-    """(B, T, d_model) -> (B, T, d_model): ``num_layers`` pre-norm Transformer layers, banded attention."""
+    """(B, T, d_model) -> (B, T, d_model): ``num_layers`` pre-norm Transformer layers, banded
+    attention."""
 
     def __init__(
         self,

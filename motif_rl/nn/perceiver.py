@@ -8,7 +8,8 @@ whole context is masked)::
                                                             +-- concat --> K, V (B, N_c + M, h*dh)
     latents  (B, M, dim) ------------------------------LN---'
                          \\---------------------------------------------> Q    (B, M, h*dh)
-    latents = latents + Attn(Q, K, V, mask=[context_mask, True * M]) ;  latents = latents + FF(latents)
+    latents = latents + Attn(Q, K, V, mask=[context_mask, True * M])
+    latents = latents + FF(latents)
 
     after ``depth`` layers: LN -> Linear(dim, out_dim) -> z-hat (B, M, out_dim)
 
@@ -75,7 +76,9 @@ class PerceiverResampler(nn.Module):
         super().__init__()
         if min(context_dim, out_dim, dim, depth, heads, dim_head, num_latents, ff_mult) < 1:
             raise ValueError(
-                f"bad perceiver sizes: context_dim={context_dim}, out_dim={out_dim}, dim={dim}, depth={depth}, heads={heads}, dim_head={dim_head}, num_latents={num_latents}, ff_mult={ff_mult}"
+                f"bad perceiver sizes: context_dim={context_dim}, out_dim={out_dim}, dim={dim}, "
+                f"depth={depth}, heads={heads}, dim_head={dim_head}, num_latents={num_latents}, "
+                f"ff_mult={ff_mult}"
             )
         self.num_latents, self.out_dim = num_latents, out_dim
         self.context_proj = nn.Linear(context_dim, dim) if context_dim != dim else nn.Identity()

@@ -17,7 +17,8 @@ from torch import nn
 def sinusoidal_features(
     p: torch.Tensor, dim: int, scale: float = 1000.0, max_period: float = 10000.0
 ) -> torch.Tensor:
-    """``p`` (...,) -> (..., dim): [cos(scale p w_k), sin(scale p w_k)], w_k geometric in [1/max_period, 1].
+    """``p`` (...,) -> (..., dim): [cos(scale p w_k), sin(scale p w_k)], w_k geometric in
+    [1/max_period, 1].
 
     The same form as Transformer / DiT timestep embeddings with ``t = scale * p``.
     """
@@ -52,7 +53,8 @@ class ProgressPositionalEncoding(nn.Module):
         T = progress.shape[1]
         if T > self.index_embedding.num_embeddings:
             raise ValueError(
-                f"window of {T} steps is longer than this encoding's max_len {self.index_embedding.num_embeddings}"
+                f"window of {T} steps is longer than this encoding's max_len "
+                f"{self.index_embedding.num_embeddings}"
             )
         feats = sinusoidal_features(progress, 2 * self.num_frequencies, scale=self.scale)
         index = torch.arange(T, device=progress.device)

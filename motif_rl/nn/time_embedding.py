@@ -1,6 +1,7 @@
 """Flow-time embedding: tau in [0, 1] -> one of ``num_buckets`` integer buckets -> sinusoid -> MLP.
 
-    tau (B,) --floor(tau * buckets), clamp--> bucket (B,) int64 --sin/cos--> (B, F) --Linear-SiLU-Linear--> (B, D)
+    tau (B,) --floor(tau * buckets), clamp--> bucket (B,) int64 --sin/cos--> (B, F)
+        --Linear-SiLU-Linear--> (B, D)
 
 Discretising tau into buckets (paper Table 7: 1000) is how GR00T N1 feeds flow time to its
 DiT; the sinusoid of the bucket index is the usual DiT timestep embedding.

@@ -15,7 +15,8 @@ from torch import nn
 
 
 def codebook_perplexity(codes: torch.Tensor, num_codes: int) -> torch.Tensor:
-    """exp(entropy) of the code histogram of ``codes`` (any shape, int): 1 = one code, K = uniform."""
+    """exp(entropy) of the code histogram of ``codes`` (any shape, int): 1 = one code,
+    K = uniform."""
     counts = torch.bincount(codes.reshape(-1), minlength=num_codes).float()
     probs = counts / counts.sum().clamp_min(1.0)
     entropy = -(probs * torch.log(probs.clamp_min(1e-12))).sum()

@@ -1,14 +1,14 @@
 """Stage III: the motif-conditioned flow-matching DiT policy and its deployed TorchRL actor.
 
-- ``config``: ``PolicyStageConfig`` sections (paper / cpu presets, the ``motif`` switch);
 - ``flow``: the flow-matching objective and integrators (no network inside);
 - ``projectors``: embodiment-specific state/action encoders and action decoders;
 - ``model``: ``MotifFlowPolicy`` (projectors + shared motif encoder + DiT trunk);
 - ``loss``: ``FlowPolicyLoss`` -> ``loss_flow``;
 - ``conditioning``: the frozen Stage II context + motif chain (predicted / ground_truth / none);
-- ``train``: the Stage III loop (shared checkpoint/resume/NaN machinery); ``recipe``: its config;
 - ``modules`` / ``actor``: TensorDict wrappers and ``load_actor(ckpt_dir, robot)``;
-- ``cli``: ``motif-rl train policy`` / ``train baseline-dp`` handlers.
+- ``oracle``: the gt-motif upper bound (motifs from an expert-reference trajectory).
+
+Its config is ``motif_rl.config.policy``; its training loop ``motif_rl.train.policy``.
 
 See docs/policy.md.
 """
@@ -21,9 +21,7 @@ _LAZY = {
     "PolicyShapes": "motif_rl.policy.model",
     "FlowMatching": "motif_rl.policy.flow",
     "FlowPolicyLoss": "motif_rl.policy.loss",
-    "PolicyStageConfig": "motif_rl.policy.config",
-    "train_policy": "motif_rl.policy.train",
-    "load_policy_recipe": "motif_rl.policy.recipe",
+    "PolicyStageConfig": "motif_rl.config.policy",
     "Conditioning": "motif_rl.policy.conditioning",
     "load_conditioning": "motif_rl.policy.conditioning",
 }

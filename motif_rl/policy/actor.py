@@ -4,7 +4,8 @@
       PROPRIO --ProprioInput--> POLICY_PROPRIO
       obs --context encoders--> CONTEXT_TOKENS, CONTEXT_MASK --predictor--> MOTIF_PRED
           --Stage I codebook--> MOTIF_Z_Q                      (skipped for motif="none")
-      --flow policy (Euler, 4 steps)--> ACTION_CHUNK (normalised) --de-normalise--> POLICY_ACTION_CHUNK (H_a, A)
+      --flow policy (Euler, 4 steps)--> ACTION_CHUNK (normalised)
+          --de-normalise--> POLICY_ACTION_CHUNK (H_a, A)
     wrapped by torchrl's MultiStepActorWrapper: one ACTION per env step from the cached chunk,
     a new chunk every ``n_action_steps`` steps and whenever ``is_init`` is set (env reset).
 
@@ -29,16 +30,16 @@ from torchrl.envs import InitTracker, TransformedEnv
 from torchrl.modules.tensordict_module.actors import MultiStepActorWrapper
 
 from motif_rl import keys
+from motif_rl.checkpoint import CheckpointError, load_checkpoint, load_state_checked
 from motif_rl.config.overrides import from_dict
+from motif_rl.config.policy import PolicyStageConfig
 from motif_rl.data.normalization import NormalizationStats
 from motif_rl.embodiment import get_embodiment
 from motif_rl.policy.conditioning import Conditioning, load_conditioning
-from motif_rl.policy.config import PolicyStageConfig
 from motif_rl.policy.flow import FlowMatching
 from motif_rl.policy.model import MotifFlowPolicy, PolicyShapes
 from motif_rl.policy.modules import make_policy_modules
 from motif_rl.policy.projectors import UnknownRobotError
-from motif_rl.train.checkpoint import CheckpointError, load_checkpoint, load_state_checked
 
 
 def with_init_tracker(env):
@@ -47,7 +48,8 @@ def with_init_tracker(env):
 
 
 def check_conditioning(expected: dict, conditioning: Conditioning, where) -> None:
-    """Refuse a Stage II predictor / Stage I tokenizer other than the one the policy was trained with."""
+    """Refuse a Stage II predictor / Stage I tokenizer other than the one the policy was trained
+    with."""
     got = conditioning.fingerprint()
     for key, what in (
         ("codebook_sha256", "Stage I tokenizer (codebook)"),
@@ -57,7 +59,8 @@ def check_conditioning(expected: dict, conditioning: Conditioning, where) -> Non
         if key in expected and got.get(key) != expected[key]:
             raise CheckpointError(
                 f"the policy {where} was trained with another {what} than the one given "
-                f"({expected.get('predictor_checkpoint', '?')} at training time): use the predictor checkpoint it was trained with, or retrain the policy on this one"
+                f"({expected.get('predictor_checkpoint', '?')} at training time): use the "
+                "predictor checkpoint it was trained with, or retrain the policy on this one"
             )
 
 
@@ -82,7 +85,8 @@ class ChunkedActor(TensorDictModuleBase):
     def forward(self, tensordict: TensorDictBase) -> TensorDictBase:
         if keys.IS_INIT not in tensordict.keys():
             raise KeyError(
-                f"the chunked actor needs {keys.IS_INIT!r} to know when an episode starts: wrap the env with torchrl's InitTracker (motif_rl.policy.with_init_tracker(env))"
+                f"the chunked actor needs {keys.IS_INIT!r} to know when an episode starts: wrap "
+                "the env with torchrl's InitTracker (motif_rl.policy.with_init_tracker(env))"
             )
         if tensordict.ndim <= 1:
             return self.wrapper(tensordict)
@@ -101,14 +105,18 @@ def make_actor(
     n_action_steps: int = 8,
     noise_seed: int = 0,
 ) -> ChunkedActor:
-    """Compose the frozen conditioning and the flow policy into the chunk-executing actor for ``robot``."""
+    """Compose the frozen conditioning and the flow policy into the chunk-executing actor for
+    ``robot``."""
     if robot not in policy.shapes.robots:
         raise UnknownRobotError(
-            f"this policy has no projector for robot {robot!r}; it knows {', '.join(policy.shapes.robots)}"
+            f"this policy has no projector for robot {robot!r}; it knows "
+            f"{', '.join(policy.shapes.robots)}"
         )
     if motif == "ground_truth":
         raise ValueError(
-            "a policy trained with policy.motif=ground_truth needs the FUTURE pose window, which a rollout does not have: it is an offline upper bound (compare its validation loss); deploy a motif=predicted or motif=none policy"
+            "a policy trained with policy.motif=ground_truth needs the FUTURE pose window, which a "
+            "rollout does not have: it is an offline upper bound (compare its validation loss); "
+            "deploy a motif=predicted or motif=none policy"
         )
     H = policy.shapes.action_horizon
     if not 1 <= n_action_steps <= H:
@@ -130,10 +138,12 @@ def make_actor(
 
 
 def policy_from_checkpoint(ckpt) -> tuple[MotifFlowPolicy, PolicyStageConfig]:
-    """The Stage III model of a loaded checkpoint (its weights, eval mode) and its ``policy`` config."""
+    """The Stage III model of a loaded checkpoint (its weights, eval mode) and its ``policy``
+    config."""
     if ckpt.manifest.get("stage") != "policy" or "policy" not in ckpt.config:
         raise CheckpointError(
-            f"{ckpt.path} is a {ckpt.manifest.get('stage')!r} checkpoint, not a Stage III policy checkpoint"
+            f"{ckpt.path} is a {ckpt.manifest.get('stage')!r} checkpoint, not a Stage III policy "
+            "checkpoint"
         )
     pcfg = from_dict(PolicyStageConfig, ckpt.config["policy"], prefix="policy.")
     policy = MotifFlowPolicy(
@@ -157,27 +167,31 @@ def load_actor(
     conditioning: the frozen Stage II/I modules (default: loaded from the predictor checkpoint
         recorded in the policy's manifest); checked against the fingerprints recorded at training.
     env: if given, its action spec must be this robot's action space.
-    n_action_steps: actions executed per chunk (default: the checkpoint's policy.actor.n_action_steps).
+    n_action_steps: actions executed per chunk (default: the checkpoint's
+        policy.actor.n_action_steps).
     """
     ckpt = load_checkpoint(ckpt_dir)
     policy, pcfg = policy_from_checkpoint(ckpt)
     shapes = policy.shapes
     if robot not in shapes.robots:
         raise UnknownRobotError(
-            f"the policy {ckpt.path} has no projector for robot {robot!r}; it knows {', '.join(shapes.robots)}"
+            f"the policy {ckpt.path} has no projector for robot {robot!r}; it knows "
+            f"{', '.join(shapes.robots)}"
         )
     spec = get_embodiment(robot)
     if env is not None:
         a = env.action_spec.shape[-1]
         if a != spec.action_dim:
             raise ValueError(
-                f"the env's actions are {a}-D but {robot}'s action space (the policy's decoder) is {spec.action_dim}-D: pass the env of {robot} ({spec.control_mode})"
+                f"the env's actions are {a}-D but {robot}'s action space (the policy's decoder) is "
+                f"{spec.action_dim}-D: pass the env of {robot} ({spec.control_mode})"
             )
     if conditioning is None:
         path = ckpt.manifest.get("conditioning", {}).get("predictor_checkpoint")
         if not path or not Path(path).exists():
             raise CheckpointError(
-                f"the policy {ckpt.path} records the predictor checkpoint {path!r}, which is not there: pass conditioning=... (or the Stage II checkpoint it was trained with)"
+                f"the policy {ckpt.path} records the predictor checkpoint {path!r}, which is not "
+                "there: pass conditioning=... (or the Stage II checkpoint it was trained with)"
             )
         conditioning = load_conditioning(path)
     check_conditioning(ckpt.manifest.get("conditioning", {}), conditioning, ckpt.path)

@@ -1,8 +1,10 @@
 """The frozen part of Stage III: context tokens and motif tokens for the flow policy.
 
-    motif="predicted"    (Algorithm 1)  obs --context--> CONTEXT_TOKENS/MASK --R_xi--> MOTIF_PRED --codebook--> MOTIF_Z_Q
+    motif="predicted"    (Algorithm 1)  obs --context--> CONTEXT_TOKENS/MASK --R_xi--> MOTIF_PRED
+                                            --codebook--> MOTIF_Z_Q
     motif="ground_truth" (upper bound)  obs --context--> CONTEXT_TOKENS/MASK
-                                        POSE_WINDOW (future, from t) --Stage I encoder--> MOTIF_Z_E --codebook--> MOTIF_Z_Q
+                                        POSE_WINDOW (future, from t) --Stage I encoder--> MOTIF_Z_E
+                                            --codebook--> MOTIF_Z_Q
     motif="none"         (w/o motif)    obs --context--> CONTEXT_TOKENS/MASK
 
 All of it comes from the Stage II checkpoint (context encoders + predictor) and the Stage I
@@ -23,7 +25,8 @@ from motif_rl import keys
 
 
 def codebook_fingerprint(tokenizer) -> str:
-    """sha256 of the tokenizer's codebook weights (its identity as far as Stage III is concerned)."""
+    """sha256 of the tokenizer's codebook weights (its identity as far as Stage III is
+    concerned)."""
     from motif_rl.encoders.frozen import state_sha256
 
     return state_sha256(tokenizer.quantizer.codebook)
@@ -33,16 +36,14 @@ def codebook_fingerprint(tokenizer) -> str:
 class Conditioning:
     """Frozen Stage I/II modules + where they came from."""
 
-    context: (
-        nn.Module
-    )  # motif_rl.encoders.ContextEncoder: obs keys -> (CONTEXT_TOKENS, CONTEXT_MASK)
-    predictor: nn.Module | None  # motif_rl.predictor.MotifPredictor (None = not needed / not given)
-    tokenizer: (
-        nn.Module | None
-    )  # motif_rl.tokenizer.MotifTokenizer (codebook, and encoder for ground_truth)
-    source: dict = field(
-        default_factory=dict
-    )  # provenance: predictor checkpoint path, fingerprints
+    # motif_rl.encoders.ContextEncoder: obs keys -> (CONTEXT_TOKENS, CONTEXT_MASK)
+    context: nn.Module
+    # motif_rl.predictor.model.MotifPredictor (None = not needed / not given)
+    predictor: nn.Module | None
+    # motif_rl.tokenizer.MotifTokenizer (codebook, and encoder for ground_truth)
+    tokenizer: nn.Module | None
+    # provenance: predictor checkpoint path, fingerprints
+    source: dict = field(default_factory=dict)
 
     def __post_init__(self):
         for m in (self.context, self.predictor, self.tokenizer):
@@ -76,7 +77,8 @@ class Conditioning:
         return out
 
     def module(self, motif: str) -> TensorDictSequential:
-        """TensorDictSequential writing CONTEXT_TOKENS, CONTEXT_MASK (+ MOTIF_Z_Q unless motif="none")."""
+        """TensorDictSequential writing CONTEXT_TOKENS, CONTEXT_MASK (+ MOTIF_Z_Q unless
+        motif="none")."""
         from motif_rl.encoders.context import make_context_module
         from motif_rl.tokenizer.modules import make_codebook_module, make_encoder_module
 
@@ -84,7 +86,8 @@ class Conditioning:
         if motif == "predicted":
             if self.predictor is None or self.tokenizer is None:
                 raise ValueError(
-                    "policy.motif=predicted needs the Stage II predictor and the Stage I tokenizer (give --predictor CKPT)"
+                    "policy.motif=predicted needs the Stage II predictor and the Stage I tokenizer "
+                    "(give --predictor CKPT)"
                 )
             from motif_rl.predictor.modules import make_predictor_module
 
@@ -117,7 +120,8 @@ def load_conditioning(predictor_checkpoint: str | Path) -> Conditioning:
         from motif_rl.predictor.pretrained import load_predictor
     except ImportError as err:
         raise RuntimeError(
-            f"cannot load the Stage II checkpoint {predictor_checkpoint}: motif_rl.predictor.pretrained.load_predictor is not available ({err})"
+            f"cannot load the Stage II checkpoint {predictor_checkpoint}: "
+            f"motif_rl.predictor.pretrained.load_predictor is not available ({err})"
         ) from None
     context, predictor, tokenizer, ckpt = load_predictor(predictor_checkpoint)
     return Conditioning(

@@ -7,7 +7,8 @@ Convention (the paper's, and GR00T N1's):
 
     x_tau = (1 - tau) x_0 + tau x_1          straight path
     target velocity  u = dx_tau/dtau = x_1 - x_0
-    L_3 = E || v_theta(x_tau, tau | ...) - (x_1 - x_0) ||^2    (mean over real chunk steps and action dims)
+    L_3 = E || v_theta(x_tau, tau | ...) - (x_1 - x_0) ||^2
+                                             (mean over real chunk steps and action dims)
 
 Training time: tau = s * (1 - u), u ~ Beta(alpha=1.5, beta=1.0), s = 0.999, so tau lies in
 [0, s] with density 1.5/s * (1 - tau/s)^0.5 - most mass near the noise end, never pure
@@ -35,7 +36,8 @@ VelocityFn = Callable[
 def masked_mse(
     pred: torch.Tensor, target: torch.Tensor, step_mask: torch.Tensor, dim_mask: torch.Tensor
 ) -> torch.Tensor:
-    """Mean of (pred - target)^2 over real entries: pred/target (B, H, A), step_mask (B, H), dim_mask (B, A)."""
+    """Mean of (pred - target)^2 over real entries: pred/target (B, H, A), step_mask (B, H),
+    dim_mask (B, A)."""
     w = (step_mask.bool()[:, :, None] & dim_mask.bool()[:, None, :]).to(pred.dtype)
     return ((pred - target).pow(2) * w).sum() / w.sum().clamp_min(1.0)
 
@@ -61,7 +63,7 @@ class FlowMatching(nn.Module):
         self.num_buckets, self.steps, self.integrator = num_buckets, steps, integrator
 
     @classmethod
-    def from_config(cls, cfg) -> FlowMatching:  # cfg: policy.config.FlowConfig
+    def from_config(cls, cfg) -> FlowMatching:  # cfg: motif_rl.config.policy.FlowConfig
         return cls(
             cfg.beta_alpha,
             cfg.beta_beta,

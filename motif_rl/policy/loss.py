@@ -19,7 +19,8 @@ from motif_rl.policy.model import MotifFlowPolicy
 
 
 class FlowPolicyLoss(LossModule):
-    """``forward(batch) -> TensorDict(loss_flow, tau_mean)``; sum the ``loss_*`` entries to train."""
+    """``forward(batch) -> TensorDict(loss_flow, tau_mean)``; sum the ``loss_*`` entries to
+    train."""
 
     @dataclass
     class _AcceptedKeys:

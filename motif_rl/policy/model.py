@@ -1,7 +1,8 @@
 """The motif-conditioned flow-matching DiT policy v_theta (paper §4.3, Algorithm 1 Stage III).
 
     proprio s_t (B, P_max) --f_s^robot-->  (B, S, D)   + type[state]
-    motifs z~_q (B, M, d_e) --f_k------->  (B, M, D)   + type[motif]  + pos     (absent when motif="none")
+    motifs z~_q (B, M, d_e) --f_k------->  (B, M, D)   + type[motif]  + pos
+                                                      (absent when motif="none")
     x_tau (B, H_a, A_max)   --f_a^robot-->  (B, H_a, D) + type[action] + pos
     q_in = concat(...)       (B, S + M + H_a, D)
     context c (B, N_c, D_c) --LN-Linear--> (B, N_c, D)         cross-attended by every block
@@ -25,10 +26,10 @@ import torch
 import torch.nn.functional as F
 from torch import nn
 
+from motif_rl.config.policy import PolicyModelConfig
 from motif_rl.embodiment import get_embodiment, list_embodiments
 from motif_rl.nn.dit import DiT
 from motif_rl.nn.time_embedding import FlowTimeEmbedding
-from motif_rl.policy.config import PolicyModelConfig
 from motif_rl.policy.flow import FlowMatching
 from motif_rl.policy.projectors import EmbodimentProjectors
 
@@ -52,7 +53,8 @@ class PolicyShapes:
 
 
 class MotifFlowPolicy(nn.Module):
-    """``forward(x_tau, tau, proprio, robot_id, motif, context, context_mask) -> velocity (B, H_a, A_max)``."""
+    """``forward(x_tau, tau, proprio, robot_id, motif, context, context_mask)`` ->
+    velocity (B, H_a, A_max)."""
 
     def __init__(self, cfg: PolicyModelConfig, shapes: PolicyShapes, num_buckets: int = 1000):
         super().__init__()
@@ -80,15 +82,18 @@ class MotifFlowPolicy(nn.Module):
         s = self.shapes
         if proprio.shape[-1] != s.proprio_dim_max:
             raise ValueError(
-                f"proprio has {proprio.shape[-1]} dims, this policy expects {s.proprio_dim_max} (zero-padded to P_max with PROPRIO_DIM_MASK)"
+                f"proprio has {proprio.shape[-1]} dims, this policy expects {s.proprio_dim_max} "
+                "(zero-padded to P_max with PROPRIO_DIM_MASK)"
             )
         if context.shape[-1] != s.context_dim:
             raise ValueError(
-                f"context_tokens have width {context.shape[-1]}, this policy was built for {s.context_dim}: use the Stage II encoders it was trained with"
+                f"context_tokens have width {context.shape[-1]}, this policy was built for "
+                f"{s.context_dim}: use the Stage II encoders it was trained with"
             )
         if context_mask is not None and context_mask.shape != context.shape[:2]:
             raise ValueError(
-                f"context_mask {tuple(context_mask.shape)} does not match context_tokens {tuple(context.shape)}"
+                f"context_mask {tuple(context_mask.shape)} does not match context_tokens "
+                f"{tuple(context.shape)}"
             )
         if self.uses_motifs:
             if motif is None:
@@ -97,7 +102,9 @@ class MotifFlowPolicy(nn.Module):
                 )
             if motif.shape[1:] != (s.num_motifs, s.motif_dim):
                 raise ValueError(
-                    f"motif tokens have shape {tuple(motif.shape)}, this policy expects (B, {s.num_motifs}, {s.motif_dim}): the tokenizer differs from the one it was trained with"
+                    f"motif tokens have shape {tuple(motif.shape)}, this policy expects (B, "
+                    f"{s.num_motifs}, {s.motif_dim}): the tokenizer differs from the one it was "
+                    "trained with"
                 )
         self.projectors.check_robots(robot_id)
 
@@ -118,7 +125,8 @@ class MotifFlowPolicy(nn.Module):
         s = self.shapes
         if x_tau.shape[1:] != (s.action_horizon, s.action_dim_max):
             raise ValueError(
-                f"action chunk has shape {tuple(x_tau.shape)}, this policy expects (B, {s.action_horizon}, {s.action_dim_max}) (H_a x A_max, zero-padded)"
+                f"action chunk has shape {tuple(x_tau.shape)}, this policy expects (B, "
+                f"{s.action_horizon}, {s.action_dim_max}) (H_a x A_max, zero-padded)"
             )
         actions = (
             self.projectors.encode_actions(x_tau, robot_id)
@@ -149,7 +157,8 @@ class MotifFlowPolicy(nn.Module):
         noise: torch.Tensor | None = None,
         action_dim_mask: torch.Tensor | None = None,
     ) -> torch.Tensor:
-        """An action chunk (B, H_a, A_max) in normalised units, integrated from ``noise`` (default N(0, I))."""
+        """An action chunk (B, H_a, A_max) in normalised units, integrated from ``noise``
+        (default N(0, I))."""
         s = self.shapes
         B = proprio.shape[0]
         prepared = self.prepare(proprio, robot_id, motif, context, context_mask)
@@ -166,7 +175,8 @@ class MotifFlowPolicy(nn.Module):
 
     # -- deployment fast path --------------------------------------------------------------------
     def _time_conditioning_params(self) -> list[torch.Tensor]:
-        """The parameters the per-step adaLN terms depend on (time embedding MLP, every ada Linear)."""
+        """The parameters the per-step adaLN terms depend on (time embedding MLP, every ada
+        Linear)."""
         ada = [blk.ada[1] for blk in self.dit.blocks] + [self.dit.ada_out[1]]
         return [*self.time_embedding.parameters(), *(p for m in ada for p in (m.weight, m.bias))]
 
@@ -176,7 +186,8 @@ class MotifFlowPolicy(nn.Module):
 
         The flow times are recorded from a dry run of ``flow.integrate`` itself (so they are
         exactly the tensors the integrator builds; fixed-step integrators only, whose times do
-        not depend on x). Cached until the time-conditioning weights change (version counters, storage)."""
+        not depend on x). Cached until the time-conditioning weights change (version counters,
+        storage)."""
         params = self._time_conditioning_params()
         key = (flow.steps, flow.integrator, flow.num_buckets, dtype, str(device))
         if any(torch.is_inference(p) for p in params):
@@ -213,7 +224,8 @@ class MotifFlowPolicy(nn.Module):
         noise: torch.Tensor | None = None,
         action_dim_mask: torch.Tensor | None = None,
     ) -> torch.Tensor:
-        """:meth:`sample` for deployment (same arguments, same chunk (B, H_a, A_max) up to float rounding).
+        """:meth:`sample` for deployment (same arguments, same chunk (B, H_a, A_max) up to float
+        rounding).
 
         Every sample of the batch shares the flow time (as in :meth:`sample`). Runs under
         ``torch.inference_mode`` and returns an ordinary tensor (a clone), so callers may still
@@ -243,7 +255,8 @@ class MotifFlowPolicy(nn.Module):
         )
         if x0.shape != (B, H, s.action_dim_max):
             raise ValueError(
-                f"noise has shape {tuple(x0.shape)}, this policy expects ({B}, {H}, {s.action_dim_max}) (B x H_a x A_max)"
+                f"noise has shape {tuple(x0.shape)}, this policy expects ({B}, {H}, "
+                f"{s.action_dim_max}) (B x H_a x A_max)"
             )
         if action_dim_mask is not None:
             x0 = x0 * action_dim_mask[:, None, :].to(x0.dtype)
@@ -256,7 +269,8 @@ class MotifFlowPolicy(nn.Module):
             step = next(steps, None)
             if step is None:
                 raise RuntimeError(
-                    "flow.integrate evaluated the velocity more often than its dry run did: sample_fast needs a fixed-step integrator"
+                    "flow.integrate evaluated the velocity more often than its dry run did: "
+                    "sample_fast needs a fixed-step integrator"
                 )
             h = self.dit.infer(
                 torch.cat([prefix, encode(x_tau) + action_bias], dim=1),
@@ -289,7 +303,8 @@ class MotifFlowPolicy(nn.Module):
 
 
 def _run_fast(seq: nn.Module, x: torch.Tensor) -> torch.Tensor:
-    """A Sequential (torchrl ``MLP``) with its Linear layers called functionally (no module-call overhead)."""
+    """A Sequential (torchrl ``MLP``) with its Linear layers called functionally (no module-call
+    overhead)."""
     for layer in seq:
         x = F.linear(x, layer.weight, layer.bias) if isinstance(layer, nn.Linear) else layer(x)
     return x

@@ -1,9 +1,9 @@
-"""TensorDict wrappers of the Stage III pieces used by the actor (in/out keys from ``motif_rl.keys``).
+"""TensorDict wrappers of the Stage III pieces the actor uses (in/out keys from ``motif_rl.keys``).
 
 PROPRIO (B, P_r) raw          --ProprioInput-->  POLICY_PROPRIO (B, P_max) normalised, padded
 POLICY_PROPRIO, ROBOT_ID, MOTIF_Z_Q, CONTEXT_TOKENS, CONTEXT_MASK
                               --FlowSampler-->   ACTION_CHUNK (B, H_a, A_max) normalised
-ACTION_CHUNK, ROBOT_ID        --ActionOutput-->  POLICY_ACTION_CHUNK (B, H_a, A_r) in the env's units
+ACTION_CHUNK, ROBOT_ID        --ActionOutput-->  POLICY_ACTION_CHUNK (B, H_a, A_r), env units
 """
 
 from __future__ import annotations
@@ -35,7 +35,8 @@ class ProprioInput(nn.Module):
     def forward(self, proprio: torch.Tensor, robot_id: torch.Tensor) -> torch.Tensor:
         if proprio.shape[-1] != self.p:
             raise ValueError(
-                f"proprio has {proprio.shape[-1]} dims but this actor drives {self.robot} ({self.p}-D proprio): use the env of the robot the actor was loaded for"
+                f"proprio has {proprio.shape[-1]} dims but this actor drives {self.robot} "
+                f"({self.p}-D proprio): use the env of the robot the actor was loaded for"
             )
         if (robot_id.reshape(-1) != self.rid).any():
             other = sorted(
@@ -46,7 +47,9 @@ class ProprioInput(nn.Module):
                 }
             )
             raise ValueError(
-                f"this actor was loaded for robot {self.robot} but the observation comes from {', '.join(other) or 'an unknown robot'}: load_actor(ckpt, robot=...) for that robot"
+                f"this actor was loaded for robot {self.robot} but the observation comes from "
+                f"{', '.join(other) or 'an unknown robot'}: load_actor(ckpt, robot=...) for that "
+                "robot"
             )
         padded = torch.nn.functional.pad(proprio.float(), (0, self.p_max - self.p))
         rid = robot_id.reshape(-1).long()
@@ -100,7 +103,8 @@ class FlowSampler(nn.Module):
 
 
 class ActionOutput(nn.Module):
-    """(B, H_a, A_max) normalised chunk -> (B, H_a, A_r) in the robot's action units; NaN is an error."""
+    """(B, H_a, A_max) normalised chunk -> (B, H_a, A_r) in the robot's action units; NaN is an
+    error."""
 
     def __init__(self, robot: str, normalizer: EmbodimentNormalizer):
         super().__init__()
@@ -110,7 +114,9 @@ class ActionOutput(nn.Module):
         out = self.normalizer.denormalize(chunk, robot_id.reshape(-1).long())[..., : self.a]
         if not torch.isfinite(out).all():
             raise NonFiniteActionError(
-                f"the policy produced non-finite actions for {self.robot} (NaN/inf in {int((~torch.isfinite(out)).sum())} entries); not stepping the env. Check the checkpoint's weights and the observation for NaNs"
+                f"the policy produced non-finite actions for {self.robot} (NaN/inf in "
+                f"{int((~torch.isfinite(out)).sum())} entries); not stepping the env. Check the "
+                "checkpoint's weights and the observation for NaNs"
             )
         return out
 

@@ -72,7 +72,9 @@ class EmbodimentProjectors(nn.Module):
                 for r in unknown
             ]
             raise UnknownRobotError(
-                f"this policy has no projector for robot(s) {', '.join(names)}; it knows {', '.join(self.robots)}. Train (or fine-tune) it with data of that robot so it gets its own projectors"
+                f"this policy has no projector for robot(s) {', '.join(names)}; it knows "
+                f"{', '.join(self.robots)}. Train (or fine-tune) it with data of that robot so it "
+                "gets its own projectors"
             )
 
     def _groups(self, robot_id: torch.Tensor):

@@ -17,9 +17,11 @@ from motif_rl.predictor.modules import make_predictor_module
 
 
 class MotifPredictorLoss(nn.Module):
-    """``forward(batch) -> TensorDict(loss_pred, mse)``; ``batch`` holds the context inputs + the pose window.
+    """``forward(batch) -> TensorDict(loss_pred, mse)``; ``batch`` holds the context inputs + the
+    pose window.
 
-    After a call, ``last_batch`` (the batch with CONTEXT_*, MOTIF_PRED, MOTIF_Z_E) is kept for metrics.
+    After a call, ``last_batch`` (the batch with CONTEXT_*, MOTIF_PRED, MOTIF_Z_E) is kept for
+    metrics.
     """
 
     def __init__(self, context: ContextEncoder, predictor: MotifPredictor, tokenizer: nn.Module):
@@ -31,7 +33,8 @@ class MotifPredictorLoss(nn.Module):
             or predictor.latent_dim != tokenizer.cfg.latent_dim
         ):
             raise ValueError(
-                f"predictor outputs (M={predictor.num_tokens}, d_e={predictor.latent_dim}) but the tokenizer has (M={tokenizer.cfg.num_tokens}, d_e={tokenizer.cfg.latent_dim})"
+                f"predictor outputs (M={predictor.num_tokens}, d_e={predictor.latent_dim}) but the "
+                f"tokenizer has (M={tokenizer.cfg.num_tokens}, d_e={tokenizer.cfg.latent_dim})"
             )
         self.context, self.predictor, self.tokenizer = (
             context,

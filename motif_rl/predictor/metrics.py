@@ -56,7 +56,8 @@ def evaluate_predictor(
     device="cpu",
     progress: bool = False,
 ) -> dict[str, dict[str, float]]:
-    """``{"all": {...}, "full": {...}, "few": {...}}`` over ``num_windows`` windows of ``source``."""
+    """``{"all": {...}, "full": {...}, "few": {...}}`` over ``num_windows`` windows of
+    ``source``."""
     from tqdm import tqdm
 
     tokenizer = loss_module.tokenizer
@@ -104,6 +105,7 @@ def format_metrics(metrics: dict[str, dict[str, float]]) -> str:
             lines.append(f"{group:<6} {0:>8}")
             continue
         lines.append(
-            f"{group:<6} {m['windows']:>8} {m['loss_pred']:>10.4f} {m['mse']:>10.5f} {m['code_accuracy']:>9.3f} {m['majority_code_accuracy']:>9.3f}"
+            f"{group:<6} {m['windows']:>8} {m['loss_pred']:>10.4f} {m['mse']:>10.5f} "
+            f"{m['code_accuracy']:>9.3f} {m['majority_code_accuracy']:>9.3f}"
         )
     return "\n".join(lines)

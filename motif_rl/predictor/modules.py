@@ -26,7 +26,8 @@ def make_predictor_module(predictor: MotifPredictor) -> TensorDictModule:
 def make_motif_inference(
     context: ContextEncoder, predictor: MotifPredictor, tokenizer
 ) -> TensorDictSequential:
-    """Observation -> context -> z-hat -> nearest Stage I codebook entries (MOTIF_Z_Q, MOTIF_CODES)."""
+    """Observation -> context -> z-hat -> nearest Stage I codebook entries (MOTIF_Z_Q,
+    MOTIF_CODES)."""
     from motif_rl.tokenizer.modules import make_codebook_module
 
     return TensorDictSequential(

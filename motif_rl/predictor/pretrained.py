@@ -12,12 +12,12 @@ from __future__ import annotations
 from dataclasses import replace
 from pathlib import Path
 
+from motif_rl.checkpoint import CheckpointError, load_checkpoint, load_state_checked
+from motif_rl.config import TokenizerModelConfig
 from motif_rl.config.overrides import from_dict
-from motif_rl.config.schema import TokenizerModelConfig
+from motif_rl.config.predictor import PredictorStageConfig
 from motif_rl.encoders.factory import build_context_encoder
-from motif_rl.predictor.config import PredictorStageConfig
 from motif_rl.predictor.model import MotifPredictor
-from motif_rl.train.checkpoint import CheckpointError, load_checkpoint, load_state_checked
 
 LANGUAGE_PREFIX = "parts.language."
 
@@ -33,7 +33,8 @@ def load_predictor(path: str | Path, vision_weights: str | None = None, vision_m
     ckpt = load_checkpoint(path)
     if ckpt.manifest.get("stage") != "predictor" or "predictor" not in ckpt.config:
         raise CheckpointError(
-            f"{ckpt.path} is a {ckpt.manifest.get('stage')!r} checkpoint, not a predictor checkpoint"
+            f"{ckpt.path} is a {ckpt.manifest.get('stage')!r} checkpoint, not a predictor "
+            "checkpoint"
         )
     pcfg = from_dict(PredictorStageConfig, ckpt.config["predictor"], prefix="predictor.")
     if vision_weights is not None:
@@ -66,7 +67,9 @@ def load_predictor(path: str | Path, vision_weights: str | None = None, vision_m
         now = context.parts["vision"].image_encoder.identity()["params_sha256"]
         if now != vision["params_sha256"]:
             raise CheckpointError(
-                f"the vision weights loaded from {pcfg.encoders.vision_weights!r} are not the ones {ckpt.path} was trained with (sha256 {now[:12]}... vs {vision['params_sha256'][:12]}...): point vision_weights at the original weights"
+                f"the vision weights loaded from {pcfg.encoders.vision_weights!r} are not the ones "
+                f"{ckpt.path} was trained with (sha256 {now[:12]}... vs "
+                f"{vision['params_sha256'][:12]}...): point vision_weights at the original weights"
             )
     predictor = MotifPredictor(pcfg.model, pcfg.encoders.context_dim, tcfg.latent_dim)
     load_state_checked(predictor, ckpt.submodule_state("predictor"), "predictor", ckpt.path)

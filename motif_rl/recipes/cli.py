@@ -1,4 +1,5 @@
-"""``motif-rl run --recipe NAME [key=value ...]`` and ``motif-rl sweep --recipes A,B --shots 1,5 [key=value ...]``."""
+"""``motif-rl run --recipe NAME [key=value ...]`` and
+``motif-rl sweep --recipes A,B --shots 1,5 [key=value ...]``."""
 
 from __future__ import annotations
 
@@ -9,7 +10,7 @@ RUN_ERRORS = (RuntimeError, ValueError, KeyError, FileExistsError)
 
 def cmd_run(args) -> int:
     from motif_rl.config import ConfigError
-    from motif_rl.recipes.loader import load_run_recipe
+    from motif_rl.config.loader import load_run_recipe
     from motif_rl.recipes.pipeline import RecipeRun, run_dir_for
 
     try:
@@ -20,7 +21,8 @@ def cmd_run(args) -> int:
         print(f"error: {err}", file=sys.stderr)
         return 2
     print(
-        f"[run] recipe {cfg.name!r} ({cfg.run.method}) -> {run_dir} (rerun the same command to resume); shared stages in {run.stages_root}"
+        f"[run] recipe {cfg.name!r} ({cfg.run.method}) -> {run_dir} (rerun the same command to "
+        f"resume); shared stages in {run.stages_root}"
     )
     try:
         results = run.run()
@@ -61,7 +63,8 @@ def cmd_sweep(args) -> int:
         return 2
     out = sweep_dir_for(cells, args.runs_dir)
     print(
-        f"[sweep] {len(cells)} cells ({', '.join(c.name for c in cells)}) -> {out} (rerun the same command to resume)"
+        f"[sweep] {len(cells)} cells ({', '.join(c.name for c in cells)}) -> {out} (rerun the same "
+        "command to resume)"
     )
     try:
         record = run_sweep(cells, out, progress=not args.no_progress, plots=not args.no_plots)
@@ -71,7 +74,8 @@ def cmd_sweep(args) -> int:
     print((out / "comparison.md").read_text())
     failed = [c for c in record["cells"] if c["status"] != "done"]
     print(
-        f"[sweep] report: {out} ({len(record['cells']) - len(failed)}/{len(record['cells'])} cells finished)"
+        f"[sweep] report: {out} ({len(record['cells']) - len(failed)}/{len(record['cells'])} cells "
+        "finished)"
     )
     for c in failed:
         print(
@@ -83,24 +87,28 @@ def cmd_sweep(args) -> int:
 def register(subparsers) -> None:
     p = subparsers.add_parser(
         "run",
-        help="run a whole recipe: demos -> Stage I -> II -> III (or the DP baseline) -> evaluation -> report",
+        help="run a whole recipe: demos -> Stage I -> II -> III (or the DP baseline) -> evaluation "
+        "-> report",
     )
     p.add_argument(
         "--recipe",
         required=True,
-        help="recipe name under recipes/ (e.g. quickstart, sim-interleaved-cpu, no-motif) or a .yaml path",
+        help="recipe name under recipes/ (e.g. quickstart, sim-interleaved-cpu, no-motif) or a "
+        ".yaml path",
     )
     p.add_argument(
         "--runs-dir",
         default="runs",
-        help="root of the run directories and of the shared stages in <runs>/_stages (default: ./runs)",
+        help="root of the run directories and of the shared stages in <runs>/_stages "
+        "(default: ./runs)",
     )
     p.add_argument("--no-progress", action="store_true", help="no progress bars")
     p.add_argument(
         "overrides",
         nargs="*",
         metavar="key=value",
-        help="dotted config overrides, e.g. data.shots=1 run.eval_episodes=5 (baseline_dp.* for the DP baseline)",
+        help="dotted config overrides, e.g. data.shots=1 run.eval_episodes=5 (baseline_dp.* for "
+        "the DP baseline)",
     )
     p.set_defaults(func=cmd_run)
     s = subparsers.add_parser(
@@ -120,7 +128,8 @@ def register(subparsers) -> None:
     s.add_argument(
         "--runs-dir",
         default="runs",
-        help="root of the run directories; the report goes to <runs>/sweep/<hash> (default: ./runs)",
+        help="root of the run directories; the report goes to <runs>/sweep/<hash> "
+        "(default: ./runs)",
     )
     s.add_argument("--no-progress", action="store_true", help="no progress bars")
     s.add_argument("--no-plots", action="store_true", help="tables only (no matplotlib)")

@@ -1,12 +1,12 @@
 """``motif-rl run``: one recipe end to end, resumable step by step, sharing stages between recipes.
 
     run.method=motif (policy.motif = predicted | none | ground_truth)
-      demos      -> data.dataset_dir                      generated when missing (the generator resumes)
-      render     -> _stages/render/<hash>                 only when the Stage II encoders need RGB the demos lack
+      demos      -> data.dataset_dir              generated when missing (the generator resumes)
+      render     -> _stages/render/<hash>         only when Stage II needs RGB the demos lack
       tokenizer  -> _stages/tokenizer/<hash>              Stage I
       predictor  -> _stages/predictor/<hash>              Stage II (frozen Stage I)
       policy     -> _stages/policy/<hash>                 Stage III (frozen Stage II)
-      eval       -> <run>/eval                            ground_truth: with the expert-reference oracle
+      eval       -> <run>/eval                    ground_truth: with the expert-reference oracle
     run.method=diffusion-policy
       demos -> baseline_dp -> _stages/baseline_dp/<hash> -> eval
 
@@ -29,13 +29,12 @@ import sys
 import time
 from pathlib import Path
 
+from motif_rl.config import RecipeConfig
 from motif_rl.config.overrides import to_dict
-from motif_rl.config.schema import RecipeConfig
-from motif_rl.eval.results import atomic_write_text
+from motif_rl.io import atomic_write_text, folder_lock
 from motif_rl.recipes.stages import (
     STAGES_DIRNAME,
     StageResult,
-    folder_lock,
     link_stage,
     recipe_stage,
     run_stage,
@@ -43,7 +42,8 @@ from motif_rl.recipes.stages import (
 
 
 def run_dir_for(cfg: RecipeConfig, root: str | Path = "runs", dp=None) -> Path:
-    """``<root>/<name>/<sha256(config)[:10]>`` (the DP baseline's section joins the hash when given)."""
+    """``<root>/<name>/<sha256(config)[:10]>`` (the DP baseline's section joins the hash when
+    given)."""
     config = to_dict(cfg) if dp is None else {**to_dict(cfg), "baseline_dp": to_dict(dp)}
     digest = hashlib.sha256(json.dumps(config, sort_keys=True).encode()).hexdigest()[:10]
     return Path(root) / cfg.name / digest
@@ -64,7 +64,8 @@ def _pairs(cfg: RecipeConfig) -> list[tuple[str, str]]:
 
 
 def check_demo_budget(cfg: RecipeConfig) -> None:
-    """Refuse a K the generated demos cannot cover (the split would fail after minutes of generation)."""
+    """Refuse a K the generated demos cannot cover (the split would fail after minutes of
+    generation)."""
     d, r = cfg.data, cfg.run
     if d.source != "demos" or not r.generate_demos:
         return
@@ -74,7 +75,9 @@ def check_demo_budget(cfg: RecipeConfig) -> None:
         and d.shots > per_pair
     ):
         raise ValueError(
-            f"data.shots={d.shots}: a Few pair keeps its first K demos, but the run generates data.full_demos + run.demo_extra = {per_pair} per pair; lower K or raise run.demo_extra"
+            f"data.shots={d.shots}: a Few pair keeps its first K demos, but the run generates "
+            f"data.full_demos + run.demo_extra = {per_pair} per pair; lower K or raise "
+            "run.demo_extra"
         )
 
 
@@ -99,11 +102,13 @@ class RecipeRun:
     ):
         if cfg.run.method == "diffusion-policy" and dp is None:
             raise ValueError(
-                "run.method=diffusion-policy needs the baseline's config: load the recipe with motif_rl.recipes.loader.load_run_recipe(name, overrides) and pass dp="
+                "run.method=diffusion-policy needs the baseline's config: load the recipe with "
+                "motif_rl.config.loader.load_run_recipe(name, overrides) and pass dp="
             )
         if cfg.name in (STAGES_DIRNAME, "sweep"):
             raise ValueError(
-                f"a recipe cannot be named {cfg.name!r}: <runs>/{cfg.name} holds the {'shared stages' if cfg.name == STAGES_DIRNAME else 'sweep reports'}"
+                f"a recipe cannot be named {cfg.name!r}: <runs>/{cfg.name} holds the "
+                f"{'shared stages' if cfg.name == STAGES_DIRNAME else 'sweep reports'}"
             )
         check_demo_budget(cfg)
         self.cfg, self.dir, self.progress, self.dp = cfg, Path(run_dir), progress, dp
@@ -161,7 +166,8 @@ class RecipeRun:
 
     # -- steps ---------------------------------------------------------------------
     def demos(self) -> Path:
-        """Generate the demos the allocation needs into data.dataset_dir (nothing when they are there)."""
+        """Generate the demos the allocation needs into data.dataset_dir (nothing when they are
+        there)."""
         from motif_rl.demos.generate import GenerateConfig, generate
 
         d, r = self.cfg.data, self.cfg.run
@@ -195,7 +201,8 @@ class RecipeRun:
         return root
 
     def render(self) -> StageResult | None:
-        """RGB copy of the demos for vision encoders (None: no vision, or the dataset has the cameras)."""
+        """RGB copy of the demos for vision encoders (None: no vision, or the dataset has the
+        cameras)."""
         from motif_rl.recipes.rgb import missing_cameras, render_recipe_dataset, vision_cameras
         from motif_rl.recipes.stages import StageSpec
 
@@ -213,7 +220,8 @@ class RecipeRun:
         spec = StageSpec(
             "render", {"source": str(src), "pairs": sorted(f"{r}/{t}" for r, t in _pairs(self.cfg))}
         )
-        # The render folder is shared by every K; each run renders (under the lock) what its split needs.
+        # The render folder is shared by every K; each run renders (under the lock) what its
+        # split needs.
         folder = spec.folder(self.stages_root)
         t0 = time.perf_counter()
         with folder_lock(folder / ".lock", f"render {spec.hash}"):
@@ -235,7 +243,7 @@ class RecipeRun:
         )
 
     def predictor(self, tokenizer: StageResult, data) -> StageResult:
-        from motif_rl.predictor.train import train_predictor
+        from motif_rl.train.predictor import train_predictor
 
         spec, scfg = recipe_stage(self.cfg, "predictor", tokenizer.spec.hash, data)
         return self._stage(
@@ -253,7 +261,7 @@ class RecipeRun:
 
     def policy(self, predictor: StageResult, data) -> StageResult:
         from motif_rl.policy.conditioning import load_conditioning
-        from motif_rl.policy.train import train_policy
+        from motif_rl.train.policy import train_policy
 
         spec, scfg = recipe_stage(self.cfg, "policy", predictor.spec.hash, data)
         return self._stage(
@@ -270,7 +278,7 @@ class RecipeRun:
         )
 
     def baseline_dp(self) -> StageResult:
-        from motif_rl.baselines.train import train_diffusion_policy
+        from motif_rl.train.diffusion_policy import train_diffusion_policy
 
         spec, scfg = recipe_stage(self.cfg, "baseline_dp", extra={"baseline_dp": to_dict(self.dp)})
         return self._stage(
@@ -289,14 +297,14 @@ class RecipeRun:
 
         r = self.cfg.run
         allocation = {robot: dict(row) for robot, row in self.cfg.data.allocation.items()}
-        policy_dir, extra = str(policy.output), {}
+        policy_dir = str(policy.output)
         if r.method == "motif" and self.cfg.policy.motif == "ground_truth":
-            from motif_rl.recipes.oracle import ORACLE_ENV_FACTORY, write_oracle_checkpoint
+            from motif_rl.policy.oracle import write_oracle_checkpoint
 
             policy_dir = str(write_oracle_checkpoint(policy.output, policy.folder / "oracle"))
-            extra = {"env_factory": ORACLE_ENV_FACTORY}
             print(
-                "[run] policy.motif=ground_truth: motifs come from the expert's reference trajectory of each evaluation seed (motif_rl.recipes.oracle)",
+                "[run] policy.motif=ground_truth: motifs come from the expert's reference "
+                "trajectory of each evaluation seed (motif_rl.policy.oracle)",
                 flush=True,
             )
         metadata = {
@@ -317,7 +325,6 @@ class RecipeRun:
             obs="rgb" if vision_cameras(self.cfg) else "state",
             allocation=allocation,
             metadata=metadata,
-            **extra,
             **({"num_envs": r.eval_num_envs} if r.eval_num_envs > 1 else {}),
         )
         results = run_evaluation(request, progress=self.progress)
@@ -327,7 +334,8 @@ class RecipeRun:
                 for e in results["errors"]
             )
             raise RuntimeError(
-                f"evaluation failed for {len(results['errors'])} pair(s) ({failed}); details in {request.out}/errors, rerun to retry them"
+                f"evaluation failed for {len(results['errors'])} pair(s) ({failed}); details in "
+                f"{request.out}/errors, rerun to retry them"
             )
         return Path(request.out)
 
@@ -354,8 +362,9 @@ class RecipeRun:
 
 
 def _demos_present(root: Path, robot: str, task: str, num: int, seed: int) -> bool:
-    """Whether ``root`` already holds ``num`` demos of the pair generated with base seed ``seed``."""
-    from motif_rl.demos.format import pair_paths, read_json
+    """Whether ``root`` already holds ``num`` demos of the pair generated with base seed
+    ``seed``."""
+    from motif_rl.data.trajectory_file import pair_paths, read_json
 
     h5, js = pair_paths(root, robot, task)
     if not (h5.is_file() and js.is_file()):

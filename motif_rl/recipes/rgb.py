@@ -1,4 +1,4 @@
-"""RGB observations for recipes whose Stage II encoders look at images (``predictor.encoders.vision``).
+"""RGB observations for recipes whose Stage II encoders see images (``predictor.encoders.vision``).
 
 Demonstrations are recorded state-only (``motif-rl demos generate``). When a recipe's vision
 encoder needs camera images the dataset lacks, the pipeline's ``render`` step replays the
@@ -14,11 +14,12 @@ from __future__ import annotations
 import math
 from pathlib import Path
 
-from motif_rl.config.schema import RecipeConfig
+from motif_rl.config import RecipeConfig
 
 
 def vision_cameras(cfg: RecipeConfig) -> list[str]:
-    """Image keys (``rgb_base``, ``rgb_wrist``) the recipe's encoders read; [] without vision (or for the state-based DP)."""
+    """Image keys (``rgb_base``, ``rgb_wrist``) the recipe's encoders read; [] without vision (or
+    for the state-based DP)."""
     enc = cfg.predictor.encoders
     if cfg.run.method != "motif" or enc.vision == "none":
         return []
@@ -51,17 +52,19 @@ def _uids(cameras: list[str]) -> list[str]:
 def missing_cameras(
     dataset_dir: str | Path, pairs: list[tuple[str, str]], cameras: list[str]
 ) -> dict[str, list[str]]:
-    """``{"robot/Task": [camera uids its first episode lacks]}`` for the pairs missing any of ``cameras``."""
+    """``{"robot/Task": [camera uids its first episode lacks]}`` for the pairs missing any of
+    ``cameras``."""
     import h5py
 
-    from motif_rl.demos.format import pair_paths
+    from motif_rl.data.trajectory_file import pair_paths
 
     missing = {}
     for robot, task in pairs:
         h5, _ = pair_paths(dataset_dir, robot, task)
         if not h5.is_file():
             raise RuntimeError(
-                f"{h5} does not exist: data.dataset_dir has no demos of {robot}/{task} (generate them, or fix data.allocation)"
+                f"{h5} does not exist: data.dataset_dir has no demos of {robot}/{task} (generate "
+                "them, or fix data.allocation)"
             )
         with h5py.File(h5, "r") as f:
             groups = sorted(k for k in f.keys() if k.startswith("traj_"))
@@ -76,7 +79,7 @@ def missing_cameras(
 
 
 def _rendered_count(dst: Path, robot: str, task: str) -> int:
-    from motif_rl.demos.format import pair_paths, read_json
+    from motif_rl.data.trajectory_file import pair_paths, read_json
 
     _, js = pair_paths(dst, robot, task)
     if not js.is_file():
@@ -86,8 +89,9 @@ def _rendered_count(dst: Path, robot: str, task: str) -> int:
 
 
 def render_recipe_dataset(cfg: RecipeConfig, src: str | Path, dst: str | Path) -> Path:
-    """Render the episodes the split of ``cfg`` uses from ``src`` into ``dst`` (pairs already there are kept)."""
-    from motif_rl.demos.format import pair_paths, read_json
+    """Render the episodes the split of ``cfg`` uses from ``src`` into ``dst`` (pairs already
+    there are kept)."""
+    from motif_rl.data.trajectory_file import pair_paths, read_json
     from motif_rl.demos.render import render_pair
 
     src, dst = Path(src), Path(dst)

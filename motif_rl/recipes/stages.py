@@ -29,7 +29,6 @@ from __future__ import annotations
 import contextlib
 import csv
 import dataclasses
-import fcntl
 import hashlib
 import json
 import os
@@ -38,9 +37,15 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 
+from motif_rl.config import (
+    DataConfig,
+    PolicyStageConfig,
+    PredictorStageConfig,
+    RecipeConfig,
+    RunConfig,
+)
 from motif_rl.config.overrides import to_dict
-from motif_rl.config.schema import DataConfig, RecipeConfig
-from motif_rl.eval.results import atomic_write_text
+from motif_rl.io import atomic_symlink, atomic_write_text, folder_lock
 
 STAGES_DIRNAME = "_stages"
 STAGE_FILE = "stage.json"
@@ -75,11 +80,8 @@ def normalized_data(data: DataConfig, dataset_dir: str | Path | None = None) -> 
 
 def stage_config(cfg: RecipeConfig, stage: str, data: DataConfig | None = None) -> RecipeConfig:
     """The config stage ``stage`` trains with: ``cfg`` with the name, the ``run`` section and the
-    sections the stage does not read set to fixed values, and ``data`` (default: ``cfg.data``) normalised."""
-    from motif_rl.config.run import RunConfig
-    from motif_rl.policy.config import PolicyStageConfig
-    from motif_rl.predictor.config import PredictorStageConfig
-
+    sections the stage does not read set to fixed values, and ``data`` (default: ``cfg.data``)
+    normalised."""
     keep = STAGE_SECTIONS[stage]
     fresh = {"predictor": PredictorStageConfig(), "policy": PolicyStageConfig()}
     return dataclasses.replace(
@@ -114,26 +116,10 @@ def recipe_stage(
     data: DataConfig | None = None,
     extra: dict | None = None,
 ) -> tuple[StageSpec, RecipeConfig]:
-    """(spec, normalised config) of a training stage of recipe ``cfg``; ``extra`` joins the hashed config
-    (e.g. the DP section) without entering the RecipeConfig."""
+    """(spec, normalised config) of a training stage of recipe ``cfg``; ``extra`` joins the hashed
+    config (e.g. the DP section) without entering the RecipeConfig."""
     scfg = stage_config(cfg, stage, data)
     return StageSpec(stage, {**to_dict(scfg), **(extra or {})}, upstream), scfg
-
-
-@contextlib.contextmanager
-def folder_lock(path: Path, what: str):
-    """Exclusive lock on ``path`` (a lock file) for the duration of the block; says when it waits."""
-    path.parent.mkdir(parents=True, exist_ok=True)
-    with open(path, "a") as fh:
-        try:
-            fcntl.flock(fh, fcntl.LOCK_EX | fcntl.LOCK_NB)
-        except BlockingIOError:
-            print(f"[run] waiting for {what}: another run holds {path}", flush=True)
-            fcntl.flock(fh, fcntl.LOCK_EX)
-        try:
-            yield
-        finally:
-            fcntl.flock(fh, fcntl.LOCK_UN)
 
 
 def read_stage(folder: Path) -> dict | None:
@@ -196,7 +182,7 @@ class StageResult:
 def run_stage(
     spec: StageSpec, stages_root: str | Path, train: Callable[[Path, bool], Path]
 ) -> StageResult:
-    """Reuse the finished stage ``spec`` under ``stages_root``, or run ``train(folder, resume)`` into it.
+    """Reuse the finished stage ``spec`` in ``stages_root``, or run ``train(folder, resume)`` in it.
 
     ``train`` returns the stage's final output (a path inside ``folder``); ``resume`` is True when
     the folder already holds checkpoints from an interrupted run.
@@ -247,12 +233,5 @@ def link_stage(run_dir: Path, name: str, folder: Path) -> None:
     if link.exists() and not link.is_symlink():
         return
     target = os.path.relpath(Path(folder).resolve(), Path(run_dir).resolve())
-    tmp = link.with_name(f".{name}.link-tmp")
-    with contextlib.suppress(FileNotFoundError):
-        tmp.unlink()
-    try:
-        os.symlink(target, tmp)
-        os.replace(tmp, link)
-    except OSError:  # no symlinks on this filesystem: run.json still records the folder
-        with contextlib.suppress(FileNotFoundError):
-            tmp.unlink()
+    with contextlib.suppress(OSError):  # no symlinks on this filesystem: run.json has the folder
+        atomic_symlink(target, link)

@@ -22,7 +22,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from motif_rl.config.overrides import ConfigError
-from motif_rl.eval.results import atomic_write_text
+from motif_rl.io import atomic_write_text
 from motif_rl.recipes.stages import digest
 
 
@@ -31,13 +31,15 @@ class SweepError(ValueError):
 
 
 def parse_recipes(text: str) -> list[str]:
-    """``"A,B"`` -> ``["A", "B"]``, each a recipe ``motif-rl run`` knows (else the known ones are listed)."""
-    from motif_rl.config.recipes import list_recipes
+    """``"A,B"`` -> ``["A", "B"]``, each a recipe ``motif-rl run`` knows (else the known ones are
+    listed)."""
+    from motif_rl.config.loader import list_recipes
 
     names = [n.strip() for n in text.split(",") if n.strip()]
     if not names:
         raise SweepError(
-            "--recipes is empty: give comma-separated recipe names, e.g. --recipes sim-interleaved-cpu,no-motif"
+            "--recipes is empty: give comma-separated recipe names, e.g. --recipes "
+            "sim-interleaved-cpu,no-motif"
         )
     known = list_recipes()
     unknown = [
@@ -67,7 +69,8 @@ def parse_shots(text: str) -> list[int]:
             k = int(w)
         except ValueError:
             raise SweepError(
-                f"--shots: {w!r} is not an integer shot count (K demos per Few pair), e.g. --shots 1,3,5,10,50"
+                f"--shots: {w!r} is not an integer shot count (K demos per Few pair), e.g. --shots "
+                "1,3,5,10,50"
             ) from None
         if k < 1:
             raise SweepError(f"--shots: K={k} must be >= 1 (K demos per Few pair)")
@@ -96,7 +99,7 @@ def plan_sweep(
     recipes: list[str], shots: list[int], overrides: list[str], runs_root: str | Path = "runs"
 ) -> list[SweepCell]:
     """Load and check every cell (``overrides`` + ``data.shots=K``) before anything runs."""
-    from motif_rl.recipes.loader import load_run_recipe
+    from motif_rl.config.loader import load_run_recipe
     from motif_rl.recipes.pipeline import check_demo_budget, run_dir_for
 
     if any(w.split("=", 1)[0].strip() == "data.shots" for w in overrides):
@@ -125,7 +128,8 @@ def run_sweep(
 ) -> dict:
     """Run every cell (in order, resuming), then write the comparison report into ``out_dir``.
 
-    Returns the sweep record (``sweep.json``): cells with status ``done`` / ``failed`` and the report files.
+    Returns the sweep record (``sweep.json``): cells with status ``done`` / ``failed`` and the
+    report files.
     """
     from motif_rl.eval.report import merge_runs
     from motif_rl.recipes.pipeline import RecipeRun
@@ -158,7 +162,8 @@ def run_sweep(
                 seconds=round(time.perf_counter() - t0, 1),
             )
             print(
-                f"[sweep] {cell.name} failed: {err} (the other cells go on; rerun the sweep to retry it)",
+                f"[sweep] {cell.name} failed: {err} (the other cells go on; rerun the sweep to "
+                "retry it)",
                 file=sys.stderr,
                 flush=True,
             )

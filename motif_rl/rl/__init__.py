@@ -1,28 +1,26 @@
-"""Residual RL: refine a frozen base actor on one (robot, task) pair with stable-baselines3.
+"""Residual RL training: refine a frozen base actor on one (robot, task) pair with
+stable-baselines3.
 
-- ``config``: ``ResidualConfig`` (+ SAC/PPO sections), the residual-rl recipe's defaults;
-- ``spaces``: the flat observation layout and the alpha-scaled residual action;
-- ``base``: the frozen base actor stepped with the env (chunk queue, phase);
-- ``env``: ``ResidualEnv``, the gymnasium env SB3 trains in (one env, the CPU path);
-- ``vec_env``: ``BatchedResidualVecEnv``, the SB3 VecEnv over one batched GPU-sim env (``num_envs > 1``);
-- ``network``: ``ResidualMLP``, the deterministic residual as a plain module (exported from SB3);
+- ``mdp``: ``ResidualMDP``, the residual step over one TorchRL env of B rows (observation,
+  residual action, reward, terminated / truncated), shared by both training envs;
+- ``env``: ``ResidualEnv``, the gymnasium env of one CPU sim (``num_envs = 1``);
+- ``vec_env``: ``BatchedResidualVecEnv``, the SB3 VecEnv over one batched GPU-sim env
+  (``num_envs > 1``);
+- ``export``: ``residual_from_sb3``, a trained SB3 actor as a ``ResidualMLP``;
 - ``algorithms``: SB3 SAC/PPO with zero init and progressive exploration;
-- ``actor``: ``ResidualActor`` (base + residual as one TorchRL actor), ``load_actor``, checkpoints;
 - ``callbacks``, ``train``, ``report``: the run (eval before, train, eval after, report);
 - ``cli``: ``motif-rl residual``.
 
-See docs/residual.md.
+The refined policy itself (``ResidualActor``, its checkpoint and loader) is
+``motif_rl.residual``; the config is ``motif_rl.config.residual``. See docs/residual.md.
 """
 
 _LAZY = {
-    "ResidualConfig": "motif_rl.rl.config",
+    "ResidualConfig": "motif_rl.config.residual",
+    "ResidualMDP": "motif_rl.rl.mdp",
     "ResidualEnv": "motif_rl.rl.env",
     "BatchedResidualVecEnv": "motif_rl.rl.vec_env",
-    "ResidualActor": "motif_rl.rl.actor",
-    "load_actor": "motif_rl.rl.actor",
-    "save_residual": "motif_rl.rl.actor",
-    "ResidualMLP": "motif_rl.rl.network",
-    "residual_from_sb3": "motif_rl.rl.network",
+    "residual_from_sb3": "motif_rl.rl.export",
     "make_model": "motif_rl.rl.algorithms",
     "train_residual": "motif_rl.rl.train",
 }

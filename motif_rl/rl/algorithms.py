@@ -13,7 +13,7 @@ import numpy as np
 import torch
 from stable_baselines3 import PPO, SAC
 
-from motif_rl.rl.config import ResidualConfig
+from motif_rl.config.residual import ResidualConfig
 
 
 class ProgressiveSAC(SAC):
@@ -33,7 +33,8 @@ class ProgressiveSAC(SAC):
         action, buffer_action = super()._sample_action(learning_starts, action_noise, n_envs)
         p = self.mix_probability()
         if p < 1.0:
-            # residual space is symmetric [-1, 1]: 0 is "no correction" in both scaled and unscaled form
+            # residual space is symmetric [-1, 1]: 0 is "no correction" in both scaled and
+            # unscaled form
             keep = (self._mix_rng.random(n_envs) < p).astype(action.dtype)[:, None]
             action, buffer_action = action * keep, buffer_action * keep
         self.logger.record("residual/mix_probability", p)
@@ -49,7 +50,8 @@ def zero_init_residual(model) -> None:
 
 
 def make_model(cfg: ResidualConfig, env, tensorboard_log: str | None = None):
-    """A fresh SB3 model for ``cfg.algo`` on the (vec) env, with the switched-on residual practices."""
+    """A fresh SB3 model for ``cfg.algo`` on the (vec) env, with the switched-on residual
+    practices."""
     common = {
         "seed": cfg.seed,
         "device": cfg.device,

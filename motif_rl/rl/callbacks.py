@@ -4,10 +4,11 @@ from __future__ import annotations
 
 import csv
 import io
-import os
 from pathlib import Path
 
 from stable_baselines3.common.callbacks import BaseCallback
+
+from motif_rl.io import atomic_write_text
 
 CURVE_FIELDS = ("env_steps", "episode_return", "episode_length", "success_once", "success_at_end")
 
@@ -37,13 +38,12 @@ def write_curve(path: str | Path, rows: list[dict]) -> None:
     writer = csv.DictWriter(buf, fieldnames=CURVE_FIELDS)
     writer.writeheader()
     writer.writerows(rows)
-    tmp = path.parent / f".{path.name}.tmp-{os.getpid()}"
-    tmp.write_text(buf.getvalue())
-    os.replace(tmp, path)
+    atomic_write_text(path, buf.getvalue())
 
 
 class CurveCallback(BaseCallback):
-    """One row per finished training episode: env steps so far, return, length, success (from Monitor + ResidualEnv infos)."""
+    """One row per finished training episode: env steps so far, return, length, success (from
+    the Monitor / VecMonitor episode info and the residual env's infos)."""
 
     def __init__(self, rows: list[dict] | None = None):
         super().__init__()

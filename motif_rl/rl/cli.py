@@ -1,4 +1,5 @@
-"""``motif-rl residual --policy CKPT --robot R --task T --steps N [--algo sac|ppo] [--out DIR] [--resume] [key=value ...]``.
+"""``motif-rl residual --policy CKPT --robot R --task T --steps N [--algo sac|ppo] [--out DIR]
+[--resume] [key=value ...]``.
 
 Imports only argparse and the stdlib at module level; the handler imports the rest.
 """
@@ -9,11 +10,11 @@ import sys
 
 
 def cmd_residual(args) -> int:
+    from motif_rl.checkpoint import CheckpointError
     from motif_rl.config.overrides import ConfigError, apply_overrides
+    from motif_rl.config.residual import ResidualConfig
     from motif_rl.eval.policies import PolicyError
-    from motif_rl.rl.config import ResidualConfig
     from motif_rl.rl.train import EvaluationError, ResumeError, train_residual
-    from motif_rl.train.checkpoint import CheckpointError
 
     try:
         cfg = ResidualConfig(policy=args.policy, robot=args.robot, task=args.task, algo=args.algo)
@@ -53,10 +54,15 @@ def cmd_residual(args) -> int:
 def register(subparsers) -> None:
     p = subparsers.add_parser(
         "residual",
-        help="refine a frozen policy on one (robot, task) pair with residual RL (stable-baselines3)",
-        description="Evaluate the base policy, train a bounded residual with SB3 SAC (or PPO), checkpoint periodically, "
-        "evaluate the refined policy with motif-rl eval's code and seeds, and write a before/after report. "
-        "Overrides are dotted key=value words (e.g. alpha=0.2 sac.learning_rate=1e-3 eval_episodes=20).",
+        help=(
+            "refine a frozen policy on one (robot, task) pair with residual RL (stable-baselines3)"
+        ),
+        description=(
+            "Evaluate the base policy, train a bounded residual with SB3 SAC (or PPO), "
+            "checkpoint periodically, evaluate the refined policy with motif-rl eval's code and "
+            "seeds, and write a before/after report. Overrides are dotted key=value words "
+            "(e.g. alpha=0.2 sac.learning_rate=1e-3 eval_episodes=20)."
+        ),
     )
     p.add_argument(
         "--policy",

@@ -2,11 +2,10 @@
 
 from __future__ import annotations
 
-import json
-import os
 from pathlib import Path
 
 from motif_rl.config.overrides import to_dict
+from motif_rl.io import atomic_output, atomic_write_json, atomic_write_text
 
 
 def _pair_summary(results: dict | None, key: str) -> dict | None:
@@ -48,7 +47,8 @@ def plot_learning_curve(
     title: str,
     window: int = 20,
 ) -> Path | None:
-    """success_once (rolling mean, %) and return vs env steps; dashed lines: evaluated SR before/after."""
+    """success_once (rolling mean, %) and return vs env steps; dashed lines: evaluated SR
+    before/after."""
     if not rows:
         return None
     import matplotlib
@@ -81,10 +81,9 @@ def plot_learning_curve(
     ax_r.legend(fontsize=8)
     fig.suptitle(title)
     fig.tight_layout()
-    tmp = path.parent / f".{path.stem}.tmp-{os.getpid()}.png"
-    fig.savefig(tmp, dpi=110)
+    with atomic_output(path, suffix=".png") as tmp:
+        fig.savefig(tmp, dpi=110)
     plt.close(fig)
-    os.replace(tmp, path)
     return path
 
 
@@ -93,7 +92,8 @@ def report_markdown(report: dict) -> str:
         f"# Residual RL: {report['pair']}",
         "",
         f"base policy `{report['base_policy']}`, {report['algo'].upper()}, "
-        f"{report['env_steps']} env steps in {report['train_seconds'] / 60:.1f} min; refined policy `{report['policy_checkpoint']}`",
+        f"{report['env_steps']} env steps in {report['train_seconds'] / 60:.1f} min; "
+        f"refined policy `{report['policy_checkpoint']}`",
         "",
     ]
     lines += [
@@ -108,7 +108,8 @@ def report_markdown(report: dict) -> str:
         ci, ce = r["ci95_once"], r["ci95_at_end"]
         ret = "" if r["mean_return"] is None else f"{r['mean_return']:.2f}"
         lines.append(
-            f"| {name} | {r['success_once']:.1f} ({ci[0]:.1f}-{ci[1]:.1f}) | {r['success_at_end']:.1f} ({ce[0]:.1f}-{ce[1]:.1f}) | {ret} | {r['episodes']} |"
+            f"| {name} | {r['success_once']:.1f} ({ci[0]:.1f}-{ci[1]:.1f}) "
+            f"| {r['success_at_end']:.1f} ({ce[0]:.1f}-{ce[1]:.1f}) | {ret} | {r['episodes']} |"
         )
     if report.get("delta_success_once") is not None:
         lines += ["", f"change in success_once: {report['delta_success_once']:+.1f} points"]
@@ -131,9 +132,9 @@ def write_report(
     train_seconds: float,
     policy_checkpoint: str,
 ) -> dict:
-    """Write report.json, report.md and learning_curve.png into ``root``; returns the report dict."""
+    """Write report.json, report.md and learning_curve.png into ``root``; returns the report
+    dict."""
     from motif_rl.eval.protocol import pair_key
-    from motif_rl.eval.results import atomic_write_text
     from motif_rl.rl.callbacks import write_curve
 
     key = pair_key(cfg.robot, cfg.task)
@@ -161,6 +162,6 @@ def write_report(
         a,
         f"{key}: residual {cfg.algo.upper()} on {Path(cfg.policy).name}",
     )
-    atomic_write_text(root / "report.json", json.dumps(report, indent=2) + "\n")
+    atomic_write_json(root / "report.json", report)
     atomic_write_text(root / "report.md", report_markdown(report))
     return report

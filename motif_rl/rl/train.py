@@ -5,10 +5,12 @@ Run directory::
     <out>/
       residual_run.json                 the run's ResidualConfig (a resume must name the same pair)
       eval_before/                      motif-rl eval of the base policy
-      eval_after/step_XXXXXXXX/         motif-rl eval of the refined policy at its final step (same seeds)
+      eval_after/step_XXXXXXXX/         motif-rl eval of the refined policy at its final step
+                                        (same seeds)
       checkpoints/step_XXXXXXXX/ LATEST the refined policy: safetensors + JSON, loads without pickle
-      sb3/step_XXXXXXXX/ LATEST         SB3's model.zip (+ replay_buffer.pkl for SAC): SB3's own format,
-                                        which pickles some parts; used only to resume training
+      sb3/step_XXXXXXXX/ LATEST         SB3's model.zip (+ replay_buffer.pkl for SAC): SB3's own
+                                        format, which pickles some parts; used only to resume
+                                        training
       tb/                               TensorBoard logs (SB3's logger)
       curve.csv  learning_curve.png  report.json  report.md
 """
@@ -16,7 +18,6 @@ Run directory::
 from __future__ import annotations
 
 import json
-import os
 import shutil
 import time
 from dataclasses import dataclass
@@ -24,7 +25,8 @@ from functools import partial
 from pathlib import Path
 
 from motif_rl.config.overrides import from_dict, to_dict
-from motif_rl.rl.config import ResidualConfig
+from motif_rl.config.residual import ResidualConfig
+from motif_rl.io import atomic_directory, atomic_write_json, atomic_write_text
 
 RUN_FILE = "residual_run.json"
 SB3_DIR = "sb3"
@@ -63,16 +65,11 @@ def base_policy_spec(policy: str) -> str:
     return policy if policy == "hold" else str(Path(policy).expanduser().resolve())
 
 
-def _write_json(path: Path, data) -> None:
-    tmp = path.parent / f".{path.name}.tmp-{os.getpid()}"
-    tmp.write_text(json.dumps(data, indent=2) + "\n")
-    os.replace(tmp, path)
-
-
 def prepare_run_dir(
     cfg: ResidualConfig, out: str | Path, resume: bool
 ) -> tuple[RunPaths, Path | None]:
-    """Claim ``out`` for this run, or check it holds the run being resumed; returns (paths, SB3 checkpoint to resume)."""
+    """Claim ``out`` for this run, or check it holds the run being resumed; returns (paths, SB3
+    checkpoint to resume)."""
     paths = RunPaths(Path(out))
     wanted = {**cfg.pair_identity(), "policy": base_policy_spec(cfg.policy)}
     if paths.run_file.is_file():
@@ -80,7 +77,8 @@ def prepare_run_dir(
         have = {**saved.pair_identity(), "policy": base_policy_spec(saved.policy)}
         if not resume:
             raise ResumeError(
-                f"{paths.root} already holds a residual run ({have['robot']}/{have['task']}, {have['algo']}): pass --resume to continue it, or choose another --out"
+                f"{paths.root} already holds a residual run ({have['robot']}/{have['task']}, "
+                f"{have['algo']}): pass --resume to continue it, or choose another --out"
             )
         if have != wanted:
             diffs = ", ".join(
@@ -89,21 +87,24 @@ def prepare_run_dir(
                 if have[k] != wanted[k]
             )
             raise ResumeError(
-                f"cannot resume {paths.root} with a different pair/base/algorithm/num_envs ({diffs}); resume with the run's own settings or choose another --out"
+                f"cannot resume {paths.root} with a different pair/base/algorithm/num_envs "
+                f"({diffs}); resume with the run's own settings or choose another --out"
             )
     elif resume:
         raise ResumeError(
-            f"nothing to resume in {paths.root} (no {RUN_FILE}); drop --resume to start a new run there"
+            f"nothing to resume in {paths.root} (no {RUN_FILE}); "
+            "drop --resume to start a new run there"
         )
     paths.root.mkdir(parents=True, exist_ok=True)
-    _write_json(paths.run_file, {"config": to_dict(cfg)})
+    atomic_write_json(paths.run_file, {"config": to_dict(cfg)})
     latest = paths.sb3 / "LATEST"
     sb3_ckpt = paths.sb3 / latest.read_text().strip() if resume and latest.is_file() else None
     return paths, sb3_ckpt
 
 
 def check_base_policy(policy: str, robot: str) -> None:
-    """Load the base actor once here, so a checkpoint that cannot act for ``robot`` fails before any work."""
+    """Load the base actor once here, so a checkpoint that cannot act for ``robot`` fails before
+    any work."""
     from motif_rl.eval.policies import load_policy
 
     load_policy(policy, robot, None)
@@ -127,7 +128,8 @@ def _make_residual_env(
 
 
 def make_vec_env(cfg: ResidualConfig):
-    """The training VecEnv: one batched GPU-sim env (num_envs > 1), else a DummyVecEnv (1 worker) or SubprocVecEnv (workers > 1) of ResidualEnvs."""
+    """The training VecEnv: one batched GPU-sim env (num_envs > 1), else a DummyVecEnv (1 worker)
+    or SubprocVecEnv (workers > 1) of ResidualEnvs."""
     from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv
 
     from motif_rl.embodiment import get_embodiment
@@ -195,7 +197,8 @@ def evaluate(cfg: ResidualConfig, policy: str, out: Path, method: str) -> dict:
 
 
 class _Saver:
-    """Writes both checkpoints (refined policy + SB3 resume state) and the curve, every ``checkpoint_every`` steps."""
+    """Writes both checkpoints (refined policy + SB3 resume state) and the curve, every
+    ``checkpoint_every`` steps."""
 
     def __init__(
         self,
@@ -207,7 +210,7 @@ class _Saver:
         curve,
         train_seconds: float,
     ):
-        from motif_rl.train.checkpoint import CheckpointManager
+        from motif_rl.checkpoint import CheckpointManager
 
         self.cfg, self.paths, self.layout, self.action_map, self.manifest, self.curve = (
             cfg,
@@ -224,9 +227,9 @@ class _Saver:
         return self.seconds_before + time.monotonic() - self.started
 
     def __call__(self, model) -> Path:
-        from motif_rl.rl.actor import residual_checkpoint_fields
+        from motif_rl.residual.actor import residual_checkpoint_fields
         from motif_rl.rl.callbacks import write_curve
-        from motif_rl.rl.network import residual_from_sb3
+        from motif_rl.rl.export import residual_from_sb3
 
         step = int(model.num_timesteps)
         fields = residual_checkpoint_fields(
@@ -237,30 +240,21 @@ class _Saver:
             manifest={**self.manifest, "step": step, "train_seconds": self.train_seconds()},
         )
         policy_dir = self.policy_ckpts.save(step, **fields)
-        # SB3's own files for resuming: written into a temp folder, then renamed into place.
-        self.paths.sb3.mkdir(parents=True, exist_ok=True)
+        # SB3's own files for resuming: written into a temp folder, then swapped into place.
         name = f"step_{step:08d}"
-        tmp = self.paths.sb3 / f".{name}.tmp-{os.getpid()}"
-        shutil.rmtree(tmp, ignore_errors=True)
-        tmp.mkdir()
-        model.save(str(tmp / "model.zip"))
-        if hasattr(model, "replay_buffer"):
-            model.save_replay_buffer(str(tmp / "replay_buffer.pkl"))
-        _write_json(
-            tmp / SB3_STATE,
-            {
-                "step": step,
-                "train_seconds": self.train_seconds(),
-                "policy_checkpoint": str(policy_dir),
-            },
-        )
-        final = self.paths.sb3 / name
-        if final.exists():
-            shutil.rmtree(final)
-        os.replace(tmp, final)
-        pointer = self.paths.sb3 / f".LATEST.tmp-{os.getpid()}"
-        pointer.write_text(name + "\n")
-        os.replace(pointer, self.paths.sb3 / "LATEST")
+        with atomic_directory(self.paths.sb3 / name) as tmp:
+            model.save(str(tmp / "model.zip"))
+            if hasattr(model, "replay_buffer"):
+                model.save_replay_buffer(str(tmp / "replay_buffer.pkl"))
+            atomic_write_json(
+                tmp / SB3_STATE,
+                {
+                    "step": step,
+                    "train_seconds": self.train_seconds(),
+                    "policy_checkpoint": str(policy_dir),
+                },
+            )
+        atomic_write_text(self.paths.sb3 / "LATEST", name + "\n")
         for old in self.paths.sb3.glob("step_*"):
             if old.name != name:
                 shutil.rmtree(old, ignore_errors=True)

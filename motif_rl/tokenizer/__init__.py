@@ -1,9 +1,10 @@
 """Stage I: the action-motif tokenizer (VQ-VAE + progress-aware alignment + embodiment adversary).
 
-- ``model``: pure ``nn.Module``s (``MotifEncoder``, ``MotifDecoder``, ``MotifTokenizer``,
-  ``EmbodimentDiscriminator``);
+- ``model``: pure ``nn.Module``s (``MotifEncoder``, ``MotifDecoder``, ``MotifTokenizer``);
+- ``discriminator``: ``EmbodimentDiscriminator`` behind a gradient-reversal layer;
 - ``modules``: their ``TensorDictModule`` wrappers (in/out keys from ``motif_rl.keys``);
 - ``loss``: ``MotifTokenizerLoss`` returning a TensorDict of ``loss_*`` terms;
+- ``pretrained``: ``load_tokenizer``, a trained tokenizer from a checkpoint directory;
 - ``analysis``: held-out metrics behind ``motif-rl analyze tokenizer``.
 """
 
@@ -19,7 +20,7 @@ _LAZY = {
 }
 
 
-def __getattr__(name):  # PEP 562: keep `import motif_rl.tokenizer.shapes` free of torch
+def __getattr__(name):  # PEP 562: `import motif_rl.tokenizer` alone does not import torch
     if name in _LAZY:
         import importlib
 

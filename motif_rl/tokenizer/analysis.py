@@ -16,8 +16,6 @@ On validation windows (never trained on):
 
 from __future__ import annotations
 
-import json
-import os
 from pathlib import Path
 
 import torch
@@ -25,6 +23,7 @@ import torch.nn.functional as F
 from tensordict import TensorDict
 
 from motif_rl import keys
+from motif_rl.io import atomic_output, atomic_write_json
 from motif_rl.tokenizer.loss import segment_embeddings, window_progress
 
 RETRIEVAL_TOLERANCE = 0.1
@@ -63,7 +62,8 @@ def run_tokenizer(tokenizer, windows: TensorDict, batch_size: int = 512) -> dict
 def reconstruction_metrics(
     x: torch.Tensor, recon: torch.Tensor, mask: torch.Tensor
 ) -> dict[str, float]:
-    """MSE and R^2 (pooled over dims, and per dim) over real steps; x, recon (N, T, D), mask (N, T)."""
+    """MSE and R^2 (pooled over dims, and per dim) over real steps; x, recon (N, T, D), mask
+    (N, T)."""
     real = x[mask]  # (n, D)
     err = (recon[mask] - real).pow(2)
     sst = (real - real.mean(0)).pow(2)
@@ -83,7 +83,8 @@ def reconstruction_metrics(
 def linear_probe(
     features: torch.Tensor, labels: torch.Tensor, groups: torch.Tensor, seed: int, steps: int = 300
 ) -> dict[str, float]:
-    """Softmax regression features (n, F) -> labels (n,); train/test split by ``groups`` (window ids).
+    """Softmax regression features (n, F) -> labels (n,); train/test split by ``groups``
+    (window ids).
 
     Full-batch LBFGS on standardised features with a small L2 penalty.
     """
@@ -128,7 +129,8 @@ def cross_embodiment_retrieval(
     progress: torch.Tensor,
     tol: float = RETRIEVAL_TOLERANCE,
 ) -> dict[str, float]:
-    """Hit rate of nearest-neighbour retrieval across robots (see module docstring), and its chance rate."""
+    """Hit rate of nearest-neighbour retrieval across robots (see module docstring), and its
+    chance rate."""
     sim = emb @ emb.t()
     hits, chance, n = 0.0, 0.0, 0
     for a in robot.unique().tolist():
@@ -160,9 +162,8 @@ def pca_2d(x: torch.Tensor) -> torch.Tensor:
 
 
 def _save_fig(fig, path: Path) -> None:
-    tmp = path.with_name(f".{path.stem}.tmp-{os.getpid()}{path.suffix}")
-    fig.savefig(tmp, dpi=120, bbox_inches="tight")
-    os.replace(tmp, path)
+    with atomic_output(path, suffix=path.suffix) as tmp:
+        fig.savefig(tmp, dpi=120, bbox_inches="tight")
 
 
 def plot_usage(counts: torch.Tensor, path: Path, title: str) -> None:
@@ -206,7 +207,8 @@ def analyze_windows(
     task_names: list[str] | None = None,
     extra: dict | None = None,
 ) -> dict:
-    """All metrics for ``windows`` (held-out); writes report.json (+ ``extra``) and the PNGs into ``out_dir``."""
+    """All metrics for ``windows`` (held-out); writes report.json (+ ``extra``) and the PNGs into
+    ``out_dir``."""
     res = run_tokenizer(tokenizer, windows)
     x, mask = windows.get(keys.POSE_WINDOW), windows.get(keys.WINDOW_MASK).bool()
     robot, task = (
@@ -251,9 +253,7 @@ def analyze_windows(
         robots = _names(robot, robot_names or [])
         tasks = _names(task, task_names or [])
         plot_embeddings(pca_2d(emb), robots, tasks, out_dir / "embeddings_pca.png")
-        tmp = out_dir / f".report.json.tmp-{os.getpid()}"
-        tmp.write_text(json.dumps(report, indent=2) + "\n")
-        os.replace(tmp, out_dir / "report.json")
+        atomic_write_json(out_dir / "report.json", report, indent=2)
         report["files"] = [
             str(out_dir / n) for n in ("report.json", "codebook_usage.png", "embeddings_pca.png")
         ]
@@ -267,19 +267,20 @@ def analyze_tokenizer(
     seed: int = 0,
     source=None,
 ) -> dict:
-    """Load a tokenizer checkpoint and analyse it on the validation windows of its own data config."""
+    """Load a tokenizer checkpoint and analyse it on the validation windows of its own data
+    config."""
+    from motif_rl.config import DataConfig
     from motif_rl.config.overrides import from_dict
-    from motif_rl.config.schema import DataConfig
+    from motif_rl.data.sources import make_sources
     from motif_rl.embodiment import list_embodiments
     from motif_rl.envs.spec import list_tasks
     from motif_rl.tokenizer.pretrained import load_tokenizer
-    from motif_rl.train.windows import make_window_sources
 
     tokenizer, _, ckpt = load_tokenizer(checkpoint)
     split = "given source"
     if source is None:
         data = from_dict(DataConfig, ckpt.config["data"], prefix="data.")
-        _, source = make_window_sources(data, int(ckpt.config.get("seed", 0)))
+        _, source = make_sources(data, "tokenizer")
         split = (
             "val" if data.val_fraction > 0 else "train (data.val_fraction=0: no held-out episodes)"
         )
@@ -306,10 +307,14 @@ def format_report(report: dict) -> str:
     lines = [
         f"windows analysed        {report['windows']}",
         f"reconstruction          MSE {r['mse']:.6f}  R^2 {r['r2']:.4f}",
-        f"codebook                perplexity {c['perplexity']:.1f} / {c['size']}, {c['used_codes']} codes used",
-        f"embodiment probe (z_q)  test acc {p['z_q_tokens']['test_accuracy']:.3f} (chance {p['z_q_tokens']['chance']:.3f})",
-        f"embodiment probe (z_e)  test acc {p['z_e_tokens']['test_accuracy']:.3f} (chance {p['z_e_tokens']['chance']:.3f})",
-        f"cross-emb. retrieval    {q['accuracy']:.3f} (random pick {q['chance']:.3f}, {q['queries']} queries)",
+        f"codebook                perplexity {c['perplexity']:.1f} / {c['size']}, "
+        f"{c['used_codes']} codes used",
+        f"embodiment probe (z_q)  test acc {p['z_q_tokens']['test_accuracy']:.3f} (chance "
+        f"{p['z_q_tokens']['chance']:.3f})",
+        f"embodiment probe (z_e)  test acc {p['z_e_tokens']['test_accuracy']:.3f} (chance "
+        f"{p['z_e_tokens']['chance']:.3f})",
+        f"cross-emb. retrieval    {q['accuracy']:.3f} (random pick {q['chance']:.3f}, "
+        f"{q['queries']} queries)",
     ]
     lines += [f"wrote                   {f}" for f in report.get("files", [])]
     return "\n".join(lines)

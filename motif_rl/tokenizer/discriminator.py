@@ -10,7 +10,7 @@ from __future__ import annotations
 import torch
 from torch import nn
 
-from motif_rl.config.schema import TokenizerModelConfig
+from motif_rl.config import TokenizerModelConfig
 from motif_rl.nn import GradientReversal, make_mlp
 
 

@@ -25,7 +25,7 @@ from tensordict import TensorDict, TensorDictBase
 from torchrl.objectives import LossModule
 
 from motif_rl import keys
-from motif_rl.config.schema import TokenizerLossConfig
+from motif_rl.config import TokenizerLossConfig
 from motif_rl.nn import codebook_perplexity
 from motif_rl.tokenizer.discriminator import EmbodimentDiscriminator
 from motif_rl.tokenizer.model import MotifTokenizer
@@ -68,9 +68,10 @@ def progress_soft_infonce(
 ) -> torch.Tensor:
     """The paper's progress-weighted soft InfoNCE.
 
-    L = -1/|A| sum_{i in A} log [ sum_{j != i} w_ij exp(e_i.e_j / gamma) / sum_{k != i} exp(e_i.e_k / gamma) ],
-    w_ij = 1[l_i = l_j] exp(-(|p_i - p_j| / sigma)^2). emb (B, E) unit-norm, labels (B,), progress (B,).
-    Computed in log space (log w_ij = -(dp / sigma)^2) for stability.
+    L = -1/|A| sum_{i in A} log [ sum_{j != i} w_ij exp(e_i.e_j / gamma)
+                                  / sum_{k != i} exp(e_i.e_k / gamma) ],
+    w_ij = 1[l_i = l_j] exp(-(|p_i - p_j| / sigma)^2). emb (B, E) unit-norm, labels (B,),
+    progress (B,). Computed in log space (log w_ij = -(dp / sigma)^2) for stability.
     """
     B = emb.shape[0]
     sim = emb @ emb.t() / temperature  # (B, B)
@@ -104,7 +105,8 @@ class MotifTokenizerLoss(LossModule):
 
     Output keys: ``loss_recon``, ``loss_codebook``, ``loss_commitment`` (beta-weighted),
     ``loss_nce`` (lambda-weighted, if on), ``loss_adv`` (lambda-weighted, if on), and detached
-    diagnostics ``recon_mse``, ``nce``, ``adv_ce``, ``disc_accuracy``, ``perplexity``, ``dead_codes``.
+    diagnostics ``recon_mse``, ``nce``, ``adv_ce``, ``disc_accuracy``, ``perplexity``,
+    ``dead_codes``.
     """
 
     @dataclass

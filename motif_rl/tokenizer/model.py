@@ -21,9 +21,9 @@ from __future__ import annotations
 import torch
 from torch import nn
 
-from motif_rl.config.schema import TokenizerModelConfig
+from motif_rl.config import TokenizerModelConfig
+from motif_rl.config.tokenizer import conv_output_length
 from motif_rl.nn import LocalAttentionTransformer, ProgressPositionalEncoding, VectorQuantizer
-from motif_rl.tokenizer.shapes import conv_output_length
 
 
 def _conv_lengths(window_size: int, kernels: list[int], strides: list[int]) -> list[int]:
@@ -34,7 +34,8 @@ def _conv_lengths(window_size: int, kernels: list[int], strides: list[int]) -> l
 
 
 class MotifEncoder(nn.Module):
-    """(B, H_s, pose_dim) standardised poses + (B, H_s) progress + (B, H_s) mask -> z_e (B, M, d_e)."""
+    """(B, H_s, pose_dim) standardised poses + (B, H_s) progress + (B, H_s) mask
+    -> z_e (B, M, d_e)."""
 
     def __init__(self, cfg: TokenizerModelConfig, window_size: int):
         super().__init__()
@@ -122,7 +123,8 @@ class MotifTokenizer(nn.Module):
         self.num_tokens = conv_output_length(window_size, cfg.conv_kernels, cfg.conv_strides)
         if self.num_tokens != cfg.num_tokens:
             raise ValueError(
-                f"conv stack gives {self.num_tokens} tokens from {window_size} steps, config says num_tokens={cfg.num_tokens}"
+                f"conv stack gives {self.num_tokens} tokens from {window_size} steps, "
+                f"config says num_tokens={cfg.num_tokens}"
             )
         self.encoder = MotifEncoder(cfg, window_size)
         self.quantizer = VectorQuantizer(
@@ -157,19 +159,22 @@ class MotifTokenizer(nn.Module):
         H, D = self.window_size, self.cfg.pose_dim
         if pose_window.dim() != 3 or pose_window.shape[1:] != (H, D):
             raise ValueError(
-                f"pose_window has shape {tuple(pose_window.shape)} but this tokenizer expects (B, {H}, {D}) "
-                f"(H_s={H} steps x {D} = 3 canonical position + 6D rotation): cut windows with data.window_size={H} "
+                f"pose_window has shape {tuple(pose_window.shape)} but this tokenizer expects "
+                f"(B, {H}, {D}) (H_s={H} steps x {D} = 3 canonical position + 6D rotation): "
+                f"cut windows with data.window_size={H} "
                 "and the 9-D KTC pose, or train a tokenizer for your window shape"
             )
         if progress.shape != pose_window.shape[:2]:
             raise ValueError(
-                f"window_progress has shape {tuple(progress.shape)}, expected {tuple(pose_window.shape[:2])} (one progress value per step)"
+                f"window_progress has shape {tuple(progress.shape)}, "
+                f"expected {tuple(pose_window.shape[:2])} (one progress value per step)"
             )
         if mask is None:
             return torch.ones(pose_window.shape[:2], dtype=torch.bool, device=pose_window.device)
         if mask.shape != pose_window.shape[:2]:
             raise ValueError(
-                f"window_mask has shape {tuple(mask.shape)}, expected {tuple(pose_window.shape[:2])}"
+                f"window_mask has shape {tuple(mask.shape)}, "
+                f"expected {tuple(pose_window.shape[:2])}"
             )
         return mask.bool()
 

@@ -4,17 +4,17 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from motif_rl.config.overrides import from_dict, to_dict
-from motif_rl.config.schema import TokenizerModelConfig
-from motif_rl.tokenizer.discriminator import EmbodimentDiscriminator
-from motif_rl.tokenizer.model import MotifTokenizer
-from motif_rl.train.checkpoint import (
+from motif_rl.checkpoint import (
     Checkpoint,
     CheckpointError,
     check_config_matches,
     load_checkpoint,
     load_state_checked,
 )
+from motif_rl.config import TokenizerModelConfig
+from motif_rl.config.overrides import from_dict, to_dict
+from motif_rl.tokenizer.discriminator import EmbodimentDiscriminator
+from motif_rl.tokenizer.model import MotifTokenizer
 
 
 def load_tokenizer(
@@ -34,17 +34,20 @@ def load_tokenizer(
         saved_window = ckpt.config["data"]["window_size"]
     except (KeyError, TypeError):
         raise CheckpointError(
-            f"{ckpt.path} is not a tokenizer checkpoint (its config.json has no tokenizer.model / data.window_size)"
+            f"{ckpt.path} is not a tokenizer checkpoint "
+            "(its config.json has no tokenizer.model / data.window_size)"
         ) from None
     if ckpt.manifest.get("stage") not in (None, "tokenizer"):
         raise CheckpointError(
-            f"{ckpt.path} is a {ckpt.manifest.get('stage')!r} checkpoint, not a tokenizer checkpoint"
+            f"{ckpt.path} is a {ckpt.manifest.get('stage')!r} checkpoint, "
+            "not a tokenizer checkpoint"
         )
     if expected is not None:
         check_config_matches(saved_model, to_dict(expected), "tokenizer.model", ckpt.path)
     if window_size is not None and window_size != saved_window:
         raise CheckpointError(
-            f"checkpoint {ckpt.path} was trained on windows of {saved_window} steps, this recipe uses data.window_size={window_size}"
+            f"checkpoint {ckpt.path} was trained on windows of {saved_window} steps, "
+            f"this recipe uses data.window_size={window_size}"
         )
     cfg = from_dict(TokenizerModelConfig, saved_model, prefix="tokenizer.model.")
     tokenizer = MotifTokenizer(cfg, saved_window)

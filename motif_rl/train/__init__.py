@@ -1,10 +1,11 @@
-"""Training machinery shared by the stages: one loop (``loop.fit``) and, per stage, a readable setup around it.
+"""Training: one loop every stage runs, and one readable file per stage around it.
 
-- ``checkpoint``: checkpoint directories (JSON + safetensors, no pickle, atomic writes);
-- ``rng``: capture / restore every RNG for bit-exact resume;
-- ``schedule``: linear warm-up + cosine decay;
-- ``metrics``: TensorBoard + CSV logging;
-- ``provenance``: git commit and versions for manifests;
-- ``loop``: ``fit``, the training loop every stage runs (resume, step, log, validate, checkpoint, DDP);
-- ``tokenizer``: Stage I's setup around it; ``cli``: ``motif-rl train ...`` / ``motif-rl analyze ...``.
+- ``setup``: ``open_stage`` (threads, DDP context, checkpoint folder) and ``StageRun.optimize``
+  (AdamW + warm-up/cosine);
+- ``loop``: ``fit``, the loop (resume, step, NaN guard, log, validate, checkpoint, DDP);
+- ``resume``: the checked latest checkpoint and its optimiser/scheduler/RNG state;
+- ``schedule``: linear warm-up + cosine decay; ``metrics``: TensorBoard + CSV logging;
+  ``provenance``: git commit and versions for manifests;
+- ``tokenizer``, ``predictor``, ``policy``, ``diffusion_policy``: the four stages;
+- ``command`` / ``cli``: ``motif-rl train <stage>`` and ``motif-rl analyze tokenizer``.
 """

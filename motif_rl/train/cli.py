@@ -1,19 +1,23 @@
-"""``motif-rl train tokenizer|predictor|policy`` and ``motif-rl analyze tokenizer``.
+"""``motif-rl train tokenizer|predictor|policy|baseline-dp`` and ``motif-rl analyze tokenizer``.
 
-Imports only argparse at module level; the handlers import torch & co.
+Every ``train`` command has the shape of ``train.command`` (options, exit codes, torchrun
+relaunch). Imports only argparse at module level; the handlers import torch & co.
 """
 
 from __future__ import annotations
 
 import argparse
 import sys
+from pathlib import Path
 
 from motif_rl.train.command import add_stage_arguments, run_stage_command
 
 
-def cmd_train_tokenizer(args) -> int:
-    from pathlib import Path
+def _out(args, cfg, name: str) -> Path:
+    return Path(args.out) if args.out else Path("runs") / cfg.name / name
 
+
+def cmd_train_tokenizer(args) -> int:
     def load():
         from motif_rl.config import load_recipe
 
@@ -22,21 +26,86 @@ def cmd_train_tokenizer(args) -> int:
     def train(cfg):
         from motif_rl.train.tokenizer import train_tokenizer
 
-        return train_tokenizer(
-            cfg,
-            Path(args.out) if args.out else Path("runs") / cfg.name / "tokenizer",
-            resume=args.resume,
-            progress=not args.no_progress,
-        )
+        out = _out(args, cfg, "tokenizer")
+        return train_tokenizer(cfg, out, resume=args.resume, progress=not args.no_progress)
 
     return run_stage_command(args, "tokenizer", load, train)
 
 
-def cmd_analyze_tokenizer(args) -> int:
-    from pathlib import Path
+def cmd_train_predictor(args) -> int:
+    def load():
+        from motif_rl.config import load_recipe
 
+        return load_recipe(args.recipe, args.overrides)
+
+    def train(cfg):
+        from motif_rl.train.predictor import train_predictor
+
+        pcfg = cfg.predictor
+        default = Path("runs") / cfg.name / "tokenizer"
+        tokenizer = args.tokenizer or pcfg.tokenizer_checkpoint or str(default)
+        return train_predictor(
+            cfg,
+            pcfg,
+            _out(args, cfg, "predictor"),
+            tokenizer_checkpoint=tokenizer,
+            resume=args.resume,
+            progress=not args.no_progress,
+        )
+
+    def note(final: Path) -> str:
+        return f" (held-out metrics: {final.parent.parent / 'eval.json'})"
+
+    return run_stage_command(
+        args, "predictor", load, train, extra_options=("tokenizer",), done_note=note
+    )
+
+
+def cmd_train_policy(args) -> int:
+    def load():
+        from motif_rl.config import load_recipe
+
+        return load_recipe(args.recipe, args.overrides)
+
+    def train(cfg):
+        from motif_rl.policy.conditioning import load_conditioning
+        from motif_rl.train.policy import train_policy
+
+        pcfg = cfg.policy
+        out = _out(args, cfg, "policy" if pcfg.motif == "predicted" else f"policy_{pcfg.motif}")
+        return train_policy(
+            cfg,
+            pcfg,
+            load_conditioning(args.predictor),
+            out,
+            resume=args.resume,
+            progress=not args.no_progress,
+        )
+
+    return run_stage_command(args, "policy", load, train, extra_options=("predictor",))
+
+
+def cmd_train_baseline_dp(args) -> int:
+    def load():
+        from motif_rl.config import load_recipe_sections
+
+        return load_recipe_sections(args.recipe, args.overrides)
+
+    def train(loaded):
+        from motif_rl.train.diffusion_policy import train_diffusion_policy
+
+        cfg, dcfg = loaded
+        out = _out(args, cfg, "baseline_dp")
+        return train_diffusion_policy(
+            cfg, dcfg, out, resume=args.resume, progress=not args.no_progress
+        )
+
+    return run_stage_command(args, "baseline-dp", load, train)
+
+
+def cmd_analyze_tokenizer(args) -> int:
+    from motif_rl.checkpoint import CheckpointError
     from motif_rl.tokenizer.analysis import analyze_tokenizer, format_report
-    from motif_rl.train.checkpoint import CheckpointError
 
     try:
         report = analyze_tokenizer(
@@ -52,20 +121,44 @@ def cmd_analyze_tokenizer(args) -> int:
     return 0
 
 
+def _tokenizer_option(parser) -> None:
+    parser.add_argument(
+        "--tokenizer",
+        default=None,
+        help="the frozen Stage I checkpoint or run dir (default: predictor.tokenizer_checkpoint, "
+        "else runs/<recipe>/tokenizer)",
+    )
+
+
+def _predictor_option(parser) -> None:
+    parser.add_argument(
+        "--predictor",
+        required=True,
+        help="the frozen Stage II checkpoint (its tokenizer comes with it)",
+    )
+
+
 def register(subparsers) -> None:
     """Add the ``train`` and ``analyze`` command groups."""
     train = subparsers.add_parser("train", help="train one MOTIF stage").add_subparsers(
         dest="train_command", required=True
     )
-    p = train.add_parser("tokenizer", help="Stage I: the action-motif tokenizer (VQ-VAE)")
-    add_stage_arguments(p, "runs/<recipe>/tokenizer", "tokenizer.train.epochs=2")
-    p.set_defaults(func=cmd_train_tokenizer)
-    # Stages II and III (and the DP baseline) register their own subcommands.
-    from motif_rl.policy.cli import add_train_parsers
-    from motif_rl.predictor.cli import add_train_predictor_parser
-
-    add_train_predictor_parser(train)
-    add_train_parsers(train)
+    stages = (
+        ("tokenizer", "Stage I: the action-motif tokenizer (VQ-VAE)", "runs/<recipe>/tokenizer",
+         "tokenizer.train.epochs=2", None, cmd_train_tokenizer),
+        ("predictor", "Stage II: the multimodal motif predictor (perceiver over frozen encoders)",
+         "runs/<recipe>/predictor", "predictor.train.epochs=1 predictor.encoders.language=minilm",
+         _tokenizer_option, cmd_train_predictor),
+        ("policy", "Stage III: the motif-conditioned flow-matching DiT policy",
+         "runs/<recipe>/policy[_<motif>]", "policy.motif=none policy.train.epochs=2",
+         _predictor_option, cmd_train_policy),
+        ("baseline-dp", "the Diffusion Policy baseline on the same data and split",
+         "runs/<recipe>/baseline_dp", "baseline_dp.ddim_steps=8", None, cmd_train_baseline_dp),
+    )  # fmt: skip
+    for name, help_text, out_default, example, extra, handler in stages:
+        p = train.add_parser(name, help=help_text)
+        add_stage_arguments(p, out_default, example, extra=extra)
+        p.set_defaults(func=handler)
 
     analyze = subparsers.add_parser("analyze", help="inspect trained models").add_subparsers(
         dest="analyze_command", required=True

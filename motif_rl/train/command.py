@@ -27,7 +27,8 @@ from motif_rl.distributed.launch import (
 def add_stage_arguments(
     parser, out_default: str, overrides_example: str, extra: Callable | None = None
 ) -> None:
-    """The options of a ``train <stage>`` parser; ``extra(parser)`` adds the stage's own (before the overrides)."""
+    """The options of a ``train <stage>`` parser; ``extra(parser)`` adds the stage's own (before
+    the overrides)."""
     parser.add_argument(
         "--recipe",
         required=True,

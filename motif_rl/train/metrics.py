@@ -4,8 +4,9 @@ from __future__ import annotations
 
 import csv
 import math
-import os
 from pathlib import Path
+
+from motif_rl.io import atomic_output
 
 
 class MetricsLogger:
@@ -38,10 +39,8 @@ class MetricsLogger:
         with open(self.csv_path, newline="") as fh:
             rows = list(csv.reader(fh))
         keep = rows[:1] + [r for r in rows[1:] if r and int(r[0]) <= step]
-        tmp = self.csv_path.with_suffix(".csv.tmp")
-        with open(tmp, "w", newline="") as fh:
+        with atomic_output(self.csv_path) as tmp, open(tmp, "w", newline="") as fh:
             csv.writer(fh).writerows(keep)
-        os.replace(tmp, self.csv_path)
 
     def log(self, step: int, values: dict[str, float]) -> None:
         for name, value in values.items():
@@ -55,3 +54,18 @@ class MetricsLogger:
         self._fh.close()
         if self._tb is not None:
             self._tb.close()
+
+
+class NullLogger:
+    """What non-main ranks log metrics to: nothing (rank 0 writes metrics.csv and TensorBoard)."""
+
+    def log(self, step: int, values: dict[str, float]) -> None:
+        pass
+
+    def close(self) -> None:
+        pass
+
+
+def rank_logger(is_main: bool, run_dir: str | Path, start_step: int = 0):
+    """``MetricsLogger`` on rank 0, a ``NullLogger`` that drops everything on the other ranks."""
+    return MetricsLogger(run_dir, start_step=start_step) if is_main else NullLogger()

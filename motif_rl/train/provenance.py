@@ -53,7 +53,8 @@ def utc_now() -> str:
 def run_manifest(
     stage: str, cfg, *, step: int, total_steps: int, num_train_windows: int, robots=None, **extra
 ) -> dict:
-    """The ``manifest.json`` every stage writes: stage, recipe, dataset + split, git, seed, step, versions.
+    """The ``manifest.json`` every stage writes: stage, recipe, dataset + split, git, seed, step,
+    versions.
 
     ``extra`` holds the stage's own entries (e.g. its frozen inputs' fingerprints).
     """

@@ -4,14 +4,14 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from motif_rl.train.checkpoint import (
+from motif_rl.checkpoint import (
     Checkpoint,
     CheckpointError,
     CheckpointManager,
     config_differences,
     load_checkpoint,
 )
-from motif_rl.train.rng import restore_rng
+from motif_rl.rng import restore_rng
 
 
 def load_resume_checkpoint(

@@ -1,4 +1,5 @@
-"""Learning-rate schedule: linear warm-up over the first ``warmup_ratio`` of steps, then cosine to 0."""
+"""Learning-rate schedule: linear warm-up over the first ``warmup_ratio`` of steps, then cosine
+to 0."""
 
 from __future__ import annotations
 
@@ -24,5 +25,6 @@ class WarmupCosine:
 def warmup_cosine_scheduler(
     optimizer: torch.optim.Optimizer, total_steps: int, warmup_ratio: float
 ) -> torch.optim.lr_scheduler.LambdaLR:
-    """``LambdaLR`` over :class:`WarmupCosine` (its state is JSON-able: last_epoch, base_lrs, ...)."""
+    """``LambdaLR`` over :class:`WarmupCosine` (its state is JSON-able: last_epoch, base_lrs,
+    ...)."""
     return torch.optim.lr_scheduler.LambdaLR(optimizer, WarmupCosine(total_steps, warmup_ratio))

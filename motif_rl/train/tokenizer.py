@@ -1,7 +1,8 @@
 """Stage I training loop: the action-motif tokenizer (paper Algorithm 1, Stage I).
 
 Readable top to bottom: data -> model + loss -> optimiser + schedule -> the shared loop
-(``motif_rl.train.loop.fit``: resume, sample, loss, backward, clip, step, log, validate, checkpoint).
+(``motif_rl.train.loop.fit``: resume, sample, loss, backward, clip, step, log, validate,
+checkpoint).
 
     motif-rl train tokenizer --recipe cpu tokenizer.train.epochs=2
 """
@@ -13,22 +14,20 @@ from pathlib import Path
 import torch
 
 from motif_rl import keys
+from motif_rl.checkpoint import (
+    load_state_checked,
+)
+from motif_rl.config import RecipeConfig
 from motif_rl.config.overrides import to_dict
-from motif_rl.config.schema import RecipeConfig
-from motif_rl.distributed.context import DistContext
+from motif_rl.data.sources import WindowSource, make_sources, pose_statistics
 from motif_rl.distributed.ddp import sync_from_main
+from motif_rl.rng import seed_everything
 from motif_rl.tokenizer.discriminator import EmbodimentDiscriminator
 from motif_rl.tokenizer.loss import MotifTokenizerLoss
 from motif_rl.tokenizer.model import MotifTokenizer
-from motif_rl.train.checkpoint import (
-    CheckpointManager,
-    load_state_checked,
-)
-from motif_rl.train.loop import fit, resolve_device, scalars, steps_per_epoch
+from motif_rl.train.loop import fit, scalars
 from motif_rl.train.provenance import run_manifest
-from motif_rl.train.rng import seed_everything
-from motif_rl.train.schedule import warmup_cosine_scheduler
-from motif_rl.train.windows import WindowSource, make_window_sources, pose_statistics
+from motif_rl.train.setup import open_stage
 
 
 @torch.no_grad()
@@ -62,36 +61,23 @@ def train_tokenizer(
     sources: tuple[WindowSource, WindowSource] | None = None,
     progress: bool = True,
 ) -> Path:
-    """Train Stage I with ``cfg``; checkpoints and metrics go to ``out_dir``. Returns the final checkpoint.
+    """Train Stage I with ``cfg``; checkpoints and metrics go to ``out_dir``. Returns the final
+    checkpoint.
 
     Under ``torchrun`` every rank calls this: DDP averages the gradients, each rank draws its own
     windows, rank 0 alone writes checkpoints and metrics (``motif_rl.distributed``).
     """
-    stage, tcfg = cfg.tokenizer, cfg.tokenizer.train
-    out_dir = Path(out_dir)
-    if tcfg.num_threads:
-        torch.set_num_threads(tcfg.num_threads)
-    dist_ctx = DistContext.from_env(
-        resolve_device(cfg.device), amp=tcfg.amp
-    )  # one process, or this rank of a torchrun job
-    device = dist_ctx.device
-    ckpts = CheckpointManager(out_dir, keep=tcfg.keep_checkpoints)
-    if not resume and ckpts.latest() is not None:
-        raise FileExistsError(
-            f"{out_dir} already holds checkpoints ({ckpts.latest().name}): pass --resume to continue it, or --out a new folder"
-        )
+    stage = cfg.tokenizer
+    run = open_stage("tokenizer", "tokenizer", stage.train, cfg, out_dir, resume, progress)
+    tcfg, device = run.tcfg, run.device
 
     # 1. Data: random window batches from the training split; a held-out split for validation.
-    train_src, val_src = (
-        sources
-        if sources is not None
-        else dist_ctx.main_first(
-            lambda: make_window_sources(cfg.data, cfg.seed, progress=progress and dist_ctx.is_main)
+    if sources is None:
+        sources = run.dist_ctx.main_first(
+            lambda: make_sources(cfg.data, "tokenizer", progress=progress and run.is_main)
         )
-    )
-    generator = seed_everything(
-        cfg.seed
-    )  # torch/numpy/python seeded; `generator` draws the batches
+    train_src, val_src = sources
+    generator = seed_everything(cfg.seed)  # torch/numpy/python seeded; `generator` draws batches
 
     # 2. Model and loss. Pose statistics come from their own generator (the batch stream stays put).
     tokenizer = MotifTokenizer(stage.model, cfg.data.window_size)
@@ -101,17 +87,9 @@ def train_tokenizer(
     )
     loss_module = MotifTokenizerLoss(tokenizer, discriminator, stage.loss).to(device)
 
-    # 3. Optimiser: AdamW over encoder, codebook, decoder and discriminator; warm-up + cosine.
-    #    An epoch is num_windows / (batch_size x ranks) steps.
-    schedule_steps = tcfg.epochs * steps_per_epoch(
-        train_src.num_windows, tcfg.batch_size, dist_ctx
-    )  # the schedule always spans the full run
-    total_steps = min(schedule_steps, tcfg.max_steps) if tcfg.max_steps else schedule_steps
-    params = [p for p in loss_module.parameters() if p.requires_grad]
-    optimizer = torch.optim.AdamW(
-        params, lr=tcfg.lr, betas=tuple(tcfg.betas), weight_decay=tcfg.weight_decay
-    )
-    scheduler = warmup_cosine_scheduler(optimizer, schedule_steps, tcfg.warmup_ratio)
+    # 3. Optimiser: AdamW over encoder, codebook, decoder and discriminator; warm-up + cosine
+    #    spanning the full run (an epoch is num_windows / (batch_size x ranks) steps).
+    run.optimize([p for p in loss_module.parameters() if p.requires_grad], train_src.num_windows)
 
     def modules_state() -> dict[str, torch.Tensor]:
         state = {f"tokenizer.{k}": v for k, v in tokenizer.state_dict().items()}
@@ -124,11 +102,11 @@ def train_tokenizer(
             "tokenizer",
             cfg,
             step=step,
-            total_steps=total_steps,
+            total_steps=run.total_steps,
             num_train_windows=train_src.num_windows,
-            **dist_ctx.manifest_fields(tcfg.batch_size, tcfg.lr),
+            **run.manifest_fields(),
         )
-        return ckpts.save(
+        return run.ckpts.save(
             step,
             config=to_dict(cfg),
             model_state=modules_state(),
@@ -144,36 +122,27 @@ def train_tokenizer(
                 discriminator, ckpt.submodule_state("discriminator"), "discriminator", path
             )
 
+    def val() -> dict[str, float]:
+        means = validate(
+            loss_module, val_src, cfg.seed + 2, tcfg.val_batches, tcfg.batch_size, device
+        )
+        return {f"val/{k}": v for k, v in means.items()}
+
     # 4-5. Resume (weights, optimiser, scheduler, step, every RNG) and the shared loop. After each
     #      optimiser step the codebook is re-synced from rank 0: its initialisation and dead-code
     #      re-seeding happen outside autograd. Every weight takes part in every step.
     return fit(
-        name="tokenizer",
+        run,
         loss_module=loss_module,
         sources=(train_src, val_src),
-        tcfg=tcfg,
         config=to_dict(cfg),
-        config_prefix="tokenizer",
-        seed=cfg.seed,
-        ckpts=ckpts,
         generator=generator,
-        optimizer=optimizer,
-        scheduler=scheduler,
-        total_steps=total_steps,
         save=save,
         load_weights=load_weights,
-        validate=lambda: {
-            f"val/{k}": v
-            for k, v in validate(
-                loss_module, val_src, cfg.seed + 2, tcfg.val_batches, tcfg.batch_size, device
-            ).items()
-        },
-        resume=resume,
-        dist_ctx=dist_ctx,
-        after_step=lambda: sync_from_main(tokenizer.quantizer, dist_ctx),
+        validate=val,
+        after_step=lambda: sync_from_main(tokenizer.quantizer, run.dist_ctx),
         postfix=lambda m: {"recon": f"{m['loss_recon']:.4f}", "ppl": f"{m['perplexity']:.1f}"},
         find_unused_parameters=False,
-        progress=progress,
     )
 
 

@@ -33,3 +33,10 @@ policy:
   # dropout 0: at this size dropout's RNG took 170 of 650 ms of a batch-64 CPU step (docs/policy.md)
   model: {hidden_size: 128, num_layers: 4, num_heads: 4, dropout: 0.0, projector_hidden: 128, time_frequency_dim: 128}
   train: {batch_size: 64, epochs: 4, lr: 1.0e-3, num_threads: 1}
+baseline_dp:
+  # the Diffusion Policy baseline at the same CPU size as Stage III (run.method=diffusion-policy)
+  hidden_size: 128
+  num_layers: 4
+  num_heads: 4
+  dropout: 0.0
+  train: {batch_size: 64, epochs: 4, lr: 1.0e-3, num_threads: 1}

@@ -5,11 +5,12 @@ import torch
 from torchrl.envs.utils import ExplorationType, set_exploration_type
 
 from motif_rl import keys
-from motif_rl.baselines.diffusion_policy import DiffusionPolicyConfig, NoiseSchedule
-from motif_rl.baselines.train import load_dp_actor, train_diffusion_policy
-from motif_rl.config import TrainConfig, load_recipe
+from motif_rl.baselines.actor import load_dp_actor
+from motif_rl.baselines.diffusion_policy import NoiseSchedule
+from motif_rl.checkpoint import CheckpointError, load_checkpoint
+from motif_rl.config import DiffusionPolicyConfig, TrainConfig, load_recipe
 from motif_rl.policy.projectors import UnknownRobotError
-from motif_rl.train.checkpoint import CheckpointError, load_checkpoint
+from motif_rl.train.diffusion_policy import train_diffusion_policy
 from tests.policy.conftest import H_A, synthetic_sources  # noqa: F401 (fixture)
 from tests.policy.test_actor import obs
 
@@ -94,7 +95,7 @@ def test_dp_bad_input(dp_ckpt, tmp_path):
     with pytest.raises(UnknownRobotError, match="knows panda, xarm6, widowxai"):
         load_dp_actor(dp_ckpt, "ur5")
     with pytest.raises(CheckpointError, match="not a Diffusion Policy"):
-        from motif_rl.train.checkpoint import save_checkpoint
+        from motif_rl.checkpoint import save_checkpoint
 
         save_checkpoint(
             tmp_path / "c",

@@ -1,17 +1,19 @@
 import dataclasses
+import typing
 
 import pytest
 
 from motif_rl.config import (
     ConfigError,
     DataConfig,
+    DiffusionPolicyConfig,
     RecipeConfig,
+    ResidualConfig,
     TrainConfig,
     apply_overrides,
     from_dict,
     list_recipes,
     load_recipe,
-    schema,
     to_dict,
     valid_keys,
 )
@@ -66,21 +68,28 @@ def test_cpu_preset_shrinks_sizes_not_structure():
     assert {"cpu", "paper"} <= set(list_recipes())
 
 
-def test_every_field_has_a_comment():
-    import inspect
+def test_every_field_of_every_section_has_help():
+    from motif_rl.config.help import field_help
 
-    for cls in (
-        schema.DataConfig,
-        schema.TokenizerModelConfig,
-        schema.TokenizerLossConfig,
-        schema.TrainConfig,
-        schema.TokenizerStageConfig,
-        schema.RecipeConfig,
-    ):
-        src = inspect.getsource(cls)
-        for f in dataclasses.fields(cls):
-            line = next(ln for ln in src.splitlines() if ln.strip().startswith(f"{f.name}:"))
-            assert "#" in line, f"{cls.__name__}.{f.name} has no comment"
+    seen, todo = set(), [RecipeConfig, DiffusionPolicyConfig, ResidualConfig]
+    while todo:
+        cls = todo.pop()
+        if cls in seen:
+            continue
+        seen.add(cls)
+        hints = typing.get_type_hints(cls)
+        for name, text in field_help(cls).items():
+            assert text, f"{cls.__name__}.{name} has no help comment"
+            if dataclasses.is_dataclass(hints[name]):
+                todo.append(hints[name])
+    assert len(seen) >= 15  # every section was visited
+
+
+def test_field_help_reads_the_comment_above_the_field():
+    from motif_rl.config.help import field_help
+
+    assert field_help(TrainConfig)["batch_size"] == "windows per optimiser step"
+    assert "cuda when available" in field_help(RecipeConfig)["device"]
 
 
 def test_overrides_are_type_checked():

@@ -1,4 +1,4 @@
-"""The synthetic dataset follows the agreed format and is deterministic in its seed."""
+"""The synthetic dataset follows the trajectory format and is deterministic in its seed."""
 
 import json
 

@@ -1,4 +1,5 @@
-"""Stage I / II / III windows: shapes, episode boundaries (pad + mask), short episodes, KTC, chunks."""
+"""Stage I / II / III windows: shapes, episode boundaries (pad + mask), short episodes, KTC,
+chunks."""
 
 import pytest
 import torch

@@ -7,14 +7,15 @@ import numpy as np
 import pytest
 
 from motif_rl.cli import main
-from motif_rl.demos.format import DemoFormatError, pair_paths, validate_pair
+from motif_rl.data.trajectory_check import validate_pair
+from motif_rl.data.trajectory_file import DataFormatError, pair_paths
 from motif_rl.demos.inspect import inspect_dataset
 from motif_rl.envs import make_maniskill_env
 
 pytestmark = pytest.mark.sim
 
 
-def test_round_trip_matches_the_agreed_format(tiny_dataset):
+def test_round_trip_matches_the_trajectory_format(tiny_dataset):
     h5_path, json_path = pair_paths(tiny_dataset, "panda", "PushCube")
     meta = json.loads(json_path.read_text())
     assert meta["env_info"]["env_id"] == "Motif-PushCube-panda-v1"
@@ -122,7 +123,7 @@ def _bad_action_dim(h5, js):
 def test_corrupt_files_give_errors_naming_file_and_pair(dataset_copy, corrupt, message, capsys):
     h5, js = pair_paths(dataset_copy, "panda", "PushCube")
     corrupt(h5, js)
-    with pytest.raises(DemoFormatError, match=message) as err:
+    with pytest.raises(DataFormatError, match=message) as err:
         validate_pair(dataset_copy, "panda", "PushCube")
     assert "panda/PushCube" in str(err.value) and "PushCube." in str(err.value)
     assert main(["demos", "inspect", str(dataset_copy)]) == 1

@@ -4,7 +4,8 @@ import h5py
 import numpy as np
 import pytest
 
-from motif_rl.demos.format import pair_paths, read_json, validate_pair
+from motif_rl.data.trajectory_check import validate_pair
+from motif_rl.data.trajectory_file import pair_paths, read_json
 from motif_rl.demos.record import PairGenerationError, record_pair
 
 pytestmark = pytest.mark.sim

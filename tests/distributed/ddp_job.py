@@ -1,6 +1,7 @@
 """A 2-rank torchrun job for tests/distributed/test_ddp_training.py (not collected by pytest).
 
-    python -m torch.distributed.run --standalone --nproc-per-node 2 tests/distributed/ddp_job.py ROOT
+    python -m torch.distributed.run --standalone --nproc-per-node 2 \\
+        tests/distributed/ddp_job.py ROOT
 
 Every rank runs each stage for a few steps on a tiny synthetic recipe (gloo, CPU) and writes
 ``ROOT/report_rank<r>.json``: for each stage, a sha256 of the trained parameters (read from the
@@ -148,18 +149,16 @@ def equivalence_setup():
 def main(root: Path) -> None:
     torch.set_num_threads(1)
     from motif_rl import keys
-    from motif_rl.baselines.diffusion_policy import DiffusionLoss, cpu_dp_config
-    from motif_rl.baselines.train import train_diffusion_policy
-    from motif_rl.config import apply_overrides, load_recipe
+    from motif_rl.baselines.diffusion_policy import DiffusionLoss
+    from motif_rl.config import apply_overrides, load_recipe, load_recipe_sections
     from motif_rl.distributed import DistContext, shutdown, wrap_ddp
     from motif_rl.policy.conditioning import load_conditioning
     from motif_rl.policy.loss import FlowPolicyLoss
-    from motif_rl.policy.recipe import load_policy_recipe
-    from motif_rl.policy.train import train_policy
     from motif_rl.predictor.loss import MotifPredictorLoss
-    from motif_rl.predictor.recipe import load_predictor_recipe
-    from motif_rl.predictor.train import train_predictor
     from motif_rl.tokenizer.loss import MotifTokenizerLoss, total_loss
+    from motif_rl.train.diffusion_policy import train_diffusion_policy
+    from motif_rl.train.policy import train_policy
+    from motif_rl.train.predictor import train_predictor
     from motif_rl.train.tokenizer import train_tokenizer
 
     ctx = DistContext.from_env("cpu")
@@ -171,22 +170,24 @@ def main(root: Path) -> None:
     spy.watch(DiffusionLoss, keys.ACTION_CHUNK)
     report = {"rank": rank, "world_size": ctx.world_size}
 
-    # Stage I, II, III and the DP baseline: each rank gets its own run dir (rank 1's must stay empty).
+    # Stage I, II, III and the DP baseline: each rank gets its own run dir (rank 1's stays empty).
     cfg = load_recipe(recipe, TINY_TOKENIZER + ["tokenizer.train.max_steps=3"])
     tok = train_tokenizer(cfg, root / "tokenizer" / f"rank{rank}", progress=False)
     report["tokenizer"] = spy.report(tok)
-    cfg, pcfg = load_predictor_recipe(recipe, TINY_TOKENIZER + TINY_PREDICTOR)
+    cfg = load_recipe(recipe, TINY_TOKENIZER + TINY_PREDICTOR)
+    pcfg = cfg.predictor
     pred = train_predictor(
         cfg, pcfg, root / "predictor" / f"rank{rank}", tokenizer_checkpoint=tok, progress=False
     )
     report["predictor"] = spy.report(pred)
-    cfg, pcfg = load_policy_recipe(recipe, TINY_POLICY)
+    cfg = load_recipe(recipe, TINY_POLICY)
+    pcfg = cfg.policy
     pol = train_policy(
         cfg, pcfg, load_conditioning(pred), root / "policy" / f"rank{rank}", progress=False
     )
     report["policy"] = spy.report(pol)
     dcfg = apply_overrides(
-        cpu_dp_config(),
+        load_recipe_sections("cpu")[1],
         [
             "hidden_size=16",
             "num_layers=1",
@@ -202,7 +203,8 @@ def main(root: Path) -> None:
     )
     report["baseline_dp"] = spy.report(dp)
 
-    # Resume under DDP (shared run dirs, as torchrun users have): 4 steps straight vs 2 + resume to 4.
+    # Resume under DDP (shared run dirs, as torchrun users have): 4 steps straight vs 2 steps +
+    # resume to 4.
     def resume_cfg(steps):
         return load_recipe(
             recipe,

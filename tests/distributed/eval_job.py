@@ -19,7 +19,7 @@ def raising_with_rank(robot, task, **kwargs):
 
 
 def main(out: str, env_factory: str, pairs: str) -> int:
-    from motif_rl.distributed import run_distributed_evaluation
+    from motif_rl.eval.distributed import run_distributed_evaluation
     from motif_rl.eval.results import ResultsError
     from motif_rl.eval.runner import EvalRequest
 

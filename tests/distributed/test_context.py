@@ -12,8 +12,8 @@ import torch
 from motif_rl.config import TrainConfig, load_recipe
 from motif_rl.distributed import DistContext
 from motif_rl.distributed.launch import command_words, should_relaunch
-from motif_rl.train.metrics import MetricsLogger
-from motif_rl.train.rng import seed_everything
+from motif_rl.rng import seed_everything
+from motif_rl.train.metrics import MetricsLogger, rank_logger
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "train"))
 from toy_windows import ToyWindowSource  # noqa: E402
@@ -41,7 +41,7 @@ def test_one_process_context_is_a_no_op(tmp_path, monkeypatch):
         lambda step, rank_rng: calls.append((step, rank_rng)) or tmp_path / "ck", 5, gen
     )
     assert calls == [(5, None)] and path == tmp_path / "ck"
-    logger = ctx.logger(tmp_path)
+    logger = rank_logger(ctx.is_main, tmp_path)
     assert isinstance(logger, MetricsLogger)
     logger.close()
     assert ctx.main_first(lambda: 7) == 7
@@ -57,14 +57,14 @@ def test_rank_1_draws_other_windows_than_rank_0_and_writes_nothing(tmp_path):
     assert torch.equal(
         source.sample(16, again)["pose_window"], b["pose_window"]
     )  # seed + rank: repeatable
-    logger = DistContext(rank=1, world_size=2).logger(tmp_path / "run")
+    logger = rank_logger(DistContext(rank=1, world_size=2).is_main, tmp_path / "run")
     logger.log(1, {"x": 1.0})
     logger.close()
     assert not (tmp_path / "run").exists()
 
 
 def test_restore_rank_rng_takes_this_ranks_state_or_reseeds():
-    from motif_rl.train.rng import capture_rng
+    from motif_rl.rng import capture_rng
 
     ctx = DistContext(rank=1, world_size=2)
     gen = torch.Generator().manual_seed(11)
@@ -109,7 +109,7 @@ def test_amp_is_a_checked_train_field():
 
 
 def test_a_checkpoint_written_before_the_amp_field_still_resumes(tmp_path):
-    from motif_rl.train.checkpoint import load_checkpoint
+    from motif_rl.checkpoint import load_checkpoint
     from motif_rl.train.tokenizer import train_tokenizer
 
     sources = (ToyWindowSource(), ToyWindowSource(seed=1))
@@ -136,7 +136,7 @@ def test_a_checkpoint_written_before_the_amp_field_still_resumes(tmp_path):
 @pytest.mark.cuda
 @pytest.mark.skipif(not torch.cuda.is_available(), reason="needs a CUDA device")
 def test_bf16_autocast_on_cuda_trains_the_tokenizer(tmp_path):
-    from motif_rl.train.checkpoint import load_checkpoint
+    from motif_rl.checkpoint import load_checkpoint
     from motif_rl.train.tokenizer import train_tokenizer
 
     ctx = DistContext.from_env("cuda", amp=True)
@@ -169,11 +169,15 @@ def test_two_nccl_ranks_train_the_tokenizer(tmp_path):
     (tmp_path / "tiny.yaml").write_text(ddp_job.RECIPE)
     script = tmp_path / "nccl_job.py"
     script.write_text(
-        "import sys\nfrom pathlib import Path\nfrom motif_rl.config import load_recipe\nfrom motif_rl.distributed import DistContext, shutdown\n"
+        "import sys\nfrom pathlib import Path\nfrom motif_rl.config import load_recipe\n"
+        "from motif_rl.distributed import DistContext, shutdown\n"
         "from motif_rl.train.tokenizer import train_tokenizer\n"
-        f"sys.path.insert(0, {str(Path(__file__).resolve().parent)!r})\nfrom ddp_job import TINY_TOKENIZER\n"
+        f"sys.path.insert(0, {str(Path(__file__).resolve().parent)!r})\n"
+        "from ddp_job import TINY_TOKENIZER\n"
         "root = Path(sys.argv[1])\n"
-        "train_tokenizer(load_recipe(str(root / 'tiny.yaml'), TINY_TOKENIZER + ['device=cuda', 'tokenizer.train.amp=true', 'tokenizer.train.max_steps=2']), root / 'run', progress=False)\n"
+        "train_tokenizer(load_recipe(str(root / 'tiny.yaml'), TINY_TOKENIZER + ['device=cuda', "
+        "'tokenizer.train.amp=true', 'tokenizer.train.max_steps=2']), root / 'run', "
+        "progress=False)\n"
         "assert DistContext.from_env('cuda').backend == 'nccl'\nshutdown()\n"
     )
     run = torchrun(2, str(script), str(tmp_path), env={"MOTIF_HOME": str(tmp_path / "home")})

@@ -12,7 +12,7 @@ import pytest
 import torch
 from safetensors.torch import load_file
 
-from motif_rl.train.checkpoint import load_checkpoint
+from motif_rl.checkpoint import load_checkpoint
 
 HERE = Path(__file__).resolve().parent
 sys.path.insert(0, str(HERE))
@@ -24,7 +24,8 @@ STAGES = ("tokenizer", "predictor", "policy", "baseline_dp")
 def torchrun(
     nproc: int, *args: str, env: dict | None = None, timeout: float = 240
 ) -> subprocess.CompletedProcess:
-    """``torchrun --standalone --nproc-per-node nproc ARGS``; on a timeout the whole process group is stopped."""
+    """``torchrun --standalone --nproc-per-node nproc ARGS``; on a timeout the whole process
+    group is stopped."""
     cmd = [
         sys.executable,
         "-m",
@@ -150,8 +151,8 @@ def test_two_ranks_with_half_batches_give_the_one_rank_full_batch_gradient(job):
 def test_the_start_reports_effective_batch_and_lr(job):
     _, _, stdout = job
     assert (
-        "[train tokenizer] 2 ranks (gloo, cpu): batch 8 per rank x 2 = effective batch 16; peak lr 0.001"
-        in stdout
+        "[train tokenizer] 2 ranks (gloo, cpu): batch 8 per rank x 2 = effective batch 16; "
+        "peak lr 0.001" in stdout
     )
     assert stdout.count("[train tokenizer] 2 ranks") == 4  # rank 0 only (4 tokenizer runs)
 

@@ -6,8 +6,8 @@ import torch
 from tensordict import TensorDict
 
 from motif_rl import keys
+from motif_rl.config.predictor import EncoderConfig
 from motif_rl.encoders import build_context_encoder, make_context_module
-from motif_rl.predictor.config import EncoderConfig
 
 sys.path.insert(0, str(Path(__file__).parent))
 from conftest import tiny_dinov2  # noqa: E402

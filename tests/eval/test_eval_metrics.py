@@ -1,4 +1,5 @@
-"""Metrics beyond the paper's balanced case: unbalanced allocations, partial results, bad input, Wilson."""
+"""Metrics beyond the paper's balanced case: unbalanced allocations, partial results, bad input,
+Wilson intervals."""
 
 import math
 
@@ -7,7 +8,7 @@ from scipy.stats import binomtest
 
 from motif_rl.data.split import SplitSpec
 from motif_rl.eval.metrics import (
-    EpisodeRecord,
+    EpisodeOutcome,
     PairResult,
     aggregate,
     aggregate_results,
@@ -26,7 +27,7 @@ UNBALANCED = {"a": {"T1": "few", "T2": "full", "T3": "full"}, "b": {"T1": "full"
 
 
 def ep(robot="panda", task="PushCube", seed=0, once=True, end=True, length=10, ret=1.0):
-    return EpisodeRecord(robot, task, seed, once, end, length, ret)
+    return EpisodeOutcome(robot, task, seed, once, end, length, ret)
 
 
 def test_unbalanced_allocation_separates_overall_from_cross_embodiment_means():

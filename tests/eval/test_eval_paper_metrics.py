@@ -1,4 +1,5 @@
-"""The metric arithmetic reproduces the aggregates printed in the paper (Appendix C, Tables 1, 3, 9-13)."""
+"""The metric arithmetic reproduces the aggregates printed in the paper (Appendix C, Tables 1, 3,
+9-13)."""
 
 import pytest
 from eval_paper_tables import APPENDIX, MAIN_TABLE, NO_MOTIF_TRANSFER, ROBOTS, TASKS, block_rates

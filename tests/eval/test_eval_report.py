@@ -40,14 +40,15 @@ def test_single_run_report_files(tmp_path):
         "pairs.png",
     }
     md = (tmp_path / "results.md").read_text()
-    # The Table 13 5-shot block: Few cells bold, per-robot Global/Transfer, Cross-Emb. on the first row.
+    # The Table 13 5-shot block: Few cells bold, per-robot Global/Transfer, Cross-Emb. on the
+    # first row.
     assert (
-        "| motif | 5 | Panda | **96.00** | **44.00** | 90.00 | 28.00 | 84.00 | 70.00 | 68.67 | 60.44 | 70.00 | 54.33 |"
-        in md
+        "| motif | 5 | Panda | **96.00** | **44.00** | 90.00 | 28.00 | 84.00 | 70.00 | 68.67 | "
+        "60.44 | 70.00 | 54.33 |" in md
     )
     assert (
-        "|  |  | WidowX AI | 60.00 | 46.00 | 32.00 | 22.00 | **88.00** | **6.00** | 42.33 |  | 47.00 |  |"
-        in md
+        "|  |  | WidowX AI | 60.00 | 46.00 | 32.00 | 22.00 | **88.00** | **6.00** | 42.33 |  | "
+        "47.00 |  |" in md
     )
     assert "panda/PushCube | Few | 50 | 96.00 [86.5, 98.9]" in md
     assert_png(tmp_path / "pairs.png")

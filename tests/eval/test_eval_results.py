@@ -7,13 +7,13 @@ import json
 import pytest
 from eval_paper_tables import paper_pairs
 
-from motif_rl.eval.metrics import EpisodeRecord, PairResult
+from motif_rl.eval.metrics import EpisodeOutcome, PairResult
 from motif_rl.eval.protocol import PAPER_ALLOCATION
 from motif_rl.eval.results import (
     REQUIRED_KEYS,
     ResultsError,
     build_results,
-    episode_records,
+    episode_outcomes,
     load_results,
     pair_results,
     write_results,
@@ -41,7 +41,7 @@ def test_contract_keys_and_paper_numbers():
 
 def test_round_trip(tmp_path):
     eps = [
-        EpisodeRecord("panda", "PushCube", 1_000_000 + i, i < 3, i < 2, 50 + i, 0.5 * i)
+        EpisodeOutcome("panda", "PushCube", 1_000_000 + i, i < 3, i < 2, 50 + i, 0.5 * i)
         for i in range(5)
     ]
     res = build_results(paper_pairs(), PAPER_ALLOCATION, metadata={"method": "motif"}, episodes=eps)
@@ -49,7 +49,7 @@ def test_round_trip(tmp_path):
     back = load_results(tmp_path)
     assert back == json.loads(json.dumps(res))
     assert pair_results(back) == paper_pairs()
-    assert episode_records(back) == eps
+    assert episode_outcomes(back) == eps
     rows = list(csv.DictReader(io.StringIO(csv_path.read_text())))
     pair_rows = [r for r in rows if r["scope"] == "pair"]
     assert len(pair_rows) == 18 and pair_rows[0]["name"] == "panda/PushCube"

@@ -4,7 +4,7 @@ import json
 
 import pytest
 
-from motif_rl.eval.metrics import EpisodeRecord
+from motif_rl.eval.metrics import EpisodeOutcome
 from motif_rl.eval.protocol import PAPER_ALLOCATION, select_pairs
 from motif_rl.eval.results import ResultsError, load_results
 from motif_rl.eval.resume import (
@@ -24,13 +24,14 @@ IDENTITY = {"policy": "runs/motif-k5/policy", "episodes": 4, "seed": 0}
 
 def episodes(robot, task, wins):
     return [
-        EpisodeRecord(robot, task, eval_seed(0, i), i < wins, i < wins, 30, float(i < wins))
+        EpisodeOutcome(robot, task, eval_seed(0, i), i < wins, i < wins, 30, float(i < wins))
         for i in range(4)
     ]
 
 
 def fake_eval(out, pairs, crash=None):
-    """What the eval runner does: skip finished pairs, save each new one, record crashes, rebuild."""
+    """What the eval runner does: skip finished pairs, save each new one, record crashes,
+    rebuild."""
     for robot, task in pending_pairs(out, pairs):
         if (robot, task) == crash:
             save_pair_error(out, robot, task, eval_seed(0, 2), "RuntimeError: simulated env crash")

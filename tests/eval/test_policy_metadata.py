@@ -2,8 +2,8 @@
 
 import json
 
+from motif_rl.checkpoint import MODEL_FILE
 from motif_rl.eval.policies import policy_metadata
-from motif_rl.train.checkpoint import MODEL_FILE
 
 
 def _checkpoint(tmp_path, manifest):

@@ -1,4 +1,5 @@
-"""LiftPegUpright expert: the lean correction before release (the WidowX AI used to leave the peg leaning)."""
+"""LiftPegUpright expert: the lean correction before release (without it the WidowX AI leaves the
+peg leaning)."""
 
 import numpy as np
 import pytest

@@ -3,9 +3,9 @@ import torch
 from tensordict import TensorDict
 
 from motif_rl import keys
+from motif_rl.config.policy import PolicyModelConfig
 from motif_rl.data.buffer import dim_mask_tables, padded_dims
 from motif_rl.embodiment import list_embodiments
-from motif_rl.policy.config import PolicyModelConfig
 from motif_rl.policy.model import PolicyShapes
 
 H_A, M, D_E, N_C, D_C = 16, 4, 8, 5, 12
@@ -65,15 +65,15 @@ def stage3_batch(B=6, seed=0, robot_ids=None) -> TensorDict:
     )
 
 
-# -- real (tiny) Stage I tokenizer + Stage II context encoder and predictor, and a synthetic dataset --
+# -- real (tiny) Stage I tokenizer, Stage II context encoder + predictor, a synthetic dataset --
 ALLOCATION = {r: {"PushCube": "full", "PickCube": "few"} for r in ("panda", "xarm6", "widowxai")}
 
 
 def tiny_conditioning(seed: int = 0, codebook_size: int = 16):
     from motif_rl.config import TokenizerModelConfig
+    from motif_rl.config.predictor import EncoderConfig, PerceiverConfig
     from motif_rl.encoders import build_context_encoder
     from motif_rl.policy.conditioning import Conditioning
-    from motif_rl.predictor.config import EncoderConfig, PerceiverConfig
     from motif_rl.predictor.model import MotifPredictor
     from motif_rl.tokenizer.model import MotifTokenizer
 
@@ -114,10 +114,11 @@ def tiny_conditioning(seed: int = 0, codebook_size: int = 16):
 
 @pytest.fixture(scope="session")
 def synthetic_sources(tmp_path_factory):
+    from motif_rl.config import DataConfig
     from motif_rl.data.buffer import load_demonstrations
+    from motif_rl.data.sources import WindowSource
     from motif_rl.data.split import SplitSpec
     from motif_rl.data.synthetic import write_synthetic_dataset
-    from motif_rl.policy.train import StageIIIWindowSource
 
     root = tmp_path_factory.mktemp("policy-data")
     write_synthetic_dataset(
@@ -135,5 +136,6 @@ def synthetic_sources(tmp_path_factory):
         cache_root=root / "cache",
         progress=False,
     )
-    src = StageIIIWindowSource(ds, window=32, action_horizon=H_A, ktc=True)
+    data = DataConfig(allocation=ALLOCATION, window_size=32, action_horizon=H_A, ktc=True)
+    src = WindowSource(ds, data, "policy")
     return src, src

@@ -1,4 +1,5 @@
-"""The deployed actor: chunk execution, re-planning, determinism, checkpoint round trip, bad input."""
+"""The deployed actor: chunk execution, re-planning, determinism, checkpoint round trip, bad
+input."""
 
 import pytest
 import torch
@@ -6,13 +7,13 @@ from tensordict import TensorDict
 from torchrl.envs.utils import ExplorationType, set_exploration_type
 
 from motif_rl import keys
+from motif_rl.checkpoint import CheckpointError, load_checkpoint
+from motif_rl.config import load_recipe
 from motif_rl.embodiment import get_embodiment, robot_index
 from motif_rl.policy.actor import load_actor
 from motif_rl.policy.modules import NonFiniteActionError
 from motif_rl.policy.projectors import UnknownRobotError
-from motif_rl.policy.recipe import load_policy_recipe
-from motif_rl.policy.train import train_policy
-from motif_rl.train.checkpoint import CheckpointError, load_checkpoint
+from motif_rl.train.policy import train_policy
 
 from .conftest import H_A, tiny_conditioning
 from .test_train import TINY
@@ -20,7 +21,8 @@ from .test_train import TINY
 
 @pytest.fixture(scope="module")
 def policy_ckpt(tmp_path_factory, synthetic_sources):
-    cfg, pcfg = load_policy_recipe("cpu", TINY + ["policy.train.max_steps=2"])
+    cfg = load_recipe("cpu", TINY + ["policy.train.max_steps=2"])
+    pcfg = cfg.policy
     return train_policy(
         cfg,
         pcfg,
@@ -105,7 +107,8 @@ def test_checkpoint_round_trip(policy_ckpt):
             keys.POLICY_ACTION_CHUNK
         ]
     torch.testing.assert_close(a, b)
-    # actions are de-normalised into the robot's units: within the data's min/max (up to extrapolation), not [-1, 1]
+    # actions are de-normalised into the robot's units: within the data's min/max (up to
+    # extrapolation), not [-1, 1]
     assert torch.isfinite(a).all()
 
 
@@ -136,7 +139,7 @@ def test_bad_input(policy_ckpt):
 
 
 def test_tokenizer_checkpoint_is_not_a_policy(tmp_path):
-    from motif_rl.train.checkpoint import save_checkpoint
+    from motif_rl.checkpoint import save_checkpoint
 
     save_checkpoint(
         tmp_path / "c",

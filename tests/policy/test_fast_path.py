@@ -22,7 +22,8 @@ TOL = dict(
 
 
 def _policy(motifs=True, seed=0, **cfg) -> MotifFlowPolicy:
-    """A tiny policy with every parameter perturbed: adaLN-Zero starts as the identity, which would hide errors."""
+    """A tiny policy with every parameter perturbed: adaLN-Zero starts as the identity, which
+    would hide errors."""
     torch.manual_seed(seed)
     policy = MotifFlowPolicy(tiny_model_config(**cfg), shapes(motifs=motifs))
     with torch.no_grad():
@@ -195,7 +196,8 @@ def _obs(B=2):
 
 
 def test_actor_chunk_is_the_plain_sample(actor):
-    """The whole deployed chain (fast path inside) gives the chunk that plain ``model.sample`` gives."""
+    """The whole deployed chain (fast path inside) gives the chunk that plain ``model.sample``
+    gives."""
     with set_exploration_type(ExplorationType.DETERMINISTIC):
         td = actor.actor(_obs())
     sampler = actor.actor.module[2].module

@@ -52,7 +52,8 @@ def test_objective_against_hand_computed_value():
 
 @pytest.mark.parametrize("steps", [1, 4, 7])
 def test_euler_recovers_a_linear_flow_exactly(steps):
-    """The straight-path flow to a target b has v(x, tau) = (b - x) / (1 - tau): Euler is exact on it."""
+    """The straight-path flow to a target b has v(x, tau) = (b - x) / (1 - tau): Euler is exact
+    on it."""
     g = torch.Generator().manual_seed(1)
     x0, b = torch.randn(3, 16, 8, generator=g), torch.randn(3, 16, 8, generator=g)
 

@@ -1,4 +1,5 @@
-"""Stages I -> II -> III end to end with the real loops and loaders (2 steps each), then the actor."""
+"""Stages I -> II -> III end to end with the real loops and loaders (2 steps each), then the
+actor."""
 
 import os
 
@@ -7,13 +8,16 @@ import torch
 from torchrl.envs.utils import ExplorationType, set_exploration_type
 
 from motif_rl import keys
+from motif_rl.checkpoint import CheckpointError
 from motif_rl.policy.actor import load_actor
 from motif_rl.policy.conditioning import load_conditioning
-from motif_rl.train.checkpoint import CheckpointError
 
 from .test_actor import obs
 
-ALLOC = "{panda: {PushCube: few, PickCube: full}, xarm6: {PushCube: full, PickCube: full}, widowxai: {PushCube: full, PickCube: few}}"
+ALLOC = (
+    "{panda: {PushCube: few, PickCube: full}, xarm6: {PushCube: full, PickCube: full}, "
+    "widowxai: {PushCube: full, PickCube: few}}"
+)
 TOKENIZER = [
     "tokenizer.model.d_model=16",
     "tokenizer.model.latent_dim=8",
@@ -53,10 +57,8 @@ POLICY = [
 def pipeline(tmp_path_factory):
     from motif_rl.config import load_recipe
     from motif_rl.data.synthetic import write_synthetic_dataset
-    from motif_rl.policy.recipe import load_policy_recipe
-    from motif_rl.policy.train import train_policy
-    from motif_rl.predictor.recipe import load_predictor_recipe
-    from motif_rl.predictor.train import train_predictor
+    from motif_rl.train.policy import train_policy
+    from motif_rl.train.predictor import train_predictor
     from motif_rl.train.tokenizer import train_tokenizer
 
     torch.set_num_threads(1)
@@ -90,13 +92,13 @@ def pipeline(tmp_path_factory):
                 root / f"tok_{name}",
                 progress=False,
             )
-            cfg, pcfg = load_predictor_recipe(
-                "cpu", data + TOKENIZER + PREDICTOR + [f"seed={seed}"]
-            )
+            cfg = load_recipe("cpu", data + TOKENIZER + PREDICTOR + [f"seed={seed}"])
+            pcfg = cfg.predictor
             out[f"predictor_{name}"] = train_predictor(
                 cfg, pcfg, root / f"pred_{name}", tokenizer_checkpoint=tok, progress=False
             )
-        cfg, pcfg = load_policy_recipe("cpu", data + TOKENIZER + POLICY)
+        cfg = load_recipe("cpu", data + TOKENIZER + POLICY)
+        pcfg = cfg.policy
         out["policy"] = train_policy(
             cfg, pcfg, load_conditioning(out["predictor_a"]), root / "policy", progress=False
         )

@@ -1,13 +1,14 @@
-"""The Stage III loop: 2-step smoke test from the cpu recipe, checkpoint round trip, resume, NaN guard."""
+"""The Stage III loop: 2-step smoke test from the cpu recipe, checkpoint round trip, resume, NaN
+guard."""
 
 import pytest
 import torch
 from safetensors.torch import load_file
 
+from motif_rl.checkpoint import CheckpointError, load_checkpoint
+from motif_rl.config import load_recipe
 from motif_rl.policy.conditioning import Conditioning
-from motif_rl.policy.recipe import load_policy_recipe
-from motif_rl.policy.train import train_policy
-from motif_rl.train.checkpoint import CheckpointError, load_checkpoint
+from motif_rl.train.policy import train_policy
 
 from .conftest import tiny_conditioning
 
@@ -25,18 +26,20 @@ TINY = [
 
 
 def _recipe(*extra):
-    return load_policy_recipe("cpu", TINY + list(extra))
+    cfg = load_recipe("cpu", TINY + list(extra))
+    return cfg, cfg.policy
 
 
 def test_cpu_recipe_has_the_policy_section():
-    cfg, pcfg = load_policy_recipe("cpu")
+    cfg = load_recipe("cpu")
+    pcfg = cfg.policy
     assert cfg.name == "cpu" and pcfg.motif == "predicted" and pcfg.train.batch_size == 64
     assert (
         pcfg.model.hidden_size == 128
         and pcfg.flow.inference_steps == 4
         and pcfg.model.dropout == 0.0
     )
-    _, paper = load_policy_recipe("paper")
+    paper = load_recipe("paper").policy
     assert (
         paper.model.num_layers,
         paper.model.hidden_size,
@@ -49,10 +52,10 @@ def test_cpu_recipe_has_the_policy_section():
         paper.flow.noise_scale,
         paper.flow.num_buckets,
     ) == (1.5, 1.0, 0.999, 1000)
-    _, none = load_policy_recipe("cpu", ["policy.motif=none"])
+    none = load_recipe("cpu", ["policy.motif=none"]).policy
     assert none.motif == "none"
     with pytest.raises(Exception, match="policy.motif"):
-        load_policy_recipe("cpu", ["policy.motif=maybe"])
+        load_recipe("cpu", ["policy.motif=maybe"])
 
 
 @pytest.mark.parametrize("motif", ["predicted", "none", "ground_truth"])

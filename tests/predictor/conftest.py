@@ -5,7 +5,10 @@ import os
 import pytest
 import torch
 
-ALLOC = "{panda: {PushCube: few, PickCube: full}, xarm6: {PushCube: full, PickCube: full}, widowxai: {PushCube: full, PickCube: few}}"
+ALLOC = (
+    "{panda: {PushCube: few, PickCube: full}, xarm6: {PushCube: full, PickCube: full}, "
+    "widowxai: {PushCube: full, PickCube: few}}"
+)
 TINY_TOKENIZER = [
     "tokenizer.model.d_model=16",
     "tokenizer.model.latent_dim=8",

@@ -6,28 +6,27 @@ import pytest
 import torch
 
 from motif_rl import keys
+from motif_rl.checkpoint import CheckpointError
+from motif_rl.config import load_recipe
 from motif_rl.predictor.loss import MotifPredictorLoss
 from motif_rl.predictor.metrics import evaluate_predictor
 from motif_rl.predictor.modules import make_motif_inference
 from motif_rl.predictor.pretrained import load_predictor
-from motif_rl.predictor.recipe import load_predictor_recipe
-from motif_rl.predictor.train import train_predictor
-from motif_rl.train.checkpoint import CheckpointError
+from motif_rl.train.predictor import train_predictor
 
 sys.path.insert(0, str(Path(__file__).parents[1] / "encoders"))
 from conftest import tiny_dinov2  # noqa: E402
 
 
 def _sources(cfg, cameras=None):
-    from motif_rl.predictor.data import make_stage2_sources
+    from motif_rl.data.sources import make_sources
 
-    return make_stage2_sources(cfg.data, cameras, progress=False)
+    return make_sources(cfg.data, "predictor", cameras, progress=False)
 
 
 def test_loaded_predictor_reproduces_the_held_out_metrics(stage2_env, tmp_path):
-    cfg, pcfg = load_predictor_recipe(
-        "cpu", stage2_env["overrides"] + ["predictor.train.max_steps=3"]
-    )
+    cfg = load_recipe("cpu", stage2_env["overrides"] + ["predictor.train.max_steps=3"])
+    pcfg = cfg.predictor
     final = train_predictor(
         cfg, pcfg, tmp_path, tokenizer_checkpoint=stage2_env["tokenizer"], progress=False
     )
@@ -58,7 +57,7 @@ def test_loaded_predictor_reproduces_the_held_out_metrics(stage2_env, tmp_path):
 
 
 def test_dinov2_predictor_checks_the_vision_weights_on_load(stage2_env, tmp_path):
-    cfg, pcfg = load_predictor_recipe(
+    cfg = load_recipe(
         "cpu",
         stage2_env["overrides"]
         + [
@@ -68,6 +67,7 @@ def test_dinov2_predictor_checks_the_vision_weights_on_load(stage2_env, tmp_path
             "predictor.train.max_steps=1",
         ],
     )
+    pcfg = cfg.predictor
     model_dir = tmp_path / "dino"
     tiny_dinov2().save_pretrained(model_dir)
     final = train_predictor(

@@ -3,8 +3,8 @@ import torch
 from tensordict import TensorDict
 
 from motif_rl import keys
+from motif_rl.config.predictor import EncoderConfig, PerceiverConfig
 from motif_rl.encoders import build_context_encoder
-from motif_rl.predictor.config import EncoderConfig, PerceiverConfig
 from motif_rl.predictor.loss import MotifPredictorLoss
 from motif_rl.predictor.metrics import _group_metrics, pair_kind_table
 from motif_rl.predictor.model import MotifPredictor

@@ -1,12 +1,11 @@
 import pytest
 
-from motif_rl.config import ConfigError
-from motif_rl.predictor.config import PRESETS, EncoderConfig, PerceiverConfig
-from motif_rl.predictor.recipe import load_predictor_recipe, preset_of
+from motif_rl.config import ConfigError, load_recipe
+from motif_rl.config.predictor import EncoderConfig, PerceiverConfig
 
 
 def test_paper_and_cpu_sections():
-    _, paper = load_predictor_recipe("paper")
+    paper = load_recipe("paper").predictor
     assert (
         paper.model.dim,
         paper.model.depth,
@@ -20,26 +19,28 @@ def test_paper_and_cpu_sections():
         paper.train.batch_size,
         paper.train.epochs,
     ) == ("dinov2", "t5", 128, 30)
-    cfg, cpu = load_predictor_recipe("cpu")
-    assert preset_of("cpu") == "cpu" and cfg.name == "cpu"
+    cfg = load_recipe("cpu")
+    cpu = cfg.predictor
+    assert cfg.name == "cpu"
     assert cpu.encoders.state and cpu.encoders.vision == "none" and cpu.encoders.language == "fixed"
-    assert cpu.model.dim == PRESETS["cpu"]["model"]["dim"] and cpu.model.num_latents == 16
+    assert cpu.model.dim == 64 and cpu.model.num_latents == 16
 
 
 def test_overrides_reach_both_sections_and_unknown_keys_are_named():
-    cfg, p = load_predictor_recipe(
+    cfg = load_recipe(
         "cpu", ["predictor.model.depth=3", "predictor.encoders.language=minilm", "data.shots=3"]
     )
+    p = cfg.predictor
     assert p.model.depth == 3 and p.encoders.language == "minilm" and cfg.data.shots == 3
     with pytest.raises(ConfigError, match="predictor.model.depht"):
-        load_predictor_recipe("cpu", ["predictor.model.depht=3"])
+        load_recipe("cpu", ["predictor.model.depht=3"])
     with pytest.raises(ConfigError, match="predictor.encoders.language must be one of"):
-        load_predictor_recipe("cpu", ["predictor.encoders.language=bert"])
+        load_recipe("cpu", ["predictor.encoders.language=bert"])
 
 
 def test_a_recipe_with_its_own_predictor_section(tmp_path, monkeypatch):
     (tmp_path / "presets").mkdir()
-    from motif_rl.config.recipes import recipes_dir
+    from motif_rl.config.loader import recipes_dir
 
     for name in ("paper", "cpu"):
         (tmp_path / "presets" / f"{name}.yaml").write_text(
@@ -47,10 +48,8 @@ def test_a_recipe_with_its_own_predictor_section(tmp_path, monkeypatch):
         )
     (tmp_path / "mine.yaml").write_text("base: cpu\npredictor:\n  model:\n    depth: 4\n")
     monkeypatch.setenv("MOTIF_RECIPES_DIR", str(tmp_path))
-    _, p = load_predictor_recipe("mine")
-    assert (
-        p.model.depth == 4 and p.model.dim == PRESETS["cpu"]["model"]["dim"]
-    )  # cpu preset below, recipe on top
+    p = load_recipe("mine").predictor
+    assert p.model.depth == 4 and p.model.dim == 64  # cpu preset below, recipe on top
 
 
 def test_config_checks():
@@ -61,7 +60,10 @@ def test_config_checks():
 
 
 def test_cli_trains_and_reports(stage2_env, tmp_path, capsys):
-    from motif_rl.predictor.cli import _main
+    from motif_rl.train.cli import _main as motif_rl_main
+
+    def _main(words):  # motif-rl train predictor ...
+        return motif_rl_main(["train", *words])
 
     rc = _main(
         [

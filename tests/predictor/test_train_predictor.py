@@ -6,15 +6,16 @@ import pytest
 import torch
 from safetensors.torch import load_file
 
+from motif_rl.checkpoint import CheckpointError, load_checkpoint
+from motif_rl.config import load_recipe
 from motif_rl.encoders.frozen import state_sha256
-from motif_rl.predictor.recipe import load_predictor_recipe
-from motif_rl.predictor.train import FrozenModuleChangedError, check_frozen, train_predictor
 from motif_rl.tokenizer.pretrained import load_tokenizer
-from motif_rl.train.checkpoint import CheckpointError, load_checkpoint
+from motif_rl.train.predictor import FrozenModuleChangedError, check_frozen, train_predictor
 
 
 def _cfg(env, *extra):
-    return load_predictor_recipe("cpu", env["overrides"] + list(extra))
+    cfg = load_recipe("cpu", env["overrides"] + list(extra))
+    return cfg, cfg.predictor
 
 
 def test_two_step_smoke_keeps_stage1_unchanged_and_writes_metrics(stage2_env, tmp_path):
@@ -205,7 +206,7 @@ def test_dinov2_two_step_smoke_and_frozen_backbone(stage2_env, tmp_path):
 
 def test_check_frozen_notices_a_changed_tokenizer(stage2_env):
     from motif_rl.encoders import build_context_encoder
-    from motif_rl.predictor.train import frozen_fingerprints
+    from motif_rl.train.predictor import frozen_fingerprints
 
     tok = load_tokenizer(stage2_env["tokenizer"])[0]
     ctx = build_context_encoder(_cfg(stage2_env)[1].encoders)

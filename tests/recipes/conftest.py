@@ -99,7 +99,8 @@ def runs_root(session_root):
 
 @pytest.fixture(scope="session")
 def demo_dir(session_root):
-    """Real motion-planning demos of the two pairs, generated once (the pipeline's demos step then finds them)."""
+    """Real motion-planning demos of the two pairs, generated once (the pipeline's demos step
+    then finds them)."""
     from motif_rl.demos.generate import GenerateConfig, generate
 
     out = session_root / "demos"
@@ -114,7 +115,8 @@ def demo_dir(session_root):
 
 @pytest.fixture(scope="session")
 def rgb_dir(session_root):
-    """A synthetic dataset with 16x16 base-camera images (the vision recipe's Stages II/III read them)."""
+    """A synthetic dataset with 16x16 base-camera images (the vision recipe's Stages II/III read
+    them)."""
     from motif_rl.data.synthetic import write_synthetic_dataset
 
     return write_synthetic_dataset(
@@ -131,7 +133,8 @@ def rgb_dir(session_root):
 
 @pytest.fixture(scope="session")
 def tiny_encoder_dirs(session_root):
-    """Tiny random DINOv2 and T5 in the save_pretrained layout (as tests/encoders builds them; no download)."""
+    """Tiny random DINOv2 and T5 in the save_pretrained layout (as tests/encoders builds them; no
+    download)."""
     from transformers import ByT5Tokenizer, Dinov2Config, Dinov2Model, T5Config, T5EncoderModel
 
     torch.manual_seed(0)
@@ -164,7 +167,8 @@ def tiny_encoder_dirs(session_root):
 
 @pytest.fixture(scope="session")
 def smoke_overrides(demo_dir, rgb_dir, tiny_encoder_dirs):
-    """recipe name -> the tiny overrides of its smoke run (a recipe missing here fails its smoke test)."""
+    """recipe name -> the tiny overrides of its smoke run (a recipe missing here fails its smoke
+    test)."""
     dino, t5 = tiny_encoder_dirs
     state = tiny_data(demo_dir) + TINY_STAGES + TINY_RUN
     vision = (

@@ -1,15 +1,17 @@
-"""Every recipe loads; every recipe runs end to end with tiny overrides; shared stages are reused."""
+"""Every recipe loads; every recipe runs end to end with tiny overrides; shared stages are
+reused."""
 
 import json
 
 import pytest
 
 from motif_rl.config import list_recipes, load_recipe
-from motif_rl.recipes.loader import load_run_recipe
+from motif_rl.config.loader import load_run_recipe
 from motif_rl.recipes.pipeline import RecipeRun, run_dir_for
 from motif_rl.recipes.stages import recipe_stage
 
-# Presets are bases, not runs of their own: they must train exactly the stages of a smoke-tested recipe.
+# Presets are bases, not runs of their own:
+# they must train exactly the stages of a smoke-tested recipe.
 PRESET_COVERED_BY = {"cpu": "sim-interleaved-cpu", "paper": "sim-interleaved-paper"}
 ONE_CHANGE = {  # baseline/ablation -> the one key it changes from sim-interleaved-cpu
     "no-motif": ("policy.motif", "none"),
@@ -102,7 +104,8 @@ def test_recipe_runs_end_to_end_with_tiny_overrides(name, smoke_overrides, runs_
             assert recipe_stage(a, stage)[0].hash == recipe_stage(b, stage)[0].hash, stage
         return
     assert name in smoke_overrides, (
-        f"recipe {name!r} has no smoke test: add its tiny overrides to smoke_overrides in tests/recipes/conftest.py"
+        f"recipe {name!r} has no smoke test: add its tiny overrides to smoke_overrides in "
+        "tests/recipes/conftest.py"
     )
     cfg, dp = load_run_recipe(name, smoke_overrides[name])
     run_dir = run_dir_for(cfg, runs_root, dp)

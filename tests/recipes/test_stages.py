@@ -10,7 +10,6 @@ from motif_rl.config import load_recipe
 from motif_rl.recipes.stages import (
     StageSpec,
     finished_output,
-    folder_lock,
     link_stage,
     recipe_stage,
     run_stage,
@@ -142,19 +141,6 @@ def test_a_second_run_waits_for_the_lock_then_finds_the_stage_finished(tmp_path)
     for t in threads:
         t.join()
     assert order == ["train"] and sorted(r.reused for r in results) == [False, True]
-
-
-def test_folder_lock_is_exclusive(tmp_path):
-    seen = []
-    with folder_lock(tmp_path / "x.lock", "test"):
-        t = threading.Thread(
-            target=lambda: seen.append(folder_lock(tmp_path / "x.lock", "test").__enter__())
-        )
-        t.start()
-        time.sleep(0.2)
-        assert seen == []  # still waiting
-    t.join(5)
-    assert len(seen) == 1
 
 
 def test_link_stage_points_the_run_dir_at_the_stage_folder(tmp_path):

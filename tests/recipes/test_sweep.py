@@ -66,7 +66,8 @@ def test_plan_checks_every_cell_before_running(tmp_path):
 @pytest.mark.sim
 def test_sweep_runs_the_grid_and_writes_one_comparison_report(smoke_overrides, runs_root, capsys):
     words = [w for w in smoke_overrides["sim-interleaved-cpu"] if not w.startswith("data.shots=")]
-    # K=1: the cells are the smoke runs' (already finished when those ran first: then only the report is new)
+    # K=1: the cells are the smoke runs' (already finished when those ran first: then only the
+    # report is new)
     args = [
         "sweep",
         "--recipes",

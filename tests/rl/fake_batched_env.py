@@ -1,4 +1,4 @@
-"""A stand-in for ``make_env(robot, task, num_envs=N)`` without a simulator (the GPU sim is not here).
+"""A stand-in for ``make_env(robot, task, num_envs=N)`` without a simulator (nor a GPU).
 
 Same keys, specs, batch [N] and partial resets through ``"_reset"`` as ``ManiSkillWrapper``;
 toy dynamics instead of physics. Row i's episodes last ``lengths[i]`` steps (then truncated);

@@ -1,7 +1,7 @@
 import pytest
 
 from motif_rl.config.overrides import ConfigError, apply_overrides
-from motif_rl.rl.config import ResidualConfig
+from motif_rl.config.residual import ResidualConfig
 
 
 def test_defaults_are_valid_and_sac_explores_progressively():
@@ -61,7 +61,8 @@ def test_num_envs_is_the_gpu_sim_and_is_refused_without_cuda(monkeypatch):
     monkeypatch.setattr(torch.cuda, "is_available", lambda: False)
     with pytest.raises(
         ValueError,
-        match=r"num_envs=256 runs ManiSkill's GPU-parallel sim \(physx_cuda\), which needs CUDA.*use num_envs=1 and workers=N",
+        match=r"num_envs=256 runs ManiSkill's GPU-parallel sim \(physx_cuda\), which needs CUDA"
+        r".*use num_envs=1 and workers=N",
     ):
         ResidualConfig(num_envs=256)
     with pytest.raises(

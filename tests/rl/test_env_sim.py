@@ -1,4 +1,5 @@
-"""ResidualEnv against the real simulator: API checks, zero residual = base actor, alpha bounds, chunk phase."""
+"""ResidualEnv against the real simulator: API checks, zero residual = base actor, alpha bounds,
+chunk phase."""
 
 import numpy as np
 import pytest

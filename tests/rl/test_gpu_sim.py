@@ -39,7 +39,8 @@ ones = np.ones((4, vec.layout.action_dim), np.float32)
 proposed = vec.base_action.copy()
 vec.step(ones)
 rs = vec.residual_action
-assert (np.abs(vec.last_action - proposed) <= (rs.alpha * (rs.high - rs.low) / 2).numpy() + 1e-5).all()
+limit = (rs.alpha * (rs.high - rs.low) / 2).numpy()
+assert (np.abs(vec.last_action - proposed) <= limit + 1e-5).all()
 vec.close()
 print("VEC_ENV_OK")
 """

@@ -1,4 +1,5 @@
-"""The residual on a real (tiny, 2-step) MOTIF Stage III actor: chunk phase, exact zero residual, collector."""
+"""The residual on a real (tiny, 2-step) MOTIF Stage III actor: chunk phase, exact zero residual,
+collector."""
 
 import os
 
@@ -15,7 +16,10 @@ pytestmark = pytest.mark.sim
 
 ROBOT, TASK = "widowxai", "PushCube"
 # Tiny sizes of every stage (as tests/policy/test_pipeline.py), so the pipeline trains in seconds.
-ALLOC = "{panda: {PushCube: few, PickCube: full}, xarm6: {PushCube: full, PickCube: full}, widowxai: {PushCube: full, PickCube: few}}"
+ALLOC = (
+    "{panda: {PushCube: few, PickCube: full}, xarm6: {PushCube: full, PickCube: full}, "
+    "widowxai: {PushCube: full, PickCube: few}}"
+)
 TOKENIZER = [
     "tokenizer.model.d_model=16",
     "tokenizer.model.latent_dim=8",
@@ -56,10 +60,8 @@ def motif_policy(tmp_path_factory):
     from motif_rl.config import load_recipe
     from motif_rl.data.synthetic import write_synthetic_dataset
     from motif_rl.policy.conditioning import load_conditioning
-    from motif_rl.policy.recipe import load_policy_recipe
-    from motif_rl.policy.train import train_policy
-    from motif_rl.predictor.recipe import load_predictor_recipe
-    from motif_rl.predictor.train import train_predictor
+    from motif_rl.train.policy import train_policy
+    from motif_rl.train.predictor import train_predictor
     from motif_rl.train.tokenizer import train_tokenizer
 
     root = tmp_path_factory.mktemp("motif")
@@ -86,9 +88,11 @@ def motif_policy(tmp_path_factory):
             "data.val_fraction=0.25",
         ]
         tok = train_tokenizer(load_recipe("cpu", data + TOKENIZER), root / "tok", progress=False)
-        cfg, pcfg = load_predictor_recipe("cpu", data + TOKENIZER + PREDICTOR)
+        cfg = load_recipe("cpu", data + TOKENIZER + PREDICTOR)
+        pcfg = cfg.predictor
         pred = train_predictor(cfg, pcfg, root / "pred", tokenizer_checkpoint=tok, progress=False)
-        cfg, pcfg = load_policy_recipe("cpu", data + TOKENIZER + POLICY)
+        cfg = load_recipe("cpu", data + TOKENIZER + POLICY)
+        pcfg = cfg.policy
         yield str(train_policy(cfg, pcfg, load_conditioning(pred), root / "policy", progress=False))
     finally:
         for k, v in saved.items():
@@ -116,12 +120,12 @@ def _collect(env_seed, actor, frames=20):
 
 
 def test_residual_env_and_actor_on_a_motif_base(motif_policy, tmp_path):
+    from motif_rl.config.residual import ResidualConfig, SACSection
     from motif_rl.eval.policies import load_policy
-    from motif_rl.rl.actor import load_actor, save_residual
+    from motif_rl.residual.actor import save_residual
     from motif_rl.rl.algorithms import make_model
-    from motif_rl.rl.config import ResidualConfig, SACSection
     from motif_rl.rl.env import ResidualEnv
-    from motif_rl.rl.network import residual_from_sb3
+    from motif_rl.rl.export import residual_from_sb3
 
     env = ResidualEnv(ROBOT, TASK, motif_policy, alpha=0.1)
     try:
@@ -155,7 +159,7 @@ def test_residual_env_and_actor_on_a_motif_base(motif_policy, tmp_path):
         )
     finally:
         env.close()
-    refined = _collect(3, load_actor(ckpt, ROBOT))
+    refined = _collect(3, load_policy(str(ckpt), ROBOT, None))
     plain = _collect(3, load_policy(motif_policy, ROBOT, None))
     assert torch.equal(refined[keys.ACTION], refined[keys.BASE_ACTION])
     assert torch.equal(

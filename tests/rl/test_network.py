@@ -5,9 +5,9 @@ import numpy as np
 import pytest
 import torch
 
+from motif_rl.config.residual import PPOSection, ResidualConfig, SACSection
 from motif_rl.rl.algorithms import make_model
-from motif_rl.rl.config import PPOSection, ResidualConfig, SACSection
-from motif_rl.rl.network import residual_from_sb3
+from motif_rl.rl.export import residual_from_sb3
 
 
 class _BoxEnv(gym.Env):

@@ -1,6 +1,6 @@
 import torch
 
-from motif_rl.rl.spaces import ResidualAction
+from motif_rl.residual.spaces import ResidualAction
 
 LOW = torch.tensor([-1.0, -2.0, 0.0])
 HIGH = torch.tensor([1.0, 2.0, 0.5])

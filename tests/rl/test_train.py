@@ -1,9 +1,10 @@
-"""What num_envs / eval_num_envs change in a run, checked on the CPU: the evaluations' EvalRequest and --resume."""
+"""What num_envs / eval_num_envs change in a run, checked on the CPU: the evaluations'
+EvalRequest and --resume."""
 
 import pytest
 import torch
 
-from motif_rl.rl.config import ResidualConfig
+from motif_rl.config.residual import ResidualConfig
 from motif_rl.rl.train import ResumeError, evaluate, prepare_run_dir
 
 

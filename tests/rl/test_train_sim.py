@@ -1,4 +1,5 @@
-"""Short real SB3 runs: SAC with save/resume, PPO, the refined actor in a TorchRL collector and in motif-rl eval's rollout."""
+"""Short real SB3 runs: SAC with save/resume, PPO, the refined actor in a TorchRL collector and
+in motif-rl eval's rollout."""
 
 import json
 
@@ -10,7 +11,7 @@ from torchrl.envs import InitTracker, TransformedEnv
 from torchrl.envs.utils import ExplorationType
 
 from motif_rl import keys
-from motif_rl.rl.config import PPOSection, ResidualConfig, SACSection
+from motif_rl.config.residual import PPOSection, ResidualConfig, SACSection
 from motif_rl.rl.train import ResumeError, prepare_run_dir, train_residual
 
 pytestmark = pytest.mark.sim
@@ -35,7 +36,8 @@ def _cfg(**kw):
 
 @pytest.fixture(scope="module")
 def sac_run(tmp_path_factory):
-    """160 SAC steps (one 150-step episode), then resumed to 200 (progressive exploration over the first 100)."""
+    """160 SAC steps (one 150-step episode), then resumed to 200 (progressive exploration over the
+    first 100)."""
     out = tmp_path_factory.mktemp("sac")
     first = train_residual(_cfg(steps=160, progressive_steps=100), out)
     weights_160 = load_file(str(out / "checkpoints" / "step_00000160" / "model.safetensors"))

@@ -1,4 +1,5 @@
-"""BatchedResidualVecEnv (the GPU-sim path, num_envs > 1) on a fake batched env: no simulator, no GPU needed.
+"""BatchedResidualVecEnv (the GPU-sim path, num_envs > 1) on a fake batched env: no simulator,
+no GPU needed.
 
 Shapes, per-row residuals, auto-reset bookkeeping as SB3 expects it (terminal_observation,
 TimeLimit.truncated), training seeds, the chunk queue restarting only in rows that reset,
@@ -14,8 +15,8 @@ from torchrl.envs import InitTracker, TransformedEnv
 from torchrl.modules.tensordict_module.actors import MultiStepActorWrapper
 
 from motif_rl import keys
+from motif_rl.config.residual import PPOSection, ResidualConfig, SACSection
 from motif_rl.eval.policies import hold_policy
-from motif_rl.rl.config import PPOSection, ResidualConfig, SACSection
 from motif_rl.rl.vec_env import BatchedResidualVecEnv
 from motif_rl.seeds import EVAL_SEED_OFFSET
 from tests.rl.fake_batched_env import FakeBatchedPairEnv
@@ -26,7 +27,8 @@ D = 2 * J + 7 + 7 * 2 + A  # proprio | tcp | 2 PushCube entities | base action (
 
 
 class _RampChunk(torch.nn.Module):
-    """proprio (B, 2J) -> a chunk (B, H, A): the hold action plus 0.01 * k at chunk step k (the queue position shows)."""
+    """proprio (B, 2J) -> a chunk (B, H, A): the hold action plus 0.01 * k at chunk step k (the
+    queue position shows)."""
 
     def __init__(self, horizon):
         super().__init__()
@@ -93,7 +95,8 @@ def test_zero_residual_reproduces_the_base_actor_and_a_torchrl_rollout(chunked):
         proposed = vec.base_action.copy()
         vec.step(_zeros(4))
         assert np.array_equal(vec.last_action, proposed)
-    # the same rows stepped by torchrl with the base actor alone (its own partial resets and chunk queues)
+    # the same rows stepped by torchrl with the base actor alone (its own partial resets and
+    # chunk queues)
     ref = TransformedEnv(FakeBatchedPairEnv(lengths), InitTracker())
     with torch.no_grad():
         td = ref.rollout(steps, _actor(chunked), break_when_any_done=False)
@@ -190,7 +193,8 @@ def test_the_chunk_queue_restarts_only_in_the_rows_that_reset():
             for i, info in enumerate(infos)
             if "terminal_observation" in info
         ]
-    # row 0: 3-step episodes, a fresh chunk with each; row 1 keeps its 4-step cycle until its own reset at step 6
+    # row 0: 3-step episodes, a fresh chunk with each; row 1 keeps its 4-step cycle until its own
+    # reset at step 6
     assert [p[0] for p in phases] == [0.0, 0.25, 0.5, 0.0, 0.25, 0.5, 0.0]
     assert [p[1] for p in phases] == [0.0, 0.25, 0.5, 0.75, 0.0, 0.25, 0.0]
     assert finals == [
@@ -229,7 +233,7 @@ def test_without_an_env_it_needs_cuda_and_several_envs(monkeypatch):
 @pytest.mark.parametrize("algo", ["sac", "ppo"])
 def test_train_residual_runs_sb3_on_a_batched_env(monkeypatch, tmp_path, algo):
     import motif_rl.rl.train as train
-    from motif_rl.rl.actor import load_actor
+    from motif_rl.eval.policies import load_policy
     from motif_rl.rl.callbacks import read_curve
 
     monkeypatch.setattr(
@@ -280,7 +284,7 @@ def test_train_residual_runs_sb3_on_a_batched_env(monkeypatch, tmp_path, algo):
         tmp_path / "checkpoints" / "step_00000040"
     ).is_dir()
     # the refined policy acts in a batched env, within its alpha bounds
-    actor = load_actor(ckpt, ROBOT)
+    actor = load_policy(str(ckpt), ROBOT, None)
     with torch.no_grad():
         td = TransformedEnv(FakeBatchedPairEnv([5, 5]), InitTracker()).rollout(5, actor)
     limit = actor.action_map.alpha * (actor.action_map.high - actor.action_map.low) / 2

@@ -143,7 +143,8 @@ def test_vq_part_of_the_module_by_hand(tiny_cfg, batch):
 
 
 def test_grl_makes_the_encoder_maximise_the_discriminator_loss(tiny_cfg, batch):
-    """d loss_adv / d z_e through the GRL is minus the plain gradient; the discriminator's is not flipped."""
+    """d loss_adv / d z_e through the GRL is minus the plain gradient; the discriminator's is not
+    flipped."""
     loss = _loss(tiny_cfg, use_nce=False).eval()
     model, disc = loss.tokenizer, loss.discriminator
     z_e = (

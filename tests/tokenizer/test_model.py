@@ -2,13 +2,13 @@ import pytest
 import torch
 
 from motif_rl import keys
+from motif_rl.config.tokenizer import conv_output_length
 from motif_rl.tokenizer.model import MotifTokenizer
 from motif_rl.tokenizer.modules import (
     make_codebook_module,
     make_encoder_module,
     make_tokenizer_module,
 )
-from motif_rl.tokenizer.shapes import conv_output_length
 
 from .conftest import tiny_model_config
 

@@ -1,10 +1,10 @@
 import pytest
 import torch
 
+from motif_rl.checkpoint import CheckpointError, save_checkpoint
 from motif_rl.config import load_recipe, to_dict
 from motif_rl.tokenizer.model import MotifTokenizer
 from motif_rl.tokenizer.pretrained import load_tokenizer
-from motif_rl.train.checkpoint import CheckpointError, save_checkpoint
 
 
 def _save_cpu_tokenizer(path):

@@ -33,7 +33,8 @@ def test_missing_dataset_dir_is_a_clear_error(tmp_path, capsys):
 
 
 def test_every_train_command_maps_bad_input_to_its_exit_code(tmp_path, capsys):
-    """The shared handler (motif_rl.train.command): bad recipe -> 2, a missing input checkpoint -> 1."""
+    """The shared handler (motif_rl.train.command): bad recipe -> 2, a missing input checkpoint
+    -> 1."""
     assert main(["train", "baseline-dp", "--recipe", "no-such-recipe"]) == 2
     assert "no recipe named" in capsys.readouterr().err
     assert (

@@ -7,12 +7,13 @@ import torch
 from tensordict import TensorDict
 from torch import nn
 
+from motif_rl.checkpoint import CheckpointManager, load_state_checked
 from motif_rl.config.train import TrainConfig
 from motif_rl.distributed.context import DistContext
-from motif_rl.train.checkpoint import CheckpointManager, load_state_checked
+from motif_rl.rng import seed_everything
 from motif_rl.train.loop import NonFiniteLossError, fit
-from motif_rl.train.rng import seed_everything
 from motif_rl.train.schedule import warmup_cosine_scheduler
+from motif_rl.train.setup import StageRun
 
 
 class Source:
@@ -83,27 +84,30 @@ def run(out, steps, resume=False, nan_after=None, max_steps=0, hooks=None):
         )
 
     hooks = hooks or {}
-    final = fit(
-        name="toy",
-        loss_module=model,
-        sources=(src, src),
-        tcfg=tcfg,
-        config=config,
-        config_prefix="toy",
+    run = StageRun(
+        "toy",
+        "toy",
+        tcfg,
         seed=0,
+        resume=resume,
+        progress=False,
+        dist_ctx=DistContext(device=torch.device("cpu")),
         ckpts=ckpts,
-        generator=generator,
         optimizer=optimizer,
         scheduler=scheduler,
         total_steps=min(steps, max_steps) if max_steps else steps,
+    )
+    final = fit(
+        run,
+        loss_module=model,
+        sources=(src, src),
+        config=config,
+        generator=generator,
         save=save,
         load_weights=lambda ckpt, path: load_state_checked(
             model, ckpt.submodule_state("toy"), "toy", path
         ),
         validate=lambda: {"val/abs_err": 0.0},
-        resume=resume,
-        dist_ctx=DistContext(device=torch.device("cpu")),
-        progress=False,
         **hooks,
     )
     return final, model
@@ -143,7 +147,8 @@ def test_the_loss_goes_down_and_every_term_is_logged(tmp_path):
 def test_a_nan_loss_names_the_term_and_keeps_the_last_checkpoint(tmp_path):
     with pytest.raises(
         NonFiniteLossError,
-        match=r"non-finite at step 5 \(non-finite: loss_mse, abs_err\).*step_00000004.*lower toy\.train\.lr",
+        match=r"non-finite at step 5 \(non-finite: loss_mse, abs_err\).*step_00000004"
+        r".*lower toy\.train\.lr",
     ):
         run(tmp_path / "a", 16, nan_after=5)
     assert CheckpointManager(tmp_path / "a").latest().name == "step_00000004"

@@ -6,8 +6,8 @@ import pytest
 import torch
 from safetensors.torch import load_file
 
+from motif_rl.checkpoint import load_checkpoint
 from motif_rl.config import load_recipe
-from motif_rl.train.checkpoint import load_checkpoint
 from motif_rl.train.loop import NonFiniteLossError
 from motif_rl.train.tokenizer import train_tokenizer
 
@@ -128,8 +128,10 @@ def test_cli_trains_on_generated_demos_and_analyzes(tmp_path, monkeypatch):
     monkeypatch.setenv("MOTIF_HOME", str(tmp_path / "home"))
     recipe = tmp_path / "tiny.yaml"
     recipe.write_text(
-        "base: cpu\nname: tiny\ndata:\n  source: synthetic\n  allocation:\n    panda: {PushCube: full, PickCube: full}\n    xarm6: {PushCube: full, PickCube: full}\n"
-        "  shots: 1\n  full_demos: 3\n  val_fraction: 0.34\n  synthetic_min_steps: 20\n  synthetic_max_steps: 30\n"
+        "base: cpu\nname: tiny\ndata:\n  source: synthetic\n  allocation:\n"
+        "    panda: {PushCube: full, PickCube: full}\n    xarm6: {PushCube: full, PickCube: full}\n"
+        "  shots: 1\n  full_demos: 3\n  val_fraction: 0.34\n"
+        "  synthetic_min_steps: 20\n  synthetic_max_steps: 30\n"
     )
     out = tmp_path / "run"
     rc = main(

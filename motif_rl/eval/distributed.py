@@ -23,7 +23,8 @@ from motif_rl.distributed.context import DistContext, launched_by_torchrun, shut
 
 
 def _pin_gpu(local_rank: int) -> None:
-    """This rank's pair workers see one GPU (the local rank's), so ranks on a node share the GPUs out."""
+    """This rank's pair workers see one GPU (the local rank's), so ranks on a node share the
+    GPUs out."""
     import torch
 
     visible = os.environ.get("CUDA_VISIBLE_DEVICES")
@@ -46,7 +47,8 @@ def run_distributed_evaluation(
         return run_evaluation(request, progress=progress)
     own_group = ctx is None and not dist.is_initialized()  # this call starts (and ends) the group
     if ctx is None:
-        # The barrier below waits for the slowest shard: at most ceil(pairs / ranks / workers) pair timeouts.
+        # The barrier below waits for the slowest shard: at most ceil(pairs / ranks / workers)
+        # pair timeouts.
         world = int(os.environ["WORLD_SIZE"])
         timeout = (
             math.ceil(len(request.pairs) / world / request.workers) + 1

@@ -1,8 +1,9 @@
 """What the residual sees and how its output becomes an env action.
 
-Observation (one flat float vector, the same in the gymnasium env and in the TorchRL actor)::
+Observation (one flat float vector, the same in the training env and in the TorchRL actor)::
 
-    [ proprio (2J) | tcp_pose (7) | task_state of the n real entities (n*7) | base action, normalised (A) | chunk phase (1)? ]
+    [ proprio (2J) | tcp_pose (7) | task_state of the n real entities (n*7)
+      | base action, normalised (A) | chunk phase (1)? ]
 
 Action: a residual r in [-1, 1]^A, scaled per dim by alpha in the robot's normalised action
 space (the env's joint-limit bounds give the scale) and added to the base action::
@@ -44,7 +45,8 @@ class ObservationLayout:
     def flatten(
         self, td: TensorDictBase, base_action_normalized: torch.Tensor, phase: torch.Tensor | None
     ) -> torch.Tensor:
-        """(B, D) observation from a (B,)-batched TensorDict, the base action (B, A) in [-1, 1] and the phase (B, 1)."""
+        """(B, D) observation from a (B,)-batched TensorDict, the base action (B, A) in [-1, 1]
+        and the phase (B, 1)."""
         parts = [
             td.get(keys.PROPRIO).float(),
             td.get(keys.TCP_POSE).float(),
@@ -64,7 +66,9 @@ class ObservationLayout:
 
 
 class ResidualAction(torch.nn.Module):
-    """Bounds + per-dim alpha: normalises base actions and adds a scaled residual (buffers: low, high, alpha (A,))."""
+    """Bounds + per-dim alpha: normalises base actions and adds a scaled residual.
+
+    Buffers: low, high, alpha (A,)."""
 
     def __init__(self, low: torch.Tensor, high: torch.Tensor, alpha: torch.Tensor):
         super().__init__()
@@ -73,7 +77,8 @@ class ResidualAction(torch.nn.Module):
         )
         if not (low.shape == high.shape == alpha.shape):
             raise ValueError(
-                f"low {tuple(low.shape)}, high {tuple(high.shape)} and alpha {tuple(alpha.shape)} must all be (A,)"
+                f"low {tuple(low.shape)}, high {tuple(high.shape)} and alpha "
+                f"{tuple(alpha.shape)} must all be (A,)"
             )
         if not bool((high > low).all()):
             raise ValueError("the action bounds must satisfy high > low in every dim")
@@ -92,7 +97,8 @@ class ResidualAction(torch.nn.Module):
         return 2 * (action - self.low) / (self.high - self.low) - 1
 
     def combine(self, base: torch.Tensor, residual: torch.Tensor) -> torch.Tensor:
-        """(..., A) base action + alpha-scaled residual (clipped to [-1, 1] first) -> env action (..., A)."""
+        """(..., A) base action + alpha-scaled residual (clipped to [-1, 1] first) -> env action
+        (..., A)."""
         delta = self.alpha * residual.to(base.dtype).clamp(-1, 1) * (self.high - self.low) / 2
         lo, hi = torch.minimum(self.low, base), torch.maximum(self.high, base)
         return torch.clamp(base + delta, lo, hi)

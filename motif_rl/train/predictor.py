@@ -2,7 +2,8 @@
 
 Readable top to bottom: frozen Stage I tokenizer -> data -> context encoders + resampler +
 loss -> optimiser + schedule -> the shared loop (``motif_rl.train.loop.fit``: resume, sample,
-L2, backward, clip, step, log, validate, checkpoint) -> held-out metrics (Full vs Few) -> ``eval.json``.
+L2, backward, clip, step, log, validate, checkpoint) -> held-out metrics (Full vs Few) ->
+``eval.json``.
 
     motif-rl train predictor --recipe cpu --tokenizer runs/cpu/tokenizer predictor.train.epochs=1
 
@@ -13,36 +14,32 @@ before training and checked at every checkpoint: Stage II never changes them.
 
 from __future__ import annotations
 
-import json
-import os
 import time
 from pathlib import Path
 
-import torch
-
+from motif_rl.checkpoint import (
+    CheckpointError,
+    load_state_checked,
+)
+from motif_rl.config import RecipeConfig
 from motif_rl.config.overrides import to_dict
-from motif_rl.config.schema import RecipeConfig
-from motif_rl.distributed.context import DistContext
+from motif_rl.config.predictor import PredictorStageConfig
+from motif_rl.data.sources import make_sources
 from motif_rl.encoders.factory import build_context_encoder
 from motif_rl.encoders.frozen import state_sha256
-from motif_rl.predictor.config import PredictorStageConfig
-from motif_rl.predictor.data import make_stage2_sources
+from motif_rl.io import atomic_write_json
 from motif_rl.predictor.loss import MotifPredictorLoss
 from motif_rl.predictor.metrics import evaluate_predictor, format_metrics
 from motif_rl.predictor.model import MotifPredictor
-from motif_rl.train.checkpoint import (
-    CheckpointError,
-    CheckpointManager,
-    load_state_checked,
-)
-from motif_rl.train.loop import fit, resolve_device, steps_per_epoch
+from motif_rl.rng import seed_everything
+from motif_rl.train.loop import fit
 from motif_rl.train.provenance import run_manifest
-from motif_rl.train.rng import seed_everything
-from motif_rl.train.schedule import warmup_cosine_scheduler
+from motif_rl.train.setup import open_stage
 
 
 class FrozenModuleChangedError(RuntimeError):
-    """A module that Stage II must leave untouched (Stage I tokenizer, a pretrained backbone) changed."""
+    """A module that Stage II must leave untouched (Stage I tokenizer, a pretrained backbone)
+    changed."""
 
 
 def load_frozen_tokenizer(path: str | Path, cfg: RecipeConfig, pcfg: PredictorStageConfig):
@@ -51,7 +48,8 @@ def load_frozen_tokenizer(path: str | Path, cfg: RecipeConfig, pcfg: PredictorSt
 
     if not str(path):
         raise CheckpointError(
-            "no tokenizer checkpoint: pass --tokenizer RUN_OR_CHECKPOINT_DIR (a Stage I run, e.g. runs/cpu/tokenizer) or set predictor.tokenizer_checkpoint"
+            "no tokenizer checkpoint: pass --tokenizer RUN_OR_CHECKPOINT_DIR (a Stage I run, e.g. "
+            "runs/cpu/tokenizer) or set predictor.tokenizer_checkpoint"
         )
     tokenizer, _, ckpt = load_tokenizer(path, window_size=cfg.data.window_size)
     m, want = tokenizer.cfg, cfg.tokenizer.model
@@ -68,7 +66,10 @@ def load_frozen_tokenizer(path: str | Path, cfg: RecipeConfig, pcfg: PredictorSt
         raise CheckpointError(
             f"tokenizer checkpoint {ckpt.path} does not fit this recipe:\n  "
             + "\n  ".join(bad)
-            + "\nuse the tokenizer trained with this recipe, or override those keys to the checkpoint's values"
+            + (
+                "\nuse the tokenizer trained with this recipe, or override those keys to the "
+                "checkpoint's values"
+            )
         )
     tokenizer.requires_grad_(False).eval()
     return tokenizer, ckpt
@@ -90,12 +91,14 @@ def check_frozen(before: dict[str, str], tokenizer, context) -> None:
     changed = [k for k, v in frozen_fingerprints(tokenizer, context).items() if before.get(k) != v]
     if changed:
         raise FrozenModuleChangedError(
-            f"frozen modules changed during Stage II training: {changed} (their weights must stay as loaded; is something calling requires_grad_(True) on them?)"
+            f"frozen modules changed during Stage II training: {changed} (their weights must stay "
+            "as loaded; is something calling requires_grad_(True) on them?)"
         )
 
 
 def run_config(cfg: RecipeConfig, pcfg: PredictorStageConfig, tokenizer) -> dict:
-    """config.json of a predictor checkpoint: the recipe, its predictor section, the tokenizer's real sizes."""
+    """config.json of a predictor checkpoint: the recipe, its predictor section, the tokenizer's
+    real sizes."""
     out = to_dict(cfg)
     out["tokenizer"]["model"] = to_dict(tokenizer.cfg)
     out["predictor"] = to_dict(pcfg)
@@ -112,25 +115,16 @@ def train_predictor(
     progress: bool = True,
     context_kwargs: dict | None = None,
 ) -> Path:
-    """Train Stage II; checkpoints + metrics + ``eval.json`` go to ``out_dir``. Returns the final checkpoint.
+    """Train Stage II; checkpoints + metrics + ``eval.json`` go to ``out_dir``. Returns the final
+    checkpoint.
 
     sources: (train, held-out) window sources (default: from ``cfg.data``).
     context_kwargs: extra arguments of ``build_context_encoder`` (e.g. an already-built model).
-    Under ``torchrun`` every rank calls this (DDP; rank 0 alone writes, see ``motif_rl.distributed``).
+    Under ``torchrun`` every rank calls this (DDP; rank 0 alone writes, see
+    ``motif_rl.distributed``).
     """
-    tcfg = pcfg.train
-    out_dir = Path(out_dir)
-    if tcfg.num_threads:
-        torch.set_num_threads(tcfg.num_threads)
-    dist_ctx = DistContext.from_env(
-        resolve_device(cfg.device), amp=tcfg.amp
-    )  # one process, or this rank of a torchrun job
-    device = dist_ctx.device
-    ckpts = CheckpointManager(out_dir, keep=tcfg.keep_checkpoints)
-    if not resume and ckpts.latest() is not None:
-        raise FileExistsError(
-            f"{out_dir} already holds checkpoints ({ckpts.latest().name}): pass --resume to continue it, or --out a new folder"
-        )
+    run = open_stage("predictor", "predictor", pcfg.train, cfg, out_dir, resume, progress)
+    tcfg, device, dist_ctx = run.tcfg, run.device, run.dist_ctx
 
     # 1. The frozen Stage I tokenizer (target encoder E_phi + codebook C).
     tok_path = tokenizer_checkpoint or pcfg.tokenizer_checkpoint
@@ -138,17 +132,12 @@ def train_predictor(
 
     # 2. Data: observation at t + pose window from t; held-out windows for validation and metrics.
     enc = pcfg.encoders
-    train_src, val_src = (
-        sources
-        if sources is not None
-        else dist_ctx.main_first(
-            lambda: make_stage2_sources(
-                cfg.data,
-                enc.cameras if enc.vision != "none" else None,
-                progress=progress and dist_ctx.is_main,
-            )
+    if sources is None:
+        cameras = enc.cameras if enc.vision != "none" else None
+        sources = dist_ctx.main_first(
+            lambda: make_sources(cfg.data, "predictor", cameras, progress=progress and run.is_main)
         )
-    )
+    train_src, val_src = sources
     generator = seed_everything(cfg.seed)
 
     # 3. Context encoders, resampler, loss. Stage I and pretrained backbones are fingerprinted.
@@ -159,13 +148,7 @@ def train_predictor(
 
     # 4. Optimiser over what Stage II trains (xi: resampler, projections, state/CNN encoders).
     #    An epoch is num_windows / (batch_size x ranks) steps.
-    schedule_steps = tcfg.epochs * steps_per_epoch(train_src.num_windows, tcfg.batch_size, dist_ctx)
-    total_steps = min(schedule_steps, tcfg.max_steps) if tcfg.max_steps else schedule_steps
-    params = [p for p in loss_module.parameters() if p.requires_grad]
-    optimizer = torch.optim.AdamW(
-        params, lr=tcfg.lr, betas=tuple(tcfg.betas), weight_decay=tcfg.weight_decay
-    )
-    scheduler = warmup_cosine_scheduler(optimizer, schedule_steps, tcfg.warmup_ratio)
+    run.optimize([p for p in loss_module.parameters() if p.requires_grad], train_src.num_windows)
     config = run_config(cfg, pcfg, tokenizer)
 
     def save(step: int, train_state: dict) -> Path:
@@ -179,7 +162,7 @@ def train_predictor(
             "predictor",
             cfg,
             step=step,
-            total_steps=total_steps,
+            total_steps=run.total_steps,
             num_train_windows=train_src.num_windows,
             encoders=context.identity(),
             tokenizer={
@@ -188,9 +171,9 @@ def train_predictor(
                 "step": tok_ckpt.manifest.get("step"),
             },
             frozen_sha256=fingerprints,
-            **dist_ctx.manifest_fields(tcfg.batch_size, tcfg.lr),
+            **run.manifest_fields(),
         )
-        return ckpts.save(
+        return run.ckpts.save(
             step,
             config=config,
             model_state=state,
@@ -202,7 +185,8 @@ def train_predictor(
     def load_weights(ckpt, path) -> None:
         if ckpt.manifest["tokenizer"]["params_sha256"] != fingerprints["tokenizer"]:
             raise CheckpointError(
-                f"--resume: {path} was trained against another tokenizer (weights hash differs from {tok_ckpt.path}); resume with the same --tokenizer"
+                f"--resume: {path} was trained against another tokenizer (weights hash differs "
+                f"from {tok_ckpt.path}); resume with the same --tokenizer"
             )
         context.load_checkpoint_state(ckpt.submodule_state("context"), str(path))
         load_state_checked(predictor, ckpt.submodule_state("predictor"), "predictor", path)
@@ -223,25 +207,15 @@ def train_predictor(
     #      weights) and the shared loop.
     t0 = time.perf_counter()
     final = fit(
-        name="predictor",
+        run,
         loss_module=loss_module,
         sources=(train_src, val_src),
-        tcfg=tcfg,
         config=config,
-        config_prefix="predictor",
-        seed=cfg.seed,
-        ckpts=ckpts,
         generator=generator,
-        optimizer=optimizer,
-        scheduler=scheduler,
-        total_steps=total_steps,
         save=save,
         load_weights=load_weights,
         validate=validate,
-        resume=resume,
-        dist_ctx=dist_ctx,
         extra_resumable=("predictor.tokenizer_checkpoint", "predictor.eval_windows"),
-        progress=progress,
     )
 
     # 7. Held-out metrics of the final model, Full vs Few pairs (rank 0; the others wait).
@@ -263,12 +237,10 @@ def train_predictor(
         "checkpoint": str(final),
         "held_out": val_src is not train_src,
         "train_seconds": time.perf_counter() - t0,
-        "steps": total_steps,
+        "steps": run.total_steps,
         "metrics": metrics,
     }
-    tmp = out_dir / f".eval.json.tmp-{os.getpid()}"
-    tmp.write_text(json.dumps(report, indent=2) + "\n")
-    os.replace(tmp, out_dir / "eval.json")
+    atomic_write_json(Path(out_dir) / "eval.json", report, indent=2)
     if progress:
         print(format_metrics(metrics))
     dist_ctx.barrier()

@@ -1,10 +1,10 @@
 """The refined policy as one TorchRL actor: frozen base actor + learned residual.
 
-    td --base actor--> ACTION (base, env space) [+ its chunk state: counter, POLICY_ACTION_CHUNK]
-       --ObservationLayout--> obs (B, D) --ResidualMLP--> r (B, A) --ResidualAction.combine--> ACTION
-    (the base proposal is kept under BASE_ACTION)
+    td --base actor--> ACTION (base, env space)  [+ its chunk state: counter, POLICY_ACTION_CHUNK]
+       --ObservationLayout--> obs (B, D) --ResidualMLP--> r (B, A)
+       --ResidualAction.combine--> ACTION            (the base proposal is kept under BASE_ACTION)
 
-Checkpoint (``motif_rl.train.checkpoint`` layout, no pickle)::
+Checkpoint (``motif_rl.checkpoint`` layout, no pickle)::
 
     config.json                residual config, network shape, observation layout, base policy
     model.safetensors          residual.* weights (ResidualMLP)
@@ -12,11 +12,13 @@ Checkpoint (``motif_rl.train.checkpoint`` layout, no pickle)::
     manifest.json              stage "residual", robot, task, base policy, algorithm, step
 
 A chunking base actor (MOTIF) needs ``is_init`` in the TensorDict (torchrl's ``InitTracker``
-on the env), exactly as it does without the residual.
+on the env), exactly as it does without the residual. The base actor comes from the caller:
+:func:`load_residual_actor` takes the loader of the base policy recorded in the checkpoint.
 """
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from pathlib import Path
 
 import torch
@@ -25,11 +27,19 @@ from tensordict.nn import TensorDictModuleBase
 from torchrl.envs.utils import ExplorationType, set_exploration_type
 
 from motif_rl import keys
-from motif_rl.rl.base import find_chunk_wrapper
-from motif_rl.rl.network import ResidualMLP, ResidualNetConfig
-from motif_rl.rl.spaces import ObservationLayout, ResidualAction
+from motif_rl.checkpoint import (
+    CheckpointError,
+    load_checkpoint,
+    load_state_checked,
+    save_checkpoint,
+)
+from motif_rl.residual.base import chunk_phase, find_chunk_wrapper
+from motif_rl.residual.network import ResidualMLP, ResidualNetConfig
+from motif_rl.residual.spaces import ObservationLayout, ResidualAction
 
-STAGE = "residual"
+RESIDUAL_STAGE = "residual"
+# (base policy spec, robot) -> the frozen TorchRL base actor
+BaseLoader = Callable[[str, str], TensorDictModuleBase]
 
 
 class ResidualActor(TensorDictModuleBase):
@@ -45,7 +55,8 @@ class ResidualActor(TensorDictModuleBase):
         super().__init__()
         if residual.cfg.obs_dim != layout.dim or residual.cfg.action_dim != action_map.action_dim:
             raise ValueError(
-                f"residual network ({residual.cfg.obs_dim} -> {residual.cfg.action_dim}) does not fit the layout ({layout.dim} -> {action_map.action_dim})"
+                f"residual network ({residual.cfg.obs_dim} -> {residual.cfg.action_dim}) does "
+                f"not fit the layout ({layout.dim} -> {action_map.action_dim})"
             )
         self.base, self.residual, self.action_map, self.layout = base, residual, action_map, layout
         self.chunker = find_chunk_wrapper(base)
@@ -66,15 +77,7 @@ class ResidualActor(TensorDictModuleBase):
         with set_exploration_type(ExplorationType.DETERMINISTIC):
             self.base(tensordict)
         base = tensordict.get(keys.ACTION)
-        phase = None
-        if self.chunker is not None:
-            interval = int(self.chunker.replan_interval or self.chunker.n_steps)
-            counter = (
-                tensordict.get(self.chunker.counter_key)
-                .to(base.dtype)
-                .reshape(*tensordict.batch_size, 1)
-            )
-            phase = (counter - 1) / interval
+        phase = None if self.chunker is None else chunk_phase(self.chunker, tensordict, base.dtype)
         obs = self.layout.flatten(tensordict, self.action_map.normalize(base), phase)
         residual = self.residual(obs.to(next(self.residual.parameters()).device)).to(base.device)
         tensordict.set(keys.BASE_ACTION, base)
@@ -90,7 +93,7 @@ def residual_checkpoint_fields(
     config: dict,
     manifest: dict,
 ) -> dict:
-    """The keyword arguments of ``motif_rl.train.checkpoint.save_checkpoint`` for a refined policy."""
+    """The keyword arguments of ``motif_rl.checkpoint.save_checkpoint`` for a refined policy."""
     return {
         "config": {
             "residual": config,
@@ -103,36 +106,45 @@ def residual_checkpoint_fields(
             "action_high": action_map.high,
             "alpha": action_map.alpha,
         },
-        "manifest": {"stage": STAGE, **manifest},
+        "manifest": {"stage": RESIDUAL_STAGE, **manifest},
     }
 
 
 def save_residual(path, **fields) -> Path:
-    """Write the refined policy as a checkpoint directory (atomic, no pickle); fields as :func:`residual_checkpoint_fields`."""
-    from motif_rl.train.checkpoint import save_checkpoint
-
+    """Write the refined policy as a checkpoint directory (atomic, no pickle); fields as
+    :func:`residual_checkpoint_fields`."""
     return save_checkpoint(path, **residual_checkpoint_fields(**fields))
 
 
-def load_actor(
-    ckpt_dir: str | Path, robot: str, *, base=None, device: str | torch.device = "cpu"
+def load_residual_actor(
+    ckpt_dir: str | Path,
+    robot: str,
+    *,
+    load_base: BaseLoader | None = None,
+    base: TensorDictModuleBase | None = None,
+    device: str | torch.device = "cpu",
 ) -> ResidualActor:
     """The refined TorchRL actor of a residual checkpoint (or run dir) for ``robot``.
 
-    base: the base actor (default: loaded from the base policy recorded in the checkpoint).
+    load_base: ``(spec, robot) -> actor``, loads the base policy recorded in the checkpoint
+        (``motif_rl.eval.policies`` passes its own ``load_policy``).
+    base: the base actor itself (then ``load_base`` is not used).
     """
-    from motif_rl.eval.policies import load_policy
-    from motif_rl.train.checkpoint import CheckpointError, load_checkpoint, load_state_checked
-
+    if base is None and load_base is None:
+        raise TypeError(
+            "load_residual_actor needs the base actor (base=) or its loader (load_base=)"
+        )
     ckpt = load_checkpoint(ckpt_dir)
-    if ckpt.manifest.get("stage") != STAGE:
+    if ckpt.manifest.get("stage") != RESIDUAL_STAGE:
         raise CheckpointError(
-            f"{ckpt.path} is a {ckpt.manifest.get('stage')!r} checkpoint, not a residual RL checkpoint"
+            f"{ckpt.path} is a {ckpt.manifest.get('stage')!r} checkpoint, "
+            "not a residual RL checkpoint"
         )
     trained_robot = ckpt.manifest.get("robot")
     if robot != trained_robot:
         raise CheckpointError(
-            f"the residual {ckpt.path} was trained on {trained_robot!r}; it cannot act for {robot!r} (a residual is specific to its (robot, task) pair)"
+            f"the residual {ckpt.path} was trained on {trained_robot!r}; it cannot act for "
+            f"{robot!r} (a residual is specific to its (robot, task) pair)"
         )
     net = ResidualMLP(ResidualNetConfig(**ckpt.config["network"]))
     load_state_checked(net, ckpt.submodule_state("residual"), "residual", ckpt.path)
@@ -143,7 +155,8 @@ def load_actor(
         spec = ckpt.manifest["base_policy"]
         if spec not in ("hold",) and not Path(spec).exists():
             raise CheckpointError(
-                f"the residual {ckpt.path} refines the base policy {spec!r}, which is not there any more: restore it (the residual alone is not a policy)"
+                f"the residual {ckpt.path} refines the base policy {spec!r}, which is not there "
+                "any more: restore it (the residual alone is not a policy)"
             )
-        base = load_policy(spec, robot, None)
+        base = load_base(spec, robot)
     return ResidualActor(base, net.eval(), action_map, layout).to(device)

@@ -4,7 +4,7 @@ import pickle
 import pytest
 import torch
 
-from motif_rl.train.checkpoint import (
+from motif_rl.checkpoint import (
     CheckpointError,
     CheckpointManager,
     check_config_matches,

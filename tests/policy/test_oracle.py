@@ -1,4 +1,5 @@
-"""The gt-motif oracle: reference windows laid out like training windows, step counting, the real expert."""
+"""The gt-motif oracle: reference windows laid out like training windows, step counting, the
+real expert."""
 
 import pytest
 import torch
@@ -8,7 +9,7 @@ from motif_rl import keys
 from motif_rl.canonical import KTCTransform
 from motif_rl.embodiment import robot_index
 from motif_rl.envs.spec import list_tasks
-from motif_rl.recipes.oracle import OracleReferenceWindow, ReferenceTrajectory
+from motif_rl.policy.oracle import OracleReferenceWindow, ReferenceTrajectory
 
 
 def _trajectory(T: int, seed: int = 0) -> ReferenceTrajectory:
@@ -90,7 +91,7 @@ def test_reference_window_counts_steps_and_restarts_on_is_init():
 @pytest.mark.sim
 def test_expert_reference_starts_where_the_evaluated_episode_starts():
     from motif_rl.envs import make_env
-    from motif_rl.recipes.oracle import ExpertReference
+    from motif_rl.policy.oracle import ExpertReference
     from motif_rl.seeds import eval_seed
 
     seed = eval_seed(0, 0)

@@ -18,7 +18,6 @@ pointer file (replaced atomically).
 from __future__ import annotations
 
 import json
-import os
 import shutil
 from dataclasses import dataclass
 from pathlib import Path
@@ -26,6 +25,8 @@ from typing import Any
 
 import torch
 from safetensors.torch import load_file, save_file
+
+from motif_rl.io import atomic_directory, atomic_write_text
 
 CONFIG_FILE = "config.json"
 MODEL_FILE = "model.safetensors"
@@ -107,12 +108,7 @@ def save_checkpoint(
 ) -> Path:
     """Write a checkpoint directory at ``path`` atomically (replacing an existing one)."""
     path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.parent / f".{path.name}.tmp-{os.getpid()}"
-    if tmp.exists():
-        shutil.rmtree(tmp)
-    tmp.mkdir()
-    try:
+    with atomic_directory(path) as tmp:
         _write_json(tmp / CONFIG_FILE, config)
         _save_tensors(tmp / MODEL_FILE, model_state)
         _save_tensors(tmp / NORMALIZATION_FILE, normalization)
@@ -122,16 +118,6 @@ def save_checkpoint(
             tree = flatten_state(train_state, tensors)
             _save_tensors(tmp / TRAIN_STATE_TENSORS, tensors)
             _write_json(tmp / TRAIN_STATE_JSON, tree)
-    except BaseException:
-        shutil.rmtree(tmp, ignore_errors=True)
-        raise
-    if path.exists():
-        old = path.parent / f".{path.name}.old-{os.getpid()}"
-        os.replace(path, old)
-        os.replace(tmp, path)
-        shutil.rmtree(old, ignore_errors=True)
-    else:
-        os.replace(tmp, path)
     return path
 
 
@@ -170,7 +156,8 @@ def resolve_checkpoint(path: str | Path) -> Path:
     if not path.exists():
         raise CheckpointError(f"no checkpoint at {path}: the path does not exist")
     raise CheckpointError(
-        f"{path} is neither a checkpoint directory (no {MODEL_FILE}) nor a run directory with checkpoints/{LATEST_FILE}"
+        f"{path} is neither a checkpoint directory (no {MODEL_FILE}) nor a run directory with "
+        f"checkpoints/{LATEST_FILE}"
     )
 
 
@@ -192,7 +179,8 @@ def load_checkpoint(path: str | Path, with_train_state: bool = False) -> Checkpo
     if with_train_state:
         if not (path / TRAIN_STATE_JSON).is_file():
             raise CheckpointError(
-                f"checkpoint {path} has no training state ({TRAIN_STATE_JSON}): it cannot be resumed"
+                f"checkpoint {path} has no training state ({TRAIN_STATE_JSON}): it cannot be "
+                "resumed"
             )
         with open(path / TRAIN_STATE_JSON) as fh:
             tree = json.load(fh)
@@ -234,14 +222,18 @@ def check_config_matches(
         raise CheckpointError(
             f"checkpoint {path} was trained with a different {what} config:\n  "
             + "\n  ".join(diffs)
-            + f"\nuse the recipe it was trained with (its config.json: {Path(path) / CONFIG_FILE}) or retrain"
+            + (
+                "\nuse the recipe it was trained with (its config.json: "
+                f"{Path(path) / CONFIG_FILE}) or retrain"
+            )
         )
 
 
 def load_state_checked(
     module: torch.nn.Module, state: dict[str, torch.Tensor], what: str, path: str | Path = ""
 ) -> None:
-    """``module.load_state_dict(state, strict=True)`` with a message naming missing/unexpected/mis-shaped weights."""
+    """``module.load_state_dict(state, strict=True)`` with a message naming
+    missing/unexpected/mis-shaped weights."""
     own = module.state_dict()
     missing = sorted(set(own) - set(state))
     unexpected = sorted(set(state) - set(own))
@@ -271,7 +263,8 @@ def load_state_checked(
 
 
 class CheckpointManager:
-    """``<run>/checkpoints/step_XXXXXXXX`` folders, a ``LATEST`` pointer, and pruning to ``keep``."""
+    """``<run>/checkpoints/step_XXXXXXXX`` folders, a ``LATEST`` pointer, and pruning to
+    ``keep``."""
 
     def __init__(self, run_dir: str | Path, keep: int = 2):
         self.root = Path(run_dir) / "checkpoints"
@@ -289,9 +282,7 @@ class CheckpointManager:
 
     def save(self, step: int, **kwargs) -> Path:
         path = save_checkpoint(self.step_dir(step), **kwargs)
-        tmp = self.root / f".{LATEST_FILE}.tmp-{os.getpid()}"
-        tmp.write_text(path.name + "\n")
-        os.replace(tmp, self.root / LATEST_FILE)
+        atomic_write_text(self.root / LATEST_FILE, path.name + "\n")
         self._prune(keep_name=path.name)
         return path
 

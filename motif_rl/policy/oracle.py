@@ -1,4 +1,5 @@
-"""Evaluating the ``gt-motif`` upper bound: ground-truth motifs from the expert's reference trajectory.
+"""The ``gt-motif`` upper bound's actor: ground-truth motifs from the expert's reference
+trajectory.
 
 A ``policy.motif=ground_truth`` policy was trained on motifs of the *future* pose window of
 each demonstration (Stage I encoder + codebook on the window from t). A rollout has no
@@ -17,13 +18,10 @@ future, so ``motif_rl.policy.make_actor`` refuses it. This module gives it an ho
 The eval seed gives the expert env the same initial state as the evaluated env. Where the
 expert itself fails on a seed, its attempt is still the reference (said once per episode).
 
-Wiring (``motif-rl eval`` runs each pair in a fresh process and picks the actor by the
-checkpoint manifest's ``stage``): :func:`write_oracle_checkpoint` makes a folder whose manifest
-stage is ``gt_motif_oracle`` (weights linked from the policy checkpoint), and the evaluation's
-``env_factory`` is :func:`make_env`, which registers :func:`load_actor` for that stage in
-``motif_rl.eval.policies.ACTOR_LOADERS`` before building the env (the eval worker builds the
-env before it loads the policy). Once ACTOR_LOADERS lists the stage itself, the plain factory
-works too.
+``motif-rl eval --policy DIR`` picks the actor by the checkpoint manifest's ``stage``:
+:func:`write_oracle_checkpoint` makes a folder whose manifest stage is ``gt_motif_oracle``
+(weights linked from the policy checkpoint), and :func:`load_oracle_actor` is that stage's
+loader in ``motif_rl.eval.policies.ACTOR_LOADERS``.
 """
 
 from __future__ import annotations
@@ -40,7 +38,6 @@ from tensordict.nn import TensorDictModuleBase
 from motif_rl import keys
 
 ORACLE_STAGE = "gt_motif_oracle"
-ORACLE_ENV_FACTORY = "motif_rl.recipes.oracle:make_env"
 WINDOW_KEYS = (keys.POSE_WINDOW, keys.WINDOW_PROGRESS, keys.WINDOW_MASK)
 
 
@@ -94,7 +91,8 @@ def _recorder_class():
 
 
 class ExpertReference:
-    """``reference(task, seed)``: the expert's trajectory for that episode seed, run once in a private env."""
+    """``reference(task, seed)``: the expert's trajectory for that episode seed, run once in a
+    private env."""
 
     def __init__(self, robot: str):
         self.robot = robot
@@ -114,7 +112,8 @@ class ExpertReference:
             result = run_expert(env, seed=seed, task=task)
             if not result.success:
                 print(
-                    f"[oracle] {self.robot}/{task} seed {seed}: the expert failed ({result.reason}); its attempt is the reference",
+                    f"[oracle] {self.robot}/{task} seed {seed}: the expert failed "
+                    f"({result.reason}); its attempt is the reference",
                     flush=True,
                 )
             self._cache[(task, seed)] = ReferenceTrajectory.from_poses(
@@ -129,9 +128,9 @@ class ExpertReference:
 
 
 class OracleReferenceWindow(TensorDictModuleBase):
-    """Writes POSE_WINDOW (B, H_s, 9), WINDOW_PROGRESS (B, H_s), WINDOW_MASK (B, H_s) of the reference
-    at the current step. Counts steps itself: call it once per env step (a rollout or collector does);
-    ``is_init`` (or a new episode seed) restarts the count at 0."""
+    """Writes POSE_WINDOW (B, H_s, 9), WINDOW_PROGRESS (B, H_s), WINDOW_MASK (B, H_s) of the
+    reference at the current step. Counts steps itself: call it once per env step (a rollout or
+    collector does); ``is_init`` (or a new episode seed) restarts the count at 0."""
 
     def __init__(self, robot: str, window: int, ktc: bool, reference=None):
         super().__init__()
@@ -192,10 +191,9 @@ class OracleActor(TensorDictModuleBase):
 
 
 def write_oracle_checkpoint(policy_checkpoint: str | Path, out_dir: str | Path) -> Path:
-    """A folder that ``motif-rl eval --policy`` accepts for the oracle: the policy checkpoint's files
-    (linked) with a manifest whose stage is ``gt_motif_oracle``. Idempotent."""
-    from motif_rl.eval.results import atomic_write_text
-    from motif_rl.train.checkpoint import (
+    """A folder that ``motif-rl eval --policy`` accepts for the oracle: the policy checkpoint's
+    files (linked) with a manifest whose stage is ``gt_motif_oracle``. Idempotent."""
+    from motif_rl.checkpoint import (
         CONFIG_FILE,
         MANIFEST_FILE,
         MODEL_FILE,
@@ -203,23 +201,21 @@ def write_oracle_checkpoint(policy_checkpoint: str | Path, out_dir: str | Path) 
         CheckpointError,
         resolve_checkpoint,
     )
+    from motif_rl.io import atomic_symlink, atomic_write_text
 
     src = resolve_checkpoint(policy_checkpoint).resolve()
     manifest = json.loads((src / MANIFEST_FILE).read_text())
     if manifest.get("stage") != "policy" or manifest.get("motif") != "ground_truth":
         raise CheckpointError(
-            f"{src} is not a policy.motif=ground_truth Stage III checkpoint (stage {manifest.get('stage')!r}, motif {manifest.get('motif')!r})"
+            f"{src} is not a policy.motif=ground_truth Stage III checkpoint "
+            f"(stage {manifest.get('stage')!r}, motif {manifest.get('motif')!r})"
         )
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     for name in (CONFIG_FILE, MODEL_FILE, NORMALIZATION_FILE):
         link = out / name
         if not link.exists():
-            tmp = out / f".{name}.tmp"
-            if tmp.is_symlink() or tmp.exists():
-                tmp.unlink()
-            os.symlink(os.path.relpath(src / name, out.resolve()), tmp)
-            os.replace(tmp, link)
+            atomic_symlink(os.path.relpath(src / name, out.resolve()), link)
     manifest.update(
         stage=ORACLE_STAGE,
         oracle={
@@ -232,46 +228,50 @@ def write_oracle_checkpoint(policy_checkpoint: str | Path, out_dir: str | Path) 
     return out
 
 
-def load_actor(
+def load_oracle_actor(
     ckpt_dir: str | Path, robot: str, *, reference=None, device: str | torch.device = "cpu"
 ) -> OracleActor:
-    """The oracle actor of a :func:`write_oracle_checkpoint` folder for ``robot`` (the ACTOR_LOADERS signature).
+    """The oracle actor of a :func:`write_oracle_checkpoint` folder for ``robot``.
 
-    Built like ``motif_rl.policy.load_actor`` (same modules, same fingerprint checks), except that
-    the conditioning is ``ground_truth`` and its pose windows come from :class:`OracleReferenceWindow`.
-    ``reference``: a ``(task, seed) -> ReferenceTrajectory`` callable (default: :class:`ExpertReference`).
+    Built like ``motif_rl.policy.load_actor`` (same modules, same fingerprint checks), except
+    that the conditioning is ``ground_truth`` and its pose windows come from
+    :class:`OracleReferenceWindow`. ``reference``: a ``(task, seed) -> ReferenceTrajectory``
+    callable (default: :class:`ExpertReference`).
     """
     from tensordict.nn import TensorDictSequential
     from torchrl.modules.tensordict_module.actors import MultiStepActorWrapper
 
+    from motif_rl.checkpoint import (
+        MANIFEST_FILE,
+        CheckpointError,
+        load_checkpoint,
+        resolve_checkpoint,
+    )
     from motif_rl.data.normalization import NormalizationStats
     from motif_rl.policy.actor import ChunkedActor, check_conditioning, policy_from_checkpoint
     from motif_rl.policy.conditioning import load_conditioning
     from motif_rl.policy.flow import FlowMatching
     from motif_rl.policy.modules import make_policy_modules
     from motif_rl.policy.projectors import UnknownRobotError
-    from motif_rl.train.checkpoint import (
-        MANIFEST_FILE,
-        CheckpointError,
-        load_checkpoint,
-        resolve_checkpoint,
-    )
 
     manifest = json.loads((resolve_checkpoint(ckpt_dir) / MANIFEST_FILE).read_text())
     if manifest.get("stage") != ORACLE_STAGE:
         raise CheckpointError(
-            f"{ckpt_dir} is a {manifest.get('stage')!r} checkpoint, not a {ORACLE_STAGE} folder (write_oracle_checkpoint)"
+            f"{ckpt_dir} is a {manifest.get('stage')!r} checkpoint, not a {ORACLE_STAGE} "
+            "folder (write_oracle_checkpoint)"
         )
     ckpt = load_checkpoint(manifest["oracle"]["policy_checkpoint"])
     policy, pcfg = policy_from_checkpoint(ckpt)
     if pcfg.motif != "ground_truth":
         raise CheckpointError(
-            f"{ckpt.path} was trained with policy.motif={pcfg.motif}, the oracle needs a ground_truth policy"
+            f"{ckpt.path} was trained with policy.motif={pcfg.motif}, "
+            "the oracle needs a ground_truth policy"
         )
     shapes = policy.shapes
     if robot not in shapes.robots:
         raise UnknownRobotError(
-            f"the policy {ckpt.path} has no projector for robot {robot!r}; it knows {', '.join(shapes.robots)}"
+            f"the policy {ckpt.path} has no projector for robot {robot!r}; "
+            f"it knows {', '.join(shapes.robots)}"
         )
     conditioning = load_conditioning(ckpt.manifest["conditioning"]["predictor_checkpoint"])
     check_conditioning(ckpt.manifest.get("conditioning", {}), conditioning, ckpt.path)
@@ -302,18 +302,3 @@ def load_actor(
     window = OracleReferenceWindow(robot, int(data["window_size"]), bool(data["ktc"]), reference)
     conditioning.to(device)
     return OracleActor(window, chunked).to(device)
-
-
-def register_actor_loader() -> None:
-    """Make ``motif-rl eval`` load :func:`load_actor` for checkpoints of stage ``gt_motif_oracle``."""
-    from motif_rl.eval.policies import ACTOR_LOADERS
-
-    ACTOR_LOADERS.setdefault(ORACLE_STAGE, f"{__name__}:load_actor")
-
-
-def make_env(*args, **kwargs):
-    """``motif_rl.envs.make_env`` after :func:`register_actor_loader` (the oracle evaluation's env_factory)."""
-    register_actor_loader()
-    from motif_rl.envs import make_env as make_pair_env
-
-    return make_pair_env(*args, **kwargs)

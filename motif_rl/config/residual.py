@@ -1,7 +1,8 @@
 """``ResidualConfig``: every setting of a residual RL run (LeRobot style: a comment per field).
 
 Defaults are the ``residual-rl`` recipe's values. Dotted ``key=value`` overrides work on it
-(``sac.learning_rate=1e-3``, ``alpha=0.2``) through :func:`motif_rl.config.overrides.apply_overrides`.
+(``sac.learning_rate=1e-3``, ``alpha=0.2``) through
+:func:`motif_rl.config.overrides.apply_overrides`.
 """
 
 from __future__ import annotations
@@ -13,21 +14,23 @@ REWARD_MODES = ("normalized_dense", "sparse")
 
 
 def require_gpu_sim(num_envs: int, name: str = "num_envs", cpu_hint: str = "") -> None:
-    """Refuse ``num_envs > 1`` (ManiSkill's GPU-parallel sim) on a machine without CUDA, naming the fix."""
+    """Refuse ``num_envs > 1`` (ManiSkill's GPU-parallel sim) on a machine without CUDA, naming
+    the fix."""
     if num_envs <= 1:
         return
     import torch
 
     if not torch.cuda.is_available():
         raise ValueError(
-            f"{name}={num_envs} runs ManiSkill's GPU-parallel sim (physx_cuda), which needs CUDA, and none is available "
-            f"here; on a CPU use {name}=1{' ' + cpu_hint if cpu_hint else ''}"
+            f"{name}={num_envs} runs ManiSkill's GPU-parallel sim (physx_cuda), which needs CUDA, "
+            f"and none is available here; on a CPU use {name}=1{' ' + cpu_hint if cpu_hint else ''}"
         )
 
 
 @dataclass
 class SACSection:
-    """stable-baselines3 SAC hyper-parameters (ManiSkill's SAC baseline values where it has them)."""
+    """stable-baselines3 SAC hyper-parameters (ManiSkill's SAC baseline values where it has
+    them)."""
 
     # Adam learning rate of actor, critics and the entropy coefficient.
     learning_rate: float = 3e-4
@@ -103,7 +106,8 @@ class PPOSection:
 
 @dataclass
 class ResidualConfig:
-    """One residual RL run: a frozen base actor on one (robot, task) pair, plus a learned correction."""
+    """One residual RL run: a frozen base actor on one (robot, task) pair, plus a learned
+    correction."""
 
     # Base policy: a policy checkpoint dir (the frozen MOTIF actor) or "hold" (keeps the arm still).
     policy: str = "hold"
@@ -115,36 +119,43 @@ class ResidualConfig:
     steps: int = 100_000
     # RL algorithm: "sac" (off-policy, the default: sample-efficient on a slow CPU sim) or "ppo".
     algo: str = "sac"
-    # Residual scale in the normalised action space [-1, 1]: the residual moves each action dim by at most alpha.
+    # Residual scale in the normalised action space [-1, 1]: the residual moves each action dim by
+    # at most alpha.
     alpha: float = 0.1
     # Per-dimension alpha (one value per action dim, A values); empty = `alpha` for every dim.
     alpha_per_dim: list[float] = field(default_factory=list)
     # Zero-initialise the residual's output layer, so training starts exactly at the base policy.
     zero_init: bool = True
-    # Progressive exploration (Policy Decorator): the residual is applied with probability min(1, t/H), H = this many env steps;
-    # 0 = always applied; -1 = the algorithm's default (5000 for SAC; PPO does not support it: its log-probs would not match).
+    # Progressive exploration (Policy Decorator): the residual is applied with probability min(1,
+    # t/H), H = this many env steps; 0 = always applied; -1 = the algorithm's default (5000 for SAC;
+    # PPO does not support it: its log-probs would not match).
     progressive_steps: int = -1
     # Reward: ManiSkill's "normalized_dense" reward, or "sparse" (1 on success).
     reward: str = "normalized_dense"
-    # Run every training episode to the time limit (success does not terminate, as ManiSkill's SAC baseline);
-    # False: success terminates the episode (terminated=True, no bootstrap).
+    # Run every training episode to the time limit (success does not terminate, as ManiSkill's SAC
+    # baseline); False: success terminates the episode (terminated=True, no bootstrap).
     ignore_terminations: bool = True
-    # Env worker processes (SB3 SubprocVecEnv when > 1; each runs one simulator and one base actor): the CPU path.
+    # Env worker processes (SB3 SubprocVecEnv when > 1; each runs one simulator and one base actor):
+    # the CPU path.
     workers: int = 1
-    # Training envs stepped together in ONE process: > 1 is ManiSkill's GPU-parallel sim (physx_cuda, needs CUDA),
-    # one SB3 VecEnv over one batched env with the base actor run batched (motif_rl.rl.vec_env); 1 = the CPU path.
+    # Training envs stepped together in ONE process: > 1 is ManiSkill's GPU-parallel sim
+    # (physx_cuda, needs CUDA), one SB3 VecEnv over one batched env with the base actor run batched
+    # (motif_rl.rl.vec_env); 1 = the CPU path.
     num_envs: int = 1
-    # Seed of the algorithm and of the training episode seeds (drawn below motif_rl.seeds.EVAL_SEED_OFFSET).
+    # Seed of the algorithm and of the training episode seeds (drawn below
+    # motif_rl.seeds.EVAL_SEED_OFFSET).
     seed: int = 0
     # Env steps between checkpoints (the refined policy as safetensors + SB3's files for resuming).
     checkpoint_every: int = 10_000
-    # Evaluation episodes before and after training (motif-rl eval's code and seeds); 0 = skip evaluation.
+    # Evaluation episodes before and after training (motif-rl eval's code and seeds); 0 = skip
+    # evaluation.
     eval_episodes: int = 50
     # Base evaluation seed (the same as motif-rl eval --seed).
     eval_seed: int = 0
     # Evaluation pairs run in parallel processes (only one pair here, so 1 is enough).
     eval_workers: int = 1
-    # Evaluation episodes stepped together (motif-rl eval --num-envs): > 1 is ManiSkill's GPU sim (needs CUDA).
+    # Evaluation episodes stepped together (motif-rl eval --num-envs): > 1 is ManiSkill's GPU sim
+    # (needs CUDA).
     eval_num_envs: int = 1
     # Torch device of the networks ("cpu"; "cuda" if there is one).
     device: str = "cpu"
@@ -168,13 +179,15 @@ class ResidualConfig:
             )
         if not self.alpha > 0:
             raise ValueError(
-                f"alpha must be > 0 (the residual's scale in the normalised action space), got {self.alpha}"
+                "alpha must be > 0 (the residual's scale in the normalised action space), got "
+                f"{self.alpha}"
             )
         if any(not a > 0 for a in self.alpha_per_dim):
             raise ValueError(f"every alpha_per_dim value must be > 0, got {self.alpha_per_dim}")
         if self.alpha > 2 or any(a > 2 for a in self.alpha_per_dim):
             raise ValueError(
-                "alpha > 2 lets the residual exceed the whole action range [-1, 1]; use alpha <= 2 (1 = half the range)"
+                "alpha > 2 lets the residual exceed the whole action range [-1, 1]; use alpha <= 2 "
+                "(1 = half the range)"
             )
         if self.steps < 1:
             raise ValueError(f"steps must be >= 1, got {self.steps}")
@@ -182,12 +195,14 @@ class ResidualConfig:
             raise ValueError("workers, eval_workers and torch_threads must be >= 1")
         if self.num_envs < 1 or self.eval_num_envs < 1:
             raise ValueError(
-                f"num_envs and eval_num_envs must be >= 1, got {self.num_envs} and {self.eval_num_envs}"
+                f"num_envs and eval_num_envs must be >= 1, got {self.num_envs} and "
+                f"{self.eval_num_envs}"
             )
         if self.num_envs > 1 and self.workers > 1:
             raise ValueError(
-                f"num_envs={self.num_envs} steps all training envs in one process on the GPU sim; workers={self.workers} "
-                "is the CPU path (one simulator per process): use one of them (workers=1 with num_envs > 1)"
+                f"num_envs={self.num_envs} steps all training envs in one process on the GPU sim; "
+                f"workers={self.workers} is the CPU path (one simulator per process): use one of "
+                "them (workers=1 with num_envs > 1)"
             )
         require_gpu_sim(self.num_envs, "num_envs", "and workers=N for N SubprocVecEnv processes")
         require_gpu_sim(self.eval_num_envs, "eval_num_envs")
@@ -199,16 +214,19 @@ class ResidualConfig:
             raise ValueError("eval_episodes, eval_seed and seed must be >= 0")
         if self.progressive_steps < -1:
             raise ValueError(
-                f"progressive_steps must be -1 (default), 0 (off) or > 0, got {self.progressive_steps}"
+                "progressive_steps must be -1 (default), 0 (off) or > 0, got "
+                f"{self.progressive_steps}"
             )
         if self.algo == "ppo" and self.progressive_steps > 0:
             raise ValueError(
-                "progressive exploration (progressive_steps > 0) needs an off-policy algorithm: with PPO the executed action "
-                "would not be the one its log-probability was computed for; use algo=sac or progressive_steps=0"
+                "progressive exploration (progressive_steps > 0) needs an off-policy algorithm: "
+                "with PPO the executed action would not be the one its log-probability was "
+                "computed for; use algo=sac or progressive_steps=0"
             )
         if self.policy == "random":
             raise ValueError(
-                "a residual needs a deterministic base policy: pass a policy checkpoint or 'hold', not 'random'"
+                "a residual needs a deterministic base policy: pass a policy checkpoint or 'hold', "
+                "not 'random'"
             )
 
     @property
@@ -224,12 +242,14 @@ class ResidualConfig:
             return [self.alpha] * action_dim
         if len(self.alpha_per_dim) != action_dim:
             raise ValueError(
-                f"alpha_per_dim has {len(self.alpha_per_dim)} values but {self.robot}'s actions are {action_dim}-D"
+                f"alpha_per_dim has {len(self.alpha_per_dim)} values but {self.robot}'s actions "
+                f"are {action_dim}-D"
             )
         return list(self.alpha_per_dim)
 
     def pair_identity(self) -> dict:
-        """What a resumed run must share with the run it resumes (num_envs: GPU vs CPU physics, and SB3's buffers are per env)."""
+        """What a resumed run must share with the run it resumes (num_envs: GPU vs CPU physics,
+        and SB3's buffers are per env)."""
         return {
             "policy": self.policy,
             "robot": self.robot,

@@ -1,0 +1,152 @@
+"""Stage III configuration: a dataclass per section, a comment per field, ``__post_init__`` checks.
+
+    PolicyStageConfig                      recipe section ``policy:``
+    ├── motif: "predicted" | "none" | "ground_truth"
+    ├── model:  PolicyModelConfig          DiT + projector sizes (paper Table 7, right column)
+    ├── flow:   FlowConfig                 flow-matching time distribution and integrator
+    ├── actor:  ActorConfig                chunk execution at rollout time
+    └── train:  TrainConfig                optimisation (paper Table 8: batch 64, 60 epochs)
+
+Defaults are the paper's values; the presets (``recipes/presets/{paper,cpu}.yaml``) set the
+``policy:`` section of a recipe (see docs/policy.md).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+from motif_rl.config.train import TrainConfig
+from motif_rl.config.validate import check as _check
+
+MOTIF_MODES = ("predicted", "none", "ground_truth")
+INTEGRATORS = ("euler", "rk4")
+
+
+@dataclass
+class PolicyModelConfig:
+    """DiT trunk and embodiment projectors. H_a comes from ``data.action_horizon``, d_e from the
+    tokenizer."""
+
+    # D: width of every DiT token (paper: 512)
+    hidden_size: int = 512
+    # DiT blocks (paper: 16)
+    num_layers: int = 16
+    # attention heads per block (paper: 8)
+    num_heads: int = 8
+    # MLP width = mlp_ratio * hidden_size inside a block
+    mlp_ratio: float = 4.0
+    # dropout in attention and MLPs (paper: 0.2)
+    dropout: float = 0.2
+    # tokens f_s makes from the proprioceptive state
+    state_tokens: int = 1
+    # hidden width of the per-robot state/action encoders and decoders
+    projector_hidden: int = 512
+    # sinusoid features of the flow-time bucket before its MLP
+    time_frequency_dim: int = 256
+
+    def __post_init__(self):
+        for name in (
+            "hidden_size",
+            "num_layers",
+            "num_heads",
+            "state_tokens",
+            "projector_hidden",
+            "time_frequency_dim",
+        ):
+            _check(
+                getattr(self, name) >= 1,
+                f"policy.model.{name} must be >= 1, got {getattr(self, name)}",
+            )
+        _check(
+            self.hidden_size % self.num_heads == 0,
+            f"policy.model.hidden_size={self.hidden_size} must be divisible by "
+            f"num_heads={self.num_heads}",
+        )
+        _check(self.mlp_ratio > 0, f"policy.model.mlp_ratio must be > 0, got {self.mlp_ratio}")
+        _check(
+            0.0 <= self.dropout < 1.0, f"policy.model.dropout must be in [0, 1), got {self.dropout}"
+        )
+
+
+@dataclass
+class FlowConfig:
+    """Flow matching (paper §3.2, Table 7): tau = s * (1 - u), u ~ Beta(alpha, beta); x_0 noise,
+    x_1 data."""
+
+    # alpha of the Beta distribution of u (paper: 1.5)
+    beta_alpha: float = 1.5
+    # beta of the Beta distribution of u (paper: 1.0)
+    beta_beta: float = 1.0
+    # s: tau never reaches 1 (pure data) during training (paper: 0.999)
+    noise_scale: float = 0.999
+    # flow-time buckets of the time embedding (paper: 1000)
+    num_buckets: int = 1000
+    # ODE integration steps from tau=0 (noise) to tau=1 (actions) (paper: 4)
+    inference_steps: int = 4
+    # "euler" (paper) or "rk4" (4 velocity calls per step)
+    integrator: str = "euler"
+
+    def __post_init__(self):
+        _check(
+            self.beta_alpha > 0 and self.beta_beta > 0,
+            f"policy.flow.beta_alpha/beta_beta must be > 0, got {self.beta_alpha}, "
+            f"{self.beta_beta}",
+        )
+        _check(
+            0.0 < self.noise_scale <= 1.0,
+            f"policy.flow.noise_scale must be in (0, 1], got {self.noise_scale}",
+        )
+        _check(
+            self.num_buckets >= 1, f"policy.flow.num_buckets must be >= 1, got {self.num_buckets}"
+        )
+        _check(
+            self.inference_steps >= 1,
+            f"policy.flow.inference_steps must be >= 1, got {self.inference_steps}",
+        )
+        _check(
+            self.integrator in INTEGRATORS,
+            f"policy.flow.integrator must be one of {INTEGRATORS}, got {self.integrator!r}",
+        )
+
+
+@dataclass
+class ActorConfig:
+    """How a chunk is executed in the env."""
+
+    # actions executed from each chunk before re-planning (of H_a=16; paper DP setting)
+    n_action_steps: int = 8
+    # seed of the fixed initial noise used under DETERMINISTIC exploration
+    noise_seed: int = 0
+
+    def __post_init__(self):
+        _check(
+            self.n_action_steps >= 1,
+            f"policy.actor.n_action_steps must be >= 1, got {self.n_action_steps}",
+        )
+
+
+def _policy_train_defaults() -> TrainConfig:
+    return TrainConfig(batch_size=64, epochs=60)
+
+
+@dataclass
+class PolicyStageConfig:
+    """Stage III: the motif-conditioned flow-matching DiT policy."""
+
+    # "predicted" (Algorithm 1: frozen Stage II + codebook), "none" (w/o motif baseline),
+    # "ground_truth" (Stage I encoder on the future pose window: upper bound)
+    motif: str = "predicted"
+    # network sizes
+    model: PolicyModelConfig = field(default_factory=PolicyModelConfig)
+    # flow objective and integrator
+    flow: FlowConfig = field(default_factory=FlowConfig)
+    # rollout-time chunk execution
+    actor: ActorConfig = field(default_factory=ActorConfig)
+    # optimisation (batch 64, 60 epochs)
+    train: TrainConfig = field(default_factory=_policy_train_defaults)
+
+    def __post_init__(self):
+        _check(
+            self.motif in MOTIF_MODES,
+            f"policy.motif must be one of {MOTIF_MODES}, got {self.motif!r}",
+        )

@@ -1,0 +1,137 @@
+"""Stage III training loop: the motif-conditioned flow policy (paper Algorithm 1, Stage III).
+
+Readable top to bottom, the same shape as the Stage I loop (``motif_rl.train.tokenizer``):
+data -> frozen conditioning (Stage II context + motifs) -> policy + flow loss -> optimiser +
+schedule -> the shared loop (``motif_rl.train.loop.fit``: resume, sample, condition, loss,
+backward, clip, step, log, validate, checkpoint).
+
+    motif-rl train policy --recipe cpu --predictor runs/cpu/predictor policy.train.epochs=2
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from motif_rl.checkpoint import CheckpointError, load_state_checked
+from motif_rl.config import PolicyStageConfig, RecipeConfig
+from motif_rl.config.overrides import to_dict
+from motif_rl.data.buffer import padded_dims
+from motif_rl.data.sources import make_sources
+from motif_rl.policy.conditioning import Conditioning, condition
+from motif_rl.policy.flow import FlowMatching
+from motif_rl.policy.loss import FlowPolicyLoss
+from motif_rl.policy.model import MotifFlowPolicy, PolicyShapes
+from motif_rl.rng import seed_everything
+from motif_rl.train.loop import fit, validation_means
+from motif_rl.train.provenance import run_manifest
+from motif_rl.train.setup import open_stage
+
+
+def policy_shapes(
+    cfg: RecipeConfig, pcfg: PolicyStageConfig, conditioning: Conditioning, robots: list[str]
+) -> PolicyShapes:
+    """The policy's sizes: robots of the data, H_a, padded dims, context and motif widths."""
+    p_max, a_max = padded_dims()
+    m, d_e = conditioning.motif_shape if pcfg.motif != "none" else (0, 0)
+    return PolicyShapes(
+        robots=list(robots),
+        action_horizon=cfg.data.action_horizon,
+        action_dim_max=a_max,
+        proprio_dim_max=p_max,
+        context_dim=conditioning.context_dim,
+        motif_dim=d_e,
+        num_motifs=m,
+    )
+
+
+def train_policy(
+    cfg: RecipeConfig,
+    pcfg: PolicyStageConfig,
+    conditioning: Conditioning,
+    out_dir: str | Path,
+    resume: bool = False,
+    sources: tuple | None = None,
+    progress: bool = True,
+) -> Path:
+    """Train Stage III with ``pcfg`` on ``cfg.data``; the frozen ``conditioning`` gives context and
+    motifs.
+
+    Under ``torchrun`` every rank calls this (DDP; rank 0 alone writes, see
+    ``motif_rl.distributed``).
+    """
+    run = open_stage(f"policy ({pcfg.motif})", "policy", pcfg.train, cfg, out_dir, resume, progress)
+    tcfg, device = run.tcfg, run.device
+
+    # 1. Data (same split as Stages I/II) and the frozen conditioning chain.
+    if sources is None:
+        sources = run.dist_ctx.main_first(
+            lambda: make_sources(cfg.data, "policy", progress=progress and run.is_main)
+        )
+    train_src, val_src = sources
+    generator = seed_everything(cfg.seed)
+    conditioning.to(device)
+    cond_module = conditioning.module(pcfg.motif)
+    stats = train_src.dataset.stats
+    robots = sorted({e.robot for e in train_src.dataset.episodes}, key=stats.robots.index)
+
+    # 2. Policy (projectors for every robot in the data) and its flow loss.
+    shapes = policy_shapes(cfg, pcfg, conditioning, robots)
+    policy = MotifFlowPolicy(pcfg.model, shapes, pcfg.flow.num_buckets)
+    loss_module = FlowPolicyLoss(policy, FlowMatching.from_config(pcfg.flow)).to(device)
+
+    # 3. Optimiser: AdamW over the policy only (Stage I/II frozen); warm-up + cosine.
+    run.optimize([p for p in policy.parameters() if p.requires_grad], train_src.num_windows)
+    config = {**to_dict(cfg), "policy": to_dict(pcfg)}
+
+    def save(step: int, train_state: dict) -> Path:
+        manifest = run_manifest(
+            "policy",
+            cfg,
+            step=step,
+            total_steps=run.total_steps,
+            num_train_windows=train_src.num_windows,
+            robots=stats.robots,
+            motif=pcfg.motif,
+            shapes=vars(shapes),
+            conditioning=conditioning.fingerprint(),
+            **run.manifest_fields(),
+        )
+        return run.ckpts.save(
+            step,
+            config=config,
+            model_state={f"policy.{k}": v for k, v in policy.state_dict().items()},
+            normalization=stats.state_dict(),
+            manifest=manifest,
+            train_state=train_state,
+        )
+
+    def load_weights(ckpt, path) -> None:
+        codebook = ckpt.manifest.get("conditioning", {}).get("codebook_sha256")
+        if codebook != conditioning.fingerprint().get("codebook_sha256"):
+            raise CheckpointError(
+                f"--resume: {path} was trained with another Stage I tokenizer / Stage II "
+                "predictor than the one given"
+            )
+        load_state_checked(policy, ckpt.submodule_state("policy"), "policy", path)
+
+    def prepare(batch):  # frozen Stage II context + motifs
+        return condition(cond_module, batch)
+
+    def val() -> dict[str, float]:
+        means = validation_means(
+            loss_module, val_src, cfg.seed + 2, tcfg.val_batches, tcfg.batch_size, device, prepare
+        )
+        return {f"val/{k}": v for k, v in means.items()}
+
+    # 4-5. Resume (weights, optimiser, scheduler, step, every RNG) and the shared loop.
+    return fit(
+        run,
+        loss_module=loss_module,
+        sources=(train_src, val_src),
+        config=config,
+        generator=generator,
+        save=save,
+        load_weights=load_weights,
+        validate=val,
+        prepare=prepare,
+    )
