@@ -61,6 +61,10 @@ EMBODIMENT_LOGITS = (
 # Stage II context and prediction (motif_rl.predictor); Stage III cross-attends to the context
 CONTEXT_TOKENS = "context_tokens"  # (N_c, D_c) float: frozen observation + language tokens
 CONTEXT_MASK = "context_mask"  # (N_c,) bool: True for real context tokens
+# (N_p, D_c) float: what the policy cross-attends to (policy.model.context: Stage II tokens,
+# its own task-state tokens, or both)
+POLICY_CONTEXT_TOKENS = "policy_context_tokens"
+POLICY_CONTEXT_MASK = "policy_context_mask"  # (N_p,) bool
 MOTIF_PRED = "motif_pred"  # (M, d_e) float: predicted continuous motif tokens (z-hat)
 
 # Stage III actor (motif_rl.policy): rollout-time entries

@@ -19,6 +19,7 @@ from motif_rl.config.train import TrainConfig
 from motif_rl.config.validate import check as _check
 
 MOTIF_MODES = ("predicted", "none", "ground_truth")
+CONTEXT_MODES = ("stage2", "state", "both")
 INTEGRATORS = ("euler", "rk4")
 
 
@@ -43,6 +44,11 @@ class PolicyModelConfig:
     projector_hidden: int = 512
     # sinusoid features of the flow-time bucket before its MLP
     time_frequency_dim: int = 256
+    # what the DiT cross-attends to: "stage2" (the frozen Stage II context tokens), "state" (the
+    # policy's own encoder of the task state + TCP pose, trained with the policy) or "both"
+    context: str = "stage2"
+    # hidden width of the policy's own task-state encoder (context = state | both)
+    state_hidden: int = 128
 
     def __post_init__(self):
         for name in (
@@ -52,6 +58,7 @@ class PolicyModelConfig:
             "state_tokens",
             "projector_hidden",
             "time_frequency_dim",
+            "state_hidden",
         ):
             _check(
                 getattr(self, name) >= 1,
@@ -65,6 +72,10 @@ class PolicyModelConfig:
         _check(self.mlp_ratio > 0, f"policy.model.mlp_ratio must be > 0, got {self.mlp_ratio}")
         _check(
             0.0 <= self.dropout < 1.0, f"policy.model.dropout must be in [0, 1), got {self.dropout}"
+        )
+        _check(
+            self.context in CONTEXT_MODES,
+            f"policy.model.context must be one of {CONTEXT_MODES}, got {self.context!r}",
         )
 
 

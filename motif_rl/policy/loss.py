@@ -32,6 +32,9 @@ class FlowPolicyLoss(LossModule):
         motif: str = keys.MOTIF_Z_Q
         context: str = keys.CONTEXT_TOKENS
         context_mask: str = keys.CONTEXT_MASK
+        task_state: str = keys.TASK_STATE
+        task_state_mask: str = keys.TASK_STATE_MASK
+        tcp_pose: str = keys.TCP_POSE
 
     def __init__(self, policy: MotifFlowPolicy, flow: FlowMatching):
         super().__init__()
@@ -48,14 +51,23 @@ class FlowPolicyLoss(LossModule):
         tau = self.flow.sample_tau(x1.shape[0], device=x1.device)
         x_tau = self.flow.interpolate(x0, x1, tau)
         motif = tensordict.get(k.motif) if self.policy.uses_motifs else None
+        context, context_mask = tensordict.get(k.context), tensordict.get(k.context_mask, None)
+        if self.policy.observation is not None:  # the policy's own task-state tokens (trained)
+            context, context_mask = self.policy.policy_context(
+                context,
+                context_mask,
+                tensordict.get(k.task_state),
+                tensordict.get(k.task_state_mask),
+                tensordict.get(k.tcp_pose),
+            )
         v = self.policy(
             x_tau,
             tau,
             tensordict.get(k.proprio),
             tensordict.get(k.robot_id).reshape(-1),
             motif,
-            tensordict.get(k.context),
-            tensordict.get(k.context_mask, None),
+            context,
+            context_mask,
         )
         loss = self.flow.loss(v, x0, x1, tensordict.get(k.action_chunk_mask), dim_mask)
         return TensorDict({"loss_flow": loss, "tau_mean": tau.mean().detach()}, batch_size=[])

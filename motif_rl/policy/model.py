@@ -31,6 +31,7 @@ from motif_rl.embodiment import get_embodiment, list_embodiments
 from motif_rl.nn.dit import DiT
 from motif_rl.nn.time_embedding import FlowTimeEmbedding
 from motif_rl.policy.flow import FlowMatching
+from motif_rl.policy.observation import ObservationTokens
 from motif_rl.policy.projectors import EmbodimentProjectors
 
 STATE, MOTIF, ACTION = 0, 1, 2  # token types
@@ -50,6 +51,7 @@ class PolicyShapes:
     context_dim: int  # D_c: width of CONTEXT_TOKENS
     motif_dim: int  # d_e: width of MOTIF_Z_Q (0 = no motif tokens)
     num_motifs: int  # M: motif tokens (0 = no motif tokens)
+    task_entities: int = 0  # E of TASK_STATE for the policy's own encoder (0 = none)
 
 
 class MotifFlowPolicy(nn.Module):
@@ -70,12 +72,36 @@ class MotifFlowPolicy(nn.Module):
         self.context_proj = nn.Sequential(
             nn.LayerNorm(shapes.context_dim), nn.Linear(shapes.context_dim, D)
         )
+        # the policy's own task-state tokens (context = state | both), in the context width D_c
+        self.observation = None
+        if cfg.context != "stage2":
+            if shapes.task_entities < 1:
+                raise ValueError(
+                    f"policy.model.context={cfg.context!r} needs the task state's entity count "
+                    "(PolicyShapes.task_entities >= 1)"
+                )
+            self.observation = ObservationTokens(
+                shapes.context_dim, cfg.state_hidden, shapes.task_entities
+            )
         self.time_embedding = FlowTimeEmbedding(D, num_buckets, cfg.time_frequency_dim)
         self.type_embedding = nn.Parameter(torch.zeros(3, D))
         self.motif_position = nn.Parameter(torch.randn(max(shapes.num_motifs, 1), D) * 0.02)
         self.action_position = nn.Parameter(torch.randn(shapes.action_horizon, D) * 0.02)
         self.dit = DiT(D, cfg.num_layers, cfg.num_heads, cfg.mlp_ratio, cfg.dropout)
         nn.init.normal_(self.type_embedding, std=0.02)
+
+    def policy_context(self, context, context_mask, task_state, task_state_mask, tcp_pose):
+        """What the DiT cross-attends to (B, N_p, D_c), (B, N_p): the frozen Stage II context,
+        the policy's own task-state tokens, or both (``policy.model.context``)."""
+        mode = self.cfg.context
+        if mode == "stage2":
+            return context, context_mask
+        tokens, mask = self.observation(task_state, task_state_mask, tcp_pose)
+        if mode == "state":
+            return tokens, mask
+        if context_mask is None:
+            context_mask = torch.ones(context.shape[:2], dtype=torch.bool, device=context.device)
+        return torch.cat([context, tokens], dim=1), torch.cat([context_mask, mask.bool()], dim=1)
 
     # -- checks ----------------------------------------------------------------------------------
     def _check(self, proprio, robot_id, motif, context, context_mask) -> None:

@@ -1,7 +1,9 @@
 """TensorDict wrappers of the Stage III pieces the actor uses (in/out keys from ``motif_rl.keys``).
 
 PROPRIO (B, P_r) raw          --ProprioInput-->  POLICY_PROPRIO (B, P_max) normalised, padded
-POLICY_PROPRIO, ROBOT_ID, MOTIF_Z_Q, CONTEXT_TOKENS, CONTEXT_MASK
+CONTEXT_*, TASK_STATE(_MASK), TCP_POSE
+                              --PolicyContext--> POLICY_CONTEXT_* (policy.model.context != stage2)
+POLICY_PROPRIO, ROBOT_ID, MOTIF_Z_Q, (POLICY_)CONTEXT_TOKENS, (POLICY_)CONTEXT_MASK
                               --FlowSampler-->   ACTION_CHUNK (B, H_a, A_max) normalised
 ACTION_CHUNK, ROBOT_ID        --ActionOutput-->  POLICY_ACTION_CHUNK (B, H_a, A_r), env units
 """
@@ -9,7 +11,7 @@ ACTION_CHUNK, ROBOT_ID        --ActionOutput-->  POLICY_ACTION_CHUNK (B, H_a, A_
 from __future__ import annotations
 
 import torch
-from tensordict.nn import TensorDictModule
+from tensordict.nn import TensorDictModule, TensorDictSequential
 from torch import nn
 from torchrl.envs.utils import ExplorationType, exploration_type
 
@@ -129,33 +131,60 @@ def make_policy_modules(
     proprio_norm: EmbodimentNormalizer,
     noise_seed: int = 0,
 ) -> list[TensorDictModule]:
-    """[ProprioInput, FlowSampler, ActionOutput] as TensorDictModules."""
+    """[ProprioInput, FlowSampler, ActionOutput] as TensorDictModules (the frozen conditioning
+    goes between the first two). With the policy's own task-state encoder the middle one is
+    [PolicyContext, FlowSampler]."""
     motif_key = [keys.MOTIF_Z_Q] if policy.uses_motifs else []
     sampler = FlowSampler(policy, flow, robot, noise_seed)
     sampler_fn = sampler if policy.uses_motifs else _NoMotif(sampler)
+    context_keys = [keys.CONTEXT_TOKENS, keys.CONTEXT_MASK]
+    if policy.observation is not None:
+        context_keys = [keys.POLICY_CONTEXT_TOKENS, keys.POLICY_CONTEXT_MASK]
+    chunk = TensorDictModule(
+        sampler_fn,
+        in_keys=[keys.POLICY_PROPRIO, keys.ROBOT_ID, *motif_key, *context_keys],
+        out_keys=[keys.ACTION_CHUNK],
+    )
+    if policy.observation is not None:  # the policy's own task-state tokens
+        own = TensorDictModule(
+            PolicyContext(policy),
+            in_keys=[
+                keys.CONTEXT_TOKENS,
+                keys.CONTEXT_MASK,
+                keys.TASK_STATE,
+                keys.TASK_STATE_MASK,
+                keys.TCP_POSE,
+            ],
+            out_keys=context_keys,
+        )
+        chunk = TensorDictSequential(own, chunk)
     return [
         TensorDictModule(
             ProprioInput(robot, proprio_norm, policy.shapes.proprio_dim_max),
             in_keys=[keys.PROPRIO, keys.ROBOT_ID],
             out_keys=[keys.POLICY_PROPRIO],
         ),
-        TensorDictModule(
-            sampler_fn,
-            in_keys=[
-                keys.POLICY_PROPRIO,
-                keys.ROBOT_ID,
-                *motif_key,
-                keys.CONTEXT_TOKENS,
-                keys.CONTEXT_MASK,
-            ],
-            out_keys=[keys.ACTION_CHUNK],
-        ),
+        chunk,
         TensorDictModule(
             ActionOutput(robot, action_norm),
             in_keys=[keys.ACTION_CHUNK, keys.ROBOT_ID],
             out_keys=[keys.POLICY_ACTION_CHUNK],
         ),
     ]
+
+
+class PolicyContext(nn.Module):
+    """(frozen context, task state, TCP pose) -> what the policy cross-attends to (no grad)."""
+
+    def __init__(self, policy: MotifFlowPolicy):
+        super().__init__()
+        self.policy = policy
+
+    @torch.no_grad()
+    def forward(self, context, context_mask, task_state, task_state_mask, tcp_pose):
+        return self.policy.policy_context(
+            context, context_mask, task_state, task_state_mask, tcp_pose
+        )
 
 
 class _NoMotif(nn.Module):

@@ -12,15 +12,19 @@ from __future__ import annotations
 
 from pathlib import Path
 
+import torch
+
 from motif_rl.checkpoint import CheckpointError, load_state_checked
 from motif_rl.config import PolicyStageConfig, RecipeConfig
 from motif_rl.config.overrides import to_dict
 from motif_rl.data.buffer import padded_dims
 from motif_rl.data.sources import make_sources
+from motif_rl.envs.spec import MAX_TASK_ENTITIES
 from motif_rl.policy.conditioning import Conditioning, condition
 from motif_rl.policy.flow import FlowMatching
 from motif_rl.policy.loss import FlowPolicyLoss
 from motif_rl.policy.model import MotifFlowPolicy, PolicyShapes
+from motif_rl.policy.observation import position_statistics
 from motif_rl.rng import seed_everything
 from motif_rl.train.loop import fit, validation_means
 from motif_rl.train.provenance import run_manifest
@@ -33,6 +37,7 @@ def policy_shapes(
     """The policy's sizes: robots of the data, H_a, padded dims, context and motif widths."""
     p_max, a_max = padded_dims()
     m, d_e = conditioning.motif_shape if pcfg.motif != "none" else (0, 0)
+    own_state = pcfg.model.context != "stage2"
     return PolicyShapes(
         robots=list(robots),
         action_horizon=cfg.data.action_horizon,
@@ -41,6 +46,7 @@ def policy_shapes(
         context_dim=conditioning.context_dim,
         motif_dim=d_e,
         num_motifs=m,
+        task_entities=MAX_TASK_ENTITIES if own_state else 0,
     )
 
 
@@ -77,6 +83,9 @@ def train_policy(
     # 2. Policy (projectors for every robot in the data) and its flow loss.
     shapes = policy_shapes(cfg, pcfg, conditioning, robots)
     policy = MotifFlowPolicy(pcfg.model, shapes, pcfg.flow.num_buckets)
+    if policy.observation is not None:  # its own generator: the batch stream stays put
+        gen = torch.Generator().manual_seed(cfg.seed + 3)
+        policy.observation.set_normalization(*position_statistics(train_src, gen))
     loss_module = FlowPolicyLoss(policy, FlowMatching.from_config(pcfg.flow)).to(device)
 
     # 3. Optimiser: AdamW over the policy only (Stage I/II frozen); warm-up + cosine.
