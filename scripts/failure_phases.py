@@ -21,7 +21,6 @@ max lift, first success step) to --out.
 from __future__ import annotations
 
 import argparse
-import json
 from pathlib import Path
 
 import torch
