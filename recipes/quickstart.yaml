@@ -23,6 +23,6 @@ policy:
 run:
   demo_extra: 2
   demo_workers: 2
-  eval_episodes: 5
+  eval_episodes: 10
   eval_workers: 2
   eval_video: 1

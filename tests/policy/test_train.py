@@ -22,6 +22,9 @@ TINY = [
     "policy.train.log_every=1",
     "policy.train.val_batches=1",
     "policy.train.num_threads=1",
+    # the loop and actor tests keep the frozen Stage II context (test_observation.py covers the
+    # policy's own task-state encoder, the cpu preset's value)
+    "policy.model.context=stage2",
 ]
 
 
