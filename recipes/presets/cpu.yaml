@@ -33,7 +33,8 @@ policy:
   # dropout 0: at this size dropout's RNG took 170 of 650 ms of a batch-64 CPU step (docs/policy.md).
   # context: state - the policy trains its own task-state encoder instead of cross-attending only
   # to the frozen Stage II tokens: single-task panda/PickCube 0 -> 58 %, xarm6/StackCube 0 -> 18 %,
-  # quickstart 20.0 -> 41.7 % on the same seeds (docs/results.md).
+  # widowxai/PullCube 76 -> 68 % (not significant), quickstart 20.0 -> 41.7 % on the same seeds
+  # (docs/results.md).
   model: {hidden_size: 128, num_layers: 4, num_heads: 4, dropout: 0.0, projector_hidden: 128, time_frequency_dim: 128, context: state}
   train: {batch_size: 64, epochs: 4, lr: 1.0e-3, num_threads: 1}
 baseline_dp:
