@@ -9,8 +9,9 @@ is published only when complete and removed when the write fails::
     with atomic_directory(path) as tmp:     # a folder built whole, then swapped in
         (tmp / "model.safetensors").write_bytes(...)
     atomic_symlink(target, link)
-    with folder_lock(path / ".lock", "stage X"):   # one writer at a time (the next one waits)
-        ...
+    with folder_lock(path / ".lock", "stage X"):   # one writer at a time (the next one waits;
+        ...                                        # wait=False: FolderLocked), pid/host inside
+    output_folder(path, "--out")            # an --out that is a file: OutputPathError
 
 Published files get the usual mode (0666 minus the umask; ``mkstemp`` alone gives 0600).
 """
@@ -22,7 +23,9 @@ import fcntl
 import json
 import os
 import shutil
+import socket
 import tempfile
+import time
 from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
@@ -120,19 +123,146 @@ def atomic_symlink(target: str | os.PathLike, link: str | os.PathLike) -> None:
             tmp.unlink()
 
 
+class FolderLocked(RuntimeError):
+    """Another live process holds the lock of an output folder (the message names it)."""
+
+
+class OutputPathError(ValueError):
+    """An output path that cannot be a folder (an existing file, for instance)."""
+
+
+def output_folder(path: str | os.PathLike, option: str = "--out") -> Path:
+    """``path`` as an output folder, created if missing; :class:`OutputPathError` if it exists
+    and is not a folder."""
+    path = Path(path)
+    if path.exists() and not path.is_dir():
+        raise OutputPathError(
+            f"{option} {path} is an existing file, not a folder; give a folder path (it is "
+            "created if missing)"
+        )
+    try:
+        path.mkdir(parents=True, exist_ok=True)
+    except (FileExistsError, NotADirectoryError):
+        raise OutputPathError(
+            f"{option} {path}: a parent of it is a file, not a folder; give another path"
+        ) from None
+    return path
+
+
+def _holder(fh) -> dict:
+    """What the lock file says about its holder (``{}`` when empty or unreadable)."""
+    try:
+        fh.seek(0)
+        data = json.loads(fh.read() or "{}")
+    except (OSError, ValueError):
+        return {}
+    return data if isinstance(data, dict) else {}
+
+
+def _alive(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:  # alive, another user's
+        return True
+    return True
+
+
+def _is_stale(holder: dict) -> bool:
+    """True when the recorded holder ran on this host and is gone."""
+    pid = holder.get("pid")
+    return isinstance(pid, int) and holder.get("host") == socket.gethostname() and not _alive(pid)
+
+
+def _describe(holder: dict) -> str:
+    if not holder:
+        return "another process"
+    return (
+        f"pid {holder.get('pid')} on {holder.get('host')} ({holder.get('what')}, since "
+        f"{holder.get('since')})"
+    )
+
+
 @contextlib.contextmanager
-def folder_lock(path: str | os.PathLike, what: str, prefix: str = "[run]") -> Iterator[None]:
-    """Exclusive lock on the lock file ``path`` for the duration of the block; a second process
-    waits for it, saying so (``<prefix> waiting for <what>: another run holds <path>``)."""
+def folder_lock(
+    path: str | os.PathLike,
+    what: str,
+    prefix: str = "[run]",
+    *,
+    wait: bool = True,
+    poll_s: float = 0.5,
+) -> Iterator[None]:
+    """Exclusive lock on the lock file ``path`` for the duration of the block.
+
+    The holder's pid, host, ``what`` and start time are written into the file (and cleared on
+    release). A second process waits for it, saying so (``<prefix> waiting for <what>: <path> is
+    held by pid N on HOST ...``), or with ``wait=False`` gets :class:`FolderLocked` naming the
+    holder. A lock whose recorded holder ran on this host and is gone (killed: its record is
+    still in the file, or an orphaned child still has the file open) is taken over with a
+    message. The kernel drops an ``flock`` when its process dies, so a plain ``kill -9`` never
+    blocks the next run.
+    """
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
-    with open(path, "a") as fh:
-        try:
-            fcntl.flock(fh, fcntl.LOCK_EX | fcntl.LOCK_NB)
-        except BlockingIOError:
-            print(f"{prefix} waiting for {what}: another run holds {path}", flush=True)
-            fcntl.flock(fh, fcntl.LOCK_EX)
-        try:
-            yield
-        finally:
-            fcntl.flock(fh, fcntl.LOCK_UN)
+    announced = False
+    while True:
+        with open(path, "a+") as fh:
+            try:
+                fcntl.flock(fh, fcntl.LOCK_EX | fcntl.LOCK_NB)
+            except BlockingIOError:
+                holder = _holder(fh)
+                if _is_stale(holder):
+                    print(
+                        f"{prefix} taking over the lock {path}: its holder {_describe(holder)} "
+                        "is gone",
+                        flush=True,
+                    )
+                    with contextlib.suppress(FileNotFoundError):
+                        if os.stat(path).st_ino == os.fstat(fh.fileno()).st_ino:
+                            path.unlink()  # a fresh lock file; the orphan keeps the old inode
+                    continue
+                if not wait:
+                    raise FolderLocked(
+                        f"{path.parent} is in use: {_describe(holder)} holds {path}; wait for it "
+                        "to finish or choose another folder"
+                    ) from None
+                if not announced:
+                    print(
+                        f"{prefix} waiting for {what}: {path} is held by {_describe(holder)}",
+                        flush=True,
+                    )
+                    announced = True
+                time.sleep(poll_s)
+                continue
+            try:
+                same = os.stat(path).st_ino == os.fstat(fh.fileno()).st_ino
+            except FileNotFoundError:
+                same = False
+            if not same:  # taken over and replaced while we waited: lock the new file
+                continue
+            old = _holder(fh)
+            if old and old.get("pid") != os.getpid():
+                print(
+                    f"{prefix} taking over the lock {path} left by {_describe(old)} (it did not "
+                    "finish)",
+                    flush=True,
+                )
+            record = {
+                "pid": os.getpid(),
+                "host": socket.gethostname(),
+                "what": what,
+                "since": time.strftime("%Y-%m-%dT%H:%M:%S"),
+            }
+            fh.seek(0)
+            fh.truncate()
+            fh.write(json.dumps(record))
+            fh.flush()
+            try:
+                yield
+            finally:
+                fh.seek(0)
+                fh.truncate()
+                fh.flush()
+                fcntl.flock(fh, fcntl.LOCK_UN)
+            return

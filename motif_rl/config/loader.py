@@ -19,7 +19,13 @@ from typing import Any
 import yaml
 
 from motif_rl.config.diffusion_policy import DiffusionPolicyConfig
-from motif_rl.config.overrides import ConfigError, apply_overrides, deep_merge, from_dict
+from motif_rl.config.overrides import (
+    ConfigError,
+    apply_overrides,
+    deep_merge,
+    from_dict,
+    yaml_problem,
+)
 from motif_rl.config.recipe import RecipeConfig
 
 DP_SECTION = "baseline_dp"
@@ -57,8 +63,16 @@ def read_recipe_dict(name: str, _seen: tuple[str, ...] = ()) -> dict[str, Any]:
     path = find_recipe(name)
     if str(path) in _seen:
         raise ConfigError(f"recipe base chain loops: {' -> '.join(_seen + (str(path),))}")
-    with open(path) as fh:
-        data = yaml.safe_load(fh) or {}
+    try:
+        with open(path) as fh:
+            data = yaml.safe_load(fh) or {}
+    except yaml.YAMLError as err:
+        raise ConfigError(
+            f"recipe {path}: YAML syntax error at {yaml_problem(err)}; fix the file (keys are "
+            "'name: value', lists '[a, b]', indentation with spaces)"
+        ) from None
+    except (OSError, UnicodeDecodeError) as err:
+        raise ConfigError(f"recipe {path}: cannot read it ({err})") from None
     if not isinstance(data, dict):
         raise ConfigError(f"recipe {path} must be a YAML mapping")
     base = data.pop("base", None)

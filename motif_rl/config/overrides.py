@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import copy
 import dataclasses
+import re
 import typing
 from typing import Any
 
@@ -17,6 +18,49 @@ import yaml
 class ConfigError(ValueError):
     """A recipe, override or config dict that does not fit the schema (the message says how to
     fix it)."""
+
+
+def yaml_problem(err: Exception) -> str:
+    """``line L, column C: <problem>`` of a YAML error (one line, no traceback)."""
+    mark = getattr(err, "problem_mark", None)
+    problem = getattr(err, "problem", None) or str(err).splitlines()[0]
+    return f"line {mark.line + 1}, column {mark.column + 1}: {problem}" if mark else problem
+
+
+def _glued(value) -> bool:
+    """A mapping parsed from ``{a:{b:c}}`` (no space after the colons): YAML reads ``b:c`` as one
+    key with no value."""
+    if isinstance(value, dict):
+        return any(
+            (isinstance(k, str) and ":" in k) or v is None or _glued(v) for k, v in value.items()
+        )
+    if isinstance(value, list):
+        return any(_glued(v) for v in value)
+    return False
+
+
+def parse_yaml_value(text: str, key: str) -> Any:
+    """A command-line value as YAML; a ConfigError (not a traceback) when it is not valid YAML.
+
+    ``{panda:{PushCube:full}}`` (a shell word without spaces) is read as
+    ``{panda: {PushCube: full}}``.
+    """
+    try:
+        value = yaml.safe_load(text)
+    except yaml.YAMLError as err:
+        raise ConfigError(
+            f"override {key}={text}: not valid YAML ({yaml_problem(err)}); write lists as "
+            f"{key}=[0.9,0.99] and mappings as {key}={{a: 1}}, quoting the word for the shell"
+        ) from None
+    if text.lstrip().startswith(("{", "[")) and _glued(value):
+        spaced = re.sub(r":(?=\S)", ": ", text)
+        try:
+            fixed = yaml.safe_load(spaced)
+        except yaml.YAMLError:
+            return value
+        if not _glued(fixed):
+            return fixed
+    return value
 
 
 def _hints(cls) -> dict[str, Any]:
@@ -37,7 +81,7 @@ def coerce(value: Any, hint: Any, key: str) -> Any:
                 return float(value)
             except ValueError:
                 raise ConfigError(f"{key} expects a number, got {value!r}") from None
-        value = yaml.safe_load(value) if value.strip() else value
+        value = parse_yaml_value(value, key) if value.strip() else value
     if hint is bool:
         if isinstance(value, bool):
             return value
@@ -175,6 +219,21 @@ def parse_overrides(words: list[str] | tuple[str, ...]) -> list[tuple[str, str]]
             )
         pairs.append((key.strip(), value))
     return pairs
+
+
+def parse_args_with_overrides(parser, argv: list[str] | None = None):
+    """``parser.parse_args(argv)``, except that ``key=value`` words may come anywhere after the
+    subcommand (``train tokenizer --recipe cpu a=1 --no-progress b=2``): argparse stops taking
+    positionals at the first option after them, so the stragglers are appended to
+    ``args.overrides`` of the commands that have one. Other unknown words are argparse errors."""
+    args, extra = parser.parse_known_args(argv)
+    if extra:
+        words = [w for w in extra if not w.startswith("-") and "=" in w]
+        others = [w for w in extra if w not in words]
+        if others or not hasattr(args, "overrides"):
+            parser.error(f"unrecognized arguments: {' '.join(others or extra)}")
+        args.overrides = [*(args.overrides or []), *words]
+    return args
 
 
 def apply_overrides(cfg, words: list[str] | tuple[str, ...]):

@@ -47,22 +47,22 @@ class SplitSpec:
 
     def __post_init__(self):
         if not isinstance(self.shots, int) or self.shots < 1:
-            raise ValueError(f"split.shots (K) must be an integer >= 1, got {self.shots!r}")
+            raise ValueError(f"data.shots (K) must be an integer >= 1, got {self.shots!r}")
         if not isinstance(self.full_demos, int) or self.full_demos < 1:
-            raise ValueError(f"split.full_demos must be an integer >= 1, got {self.full_demos!r}")
+            raise ValueError(f"data.full_demos must be an integer >= 1, got {self.full_demos!r}")
         if not 0.0 <= self.val_fraction < 1.0:
-            raise ValueError(f"split.val_fraction must be in [0, 1), got {self.val_fraction}")
+            raise ValueError(f"data.val_fraction must be in [0, 1), got {self.val_fraction}")
         if not isinstance(self.allocation, dict) or not self.allocation:
-            raise ValueError("split.allocation is empty: give robot -> task -> 'few'|'full'|'none'")
+            raise ValueError("data.allocation is empty: give robot -> task -> 'few'|'full'|'none'")
         for robot, row in self.allocation.items():
             if not isinstance(row, dict) or not row:
                 raise ValueError(
-                    f"split.allocation.{robot} must map task names to 'few'|'full'|'none'"
+                    f"data.allocation.{robot} must map task names to 'few'|'full'|'none'"
                 )
             for task, kind in row.items():
                 if kind not in ALLOCATION_KINDS:
                     raise ValueError(
-                        f"split.allocation.{robot}.{task} must be one of {ALLOCATION_KINDS}, got "
+                        f"data.allocation.{robot}.{task} must be one of {ALLOCATION_KINDS}, got "
                         f"{kind!r}"
                     )
 
@@ -143,7 +143,7 @@ def select_episodes(pair_files: list, spec: SplitSpec | None) -> SplitSelection:
                     raise ValueError(
                         f"{which} {name} has zero demos in the dataset (no {robot}/{task}.h5 or an "
                         "empty one); generate them (`motif-rl demos generate`) or set "
-                        f"split.allocation.{robot}.{task}=none"
+                        f"data.allocation.{robot}.{task}=none"
                     )
     pairs = {}
     for name, pf in sorted(by_name.items(), key=lambda kv: _table_order(kv[1].robot, kv[1].task)):
@@ -158,7 +158,14 @@ def select_episodes(pair_files: list, spec: SplitSpec | None) -> SplitSelection:
             if kind == "few" and n > available:
                 raise ValueError(
                     f"Few pair {name}: K={n} demos requested but {pf.h5_path} holds only "
-                    f"{available}; lower split.shots or generate more demos"
+                    f"{available}; lower data.shots or generate more demos"
+                )
+            if kind == "full" and n > available:
+                print(
+                    f"[data] warning: Full pair {name}: {available} of data.full_demos={n} demos "
+                    f"in {pf.h5_path}; training on {available} (generate more or lower "
+                    "data.full_demos)",
+                    flush=True,
                 )
             n = min(n, available)
         n_val = 0 if spec is None else min(math.ceil(spec.val_fraction * n), available - n)
@@ -176,7 +183,7 @@ def select_episodes(pair_files: list, spec: SplitSpec | None) -> SplitSelection:
         )
     if not pairs:
         raise ValueError(
-            "the split selects no episodes: check split.allocation against the pairs in the dataset"
+            "the split selects no episodes: check data.allocation against the pairs in the dataset"
         )
     return SplitSelection(spec=spec, pairs=pairs)
 

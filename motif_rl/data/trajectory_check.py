@@ -1,6 +1,9 @@
 """The demos' own check of a pair they wrote (:func:`validate_pair`), against the trajectory
 format of :mod:`motif_rl.data.trajectory_file`: ``motif`` block, successful episodes only,
-``progress`` and ``env_states`` present, shapes against the robot. Raises
+distinct seeds, ``progress`` and ``env_states`` present, shapes against the robot. The full
+check also runs what training reads through the loader's own checks (the recorded h5 sha256,
+json/h5 counts, every array's shape, finiteness and plausible range, HDF5 checksums), so
+``demos inspect`` passes exactly what training accepts. Raises
 :class:`~motif_rl.data.trajectory_file.DataFormatError` naming the file, the pair and the fix.
 """
 
@@ -17,7 +20,9 @@ from motif_rl.data.trajectory_file import (
     DataFormatError,
     pair_paths,
     progress,
+    read_episode_arrays,
     read_json,
+    read_pair_file,
 )
 
 
@@ -40,6 +45,8 @@ class PairSummary:
     seeds: list[int] = field(default_factory=list)
     # Size of the h5 file in bytes.
     h5_bytes: int = 0
+    # Demonstrations the generating command asked for (0: not recorded).
+    requested: int = 0
 
     @property
     def success_rate(self) -> float:
@@ -52,7 +59,7 @@ def validate_pair(
     """Check one pair the demos wrote: its files against each other and against the robot.
 
     Raises :class:`DataFormatError`. ``full=False`` only checks the json and the h5's group
-    names (fast, used when resuming).
+    names (fast, used when resuming); ``full=True`` also reads every array as training does.
     """
     from motif_rl.embodiment import get_embodiment
     from motif_rl.envs.spec import load_pair_spec
@@ -108,7 +115,17 @@ def validate_pair(
         successes=int(gen.get("successes", 0)),
         generation_s=float(gen.get("seconds", 0.0)),
         seeds=[int(ep["episode_seed"]) for ep in episodes],
+        requested=int(gen.get("requested", 0)),
     )
+    seen: dict[int, int] = {}
+    for k, seed in enumerate(summary.seeds):
+        if seed in seen:
+            raise DataFormatError(
+                f"{json_path} ({where}): episodes {seen[seed]} and {k} both have seed {seed} "
+                "(duplicated demos, e.g. two generations writing into one folder at once); "
+                "delete the pair's .h5 and .json and rerun `motif-rl demos generate`"
+            )
+        seen[seed] = k
     if not h5_path.exists():
         raise DataFormatError(
             f"{h5_path} ({where}): missing, but {json_path.name} lists {len(episodes)} episodes"
@@ -127,6 +144,11 @@ def validate_pair(
             if full:
                 for k, ep in enumerate(episodes):
                     _check_traj(f[f"traj_{k}"], ep, spec, f"{h5_path} ({where}) traj_{k}")
+        if full:  # what the training loader reads, through its own checks
+            pf = read_pair_file(h5_path)
+            with h5py.File(h5_path, "r") as f:
+                for ep in pf.episodes:
+                    read_episode_arrays(f, pf, ep, cameras=pf.cameras)
     except OSError as err:
         raise DataFormatError(
             f"{h5_path} ({where}): unreadable or truncated HDF5 ({err}); delete it and rerun"
@@ -165,5 +187,3 @@ def _check_traj(group, episode: dict, spec, where: str) -> None:
         raise DataFormatError(f"{where}: last step is not a success")
     if not np.allclose(group["progress"][()], progress(steps)):
         raise DataFormatError(f"{where}: progress is not t / T")
-    if not np.isfinite(actions[()]).all():
-        raise DataFormatError(f"{where}: non-finite actions")

@@ -15,13 +15,20 @@ Two checks, both raising :class:`DataFormatError` naming the file, the pair and 
 - :func:`read_pair_file` / :func:`read_episode_arrays`: what the data loader reads; any
   ``RecordEpisode`` file of a variant env passes (the ``motif`` block is optional).
 - :func:`motif_rl.data.trajectory_check.validate_pair`: the demos' own check of a pair they
-  wrote (``motif`` block, successful episodes only, ``progress`` and ``env_states`` present).
+  wrote (``motif`` block, successful episodes only, ``progress`` and ``env_states`` present),
+  which runs the two above on every episode (the one validator ``inspect`` and training share).
+
+Integrity: writers copy episodes with :func:`copy_checksummed` (HDF5 ``fletcher32`` on every
+dataset: h5py refuses to read a damaged chunk) and :func:`seal` the json with the h5 file's
+sha256 (``motif.h5_sha256``), which :func:`read_pair_file` checks. Files without either (other
+tools, older motif-rl) are still read.
 """
 
 from __future__ import annotations
 
 import hashlib
 import json
+import math
 import os
 import re
 from dataclasses import dataclass
@@ -36,6 +43,15 @@ FORMAT_VERSION = 1
 MANIFEST = "manifest.json"
 # ManiSkill camera uids that motif-rl reads as RGB observations, and the key each becomes.
 CAMERAS = {"base_camera": "rgb_base", "wrist_camera": "rgb_wrist"}
+# Sanity bounds on what training reads (a value outside is garbage, not a demonstration):
+# joint positions and pd_joint_pos targets (rad or m) stay within one turn plus a margin, joint
+# speeds below this many rad/s, positions (base frame, m) within the robot's workspace box grown
+# by these margins.
+JOINT_LIMIT = 2 * math.pi + 0.5
+JOINT_SPEED_LIMIT = 200.0
+TCP_MARGIN_M = 1.0
+OBJECT_MARGIN_M = 2.0
+H5_SHA256 = "h5_sha256"
 _GYM_ID = re.compile(r"^Motif-(?P<task>[A-Za-z0-9]+)-(?P<robot>[A-Za-z0-9_]+)-v\d+$")
 
 
@@ -133,15 +149,80 @@ class PairFile:
         }
 
 
+def file_sha256(path: str | os.PathLike) -> str:
+    """sha256 hex digest of a file's bytes."""
+    digest = hashlib.sha256()
+    with open(path, "rb") as fh:
+        for block in iter(lambda: fh.read(1 << 20), b""):
+            digest.update(block)
+    return digest.hexdigest()
+
+
+def seal(meta: dict, h5_path: str | os.PathLike) -> dict:
+    """Record the finished h5 file's sha256 and size in ``meta["motif"]`` (the json sidecar is
+    written after the h5, so it vouches for the h5 it was committed with)."""
+    motif = meta.setdefault("motif", {})
+    motif[H5_SHA256] = file_sha256(h5_path)
+    motif["h5_bytes"] = os.path.getsize(h5_path)
+    return meta
+
+
+def verify_seal(meta: dict, h5_path: Path, where: str) -> None:
+    """DataFormatError when the h5 differs from the sha256 its json recorded (if it recorded
+    one)."""
+    want = (meta.get("motif") or {}).get(H5_SHA256)
+    if not want:
+        return
+    size = (meta.get("motif") or {}).get("h5_bytes")
+    got_size = h5_path.stat().st_size
+    if (size is not None and got_size != size) or file_sha256(h5_path) != want:
+        raise DataFormatError(
+            f"{h5_path} ({where}): its bytes differ from the sha256 that "
+            f"{h5_path.with_suffix('.json').name} recorded when it was written ({got_size} bytes"
+            f"{f', recorded {size}' if size is not None else ''}): the file is corrupt or was "
+            "changed afterwards; delete both files and rerun `motif-rl demos generate` (or "
+            "restore them)"
+        )
+
+
+def copy_checksummed(src, dst_parent, name: str) -> None:
+    """Copy the h5 group or dataset ``src`` to ``dst_parent[name]``, every dataset with HDF5's
+    fletcher32 checksum (scalar and empty datasets, which cannot be chunked, are copied as is)."""
+    if isinstance(src, h5py.Group):
+        group = dst_parent.create_group(name)
+        group.attrs.update(src.attrs)
+        for key, item in src.items():
+            copy_checksummed(item, group, key)
+        return
+    if src.shape == () or src.size == 0 or src.dtype.kind in "OV":
+        dst_parent.copy(src, dst_parent, name=name)
+        return
+    dst = dst_parent.create_dataset(
+        name,
+        data=src[()],
+        dtype=src.dtype,
+        fletcher32=True,
+        compression=src.compression,
+        compression_opts=src.compression_opts,
+    )
+    dst.attrs.update(src.attrs)
+
+
+def _visible(path: Path, root: Path) -> bool:
+    """Not inside a hidden folder (``.scratch-*`` of a running or killed generation, temp
+    folders): those are never pairs."""
+    return not any(part.startswith(".") for part in path.relative_to(root).parts)
+
+
 def find_pair_files(dataset_dir: str | Path) -> list[Path]:
-    """All ``<robot>/<Task>.h5`` files under ``dataset_dir``, sorted."""
+    """All ``<robot>/<Task>.h5`` files under ``dataset_dir``, sorted (hidden folders skipped)."""
     root = Path(dataset_dir)
     if not root.is_dir():
         raise DataFormatError(
             f"dataset directory {root} does not exist; generate demos with `motif-rl demos "
             "generate` or point at a folder of <robot>/<Task>.h5 files"
         )
-    files = sorted(root.glob("*/*.h5"))
+    files = sorted(p for p in root.glob("*/*.h5") if _visible(p, root))
     if not files:
         raise DataFormatError(f"{root} holds no <robot>/<Task>.h5 trajectory files")
     return files
@@ -188,7 +269,8 @@ def _identify(meta: dict, h5_path: Path) -> tuple[str, str, str]:
 
 def read_pair_file(h5_path: str | Path, *, check_h5: bool = True) -> PairFile:
     """Read and check one pair's metadata: json sidecar, control modes and (``check_h5``) the h5
-    groups, episode lengths and cameras. ``check_h5=False`` reads the json only (cache look-up)."""
+    file's recorded sha256, its groups against the json's list (none missing, none unlisted),
+    episode lengths and cameras. ``check_h5=False`` reads the json only (cache look-up)."""
     from motif_rl.embodiment import get_embodiment
     from motif_rl.envs.spec import list_tasks, load_pair_spec
 
@@ -241,8 +323,23 @@ def read_pair_file(h5_path: str | Path, *, check_h5: bool = True) -> PairFile:
         )
     cams: tuple[str, ...] = ()
     if check_h5:
+        if not h5_path.exists():
+            raise DataFormatError(
+                f"{h5_path} ({pair}): missing, but {json_path.name} lists {len(episodes)} episodes"
+            )
+        verify_seal(meta, h5_path, pair)
         try:
             with h5py.File(h5_path, "r") as f:
+                listed = {ep.group for ep in episodes}
+                unlisted = sorted(k for k in f if k.startswith("traj_") and k not in listed)
+                if unlisted:
+                    raise DataFormatError(
+                        f"{h5_path} ({pair}): the h5 holds {len(listed) + len(unlisted)} "
+                        f"trajectories but {json_path.name} lists {len(episodes)} (unlisted: "
+                        f"{', '.join(unlisted[:5])}{', ...' if len(unlisted) > 5 else ''}); the "
+                        "two files are out of step - regenerate the pair, or list every episode "
+                        "in the json"
+                    )
                 for k, ep in enumerate(episodes):
                     if ep.group not in f:
                         raise DataFormatError(
@@ -377,4 +474,49 @@ def read_episode_arrays(
             f"{where}: TCP quaternions are not unit length (|q| in [{q.min():.3f}, "
             f"{q.max():.3f}]); expected [x,y,z,qw,qx,qy,qz]"
         )
+    check_values(out, spec, where)
     return out
+
+
+def _first_outside(arr: np.ndarray, low, high) -> tuple[int, float] | None:
+    bad = (arr < low) | (arr > high)
+    if not bad.any():
+        return None
+    idx = tuple(np.argwhere(bad)[0])
+    return int(idx[0]), float(arr[idx])
+
+
+def check_values(arrays: dict[str, np.ndarray], spec, where: str) -> None:
+    """DataFormatError naming the array, step and value when one is physically impossible:
+    joint positions / targets beyond :data:`JOINT_LIMIT`, joint speeds beyond
+    :data:`JOINT_SPEED_LIMIT`, TCP or object positions outside the robot's workspace box grown by
+    :data:`TCP_MARGIN_M` / :data:`OBJECT_MARGIN_M`."""
+    low, high = np.asarray(spec.workspace_low), np.asarray(spec.workspace_high)
+    checks = (
+        ("actions", arrays["actions"], -JOINT_LIMIT, JOINT_LIMIT, f"|a| <= {JOINT_LIMIT:.2f}"),
+        ("qpos", arrays["qpos"], -JOINT_LIMIT, JOINT_LIMIT, f"|q| <= {JOINT_LIMIT:.2f} rad"),
+        ("qvel", arrays["qvel"], -JOINT_SPEED_LIMIT, JOINT_SPEED_LIMIT, "|dq| <= 200 rad/s"),
+        (
+            "tcp_pose",
+            arrays["tcp_pose"][..., :3],
+            low - TCP_MARGIN_M,
+            high + TCP_MARGIN_M,
+            f"workspace box {tuple(spec.workspace_low)}..{tuple(spec.workspace_high)} m "
+            f"+- {TCP_MARGIN_M} m",
+        ),
+        (
+            "task_state",
+            arrays["task_state"][..., :3],
+            low - OBJECT_MARGIN_M,
+            high + OBJECT_MARGIN_M,
+            f"workspace box +- {OBJECT_MARGIN_M} m",
+        ),
+    )
+    for name, arr, lo, hi, unit in checks:
+        found = _first_outside(np.asarray(arr), lo, hi)
+        if found is not None:
+            step, value = found
+            raise DataFormatError(
+                f"{where}: '{name}' holds {value:.4g} at step {step}, outside what {spec.name} "
+                f"can do ({unit}); the episode is corrupt - drop or regenerate it"
+            )

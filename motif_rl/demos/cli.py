@@ -11,8 +11,10 @@ def _csv(value: str) -> list[str]:
 
 def cmd_generate(args) -> int:
     from motif_rl.demos.generate import GenerateConfig, generate
+    from motif_rl.demos.record import PairGenerationError
     from motif_rl.embodiment import list_embodiments
     from motif_rl.envs.spec import list_tasks
+    from motif_rl.io import OutputPathError
 
     try:
         cfg = GenerateConfig(
@@ -27,7 +29,11 @@ def cmd_generate(args) -> int:
     except (KeyError, ValueError) as err:
         print(f"error: {err.args[0] if isinstance(err, KeyError) else err}", file=sys.stderr)
         return 2
-    errors = generate(cfg)
+    try:
+        errors = generate(cfg)
+    except (OutputPathError, PairGenerationError) as err:
+        print(f"error: {err}", file=sys.stderr)
+        return 2 if isinstance(err, OutputPathError) else 1
     for err in errors.values():
         print(f"error: {err}", file=sys.stderr)
     total = len(cfg.robots) * len(cfg.tasks)
@@ -36,9 +42,13 @@ def cmd_generate(args) -> int:
 
 
 def cmd_inspect(args) -> int:
+    from motif_rl.data.trajectory_file import DataFormatError
     from motif_rl.demos.inspect import format_table, inspect_dataset
 
-    summaries, problems = inspect_dataset(args.dir)
+    try:
+        summaries, problems = inspect_dataset(args.dir)
+    except DataFormatError as err:  # an unreadable manifest
+        summaries, problems = [], [str(err)]
     if summaries:
         print(format_table(summaries))
     for p in problems:
@@ -50,6 +60,7 @@ def cmd_inspect(args) -> int:
 def cmd_render(args) -> int:
     from motif_rl.data.trajectory_file import DataFormatError
     from motif_rl.demos.render import render_dataset
+    from motif_rl.io import OutputPathError
 
     try:
         render_dataset(
@@ -59,7 +70,7 @@ def cmd_render(args) -> int:
             tasks=None if args.tasks == "all" else _csv(args.tasks),
             max_episodes=args.max_episodes,
         )
-    except (DataFormatError, FileExistsError, KeyError) as err:
+    except (DataFormatError, OutputPathError, FileExistsError, KeyError) as err:
         print(f"error: {err}", file=sys.stderr)
         return 1
     return 0

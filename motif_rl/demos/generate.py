@@ -3,16 +3,22 @@
 One task per pair: each worker process records whole pairs (``record_pair``) and sends
 ``(pair, successes, attempts)`` messages to the parent, which draws one progress bar
 per pair. Rerunning on the same directory fills in what is missing.
+
+One generation at a time per directory: ``generate`` holds ``<out>/.lock`` (a second one waits,
+saying so, then finds the pairs done). Workers stop themselves when the parent dies (a
+watchdog thread polls the parent pid), so a killed command leaves no process writing.
 """
 
 from __future__ import annotations
 
 import contextlib
+import errno
 import multiprocessing as mp
 import os
 import queue as queue_lib
 import shlex
 import sys
+import threading
 import time
 from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass, field
@@ -26,7 +32,13 @@ from motif_rl.data.trajectory_file import (
     read_json,
     write_json,
 )
-from motif_rl.demos.record import PairGenerationError, record_pair
+from motif_rl.demos.record import (
+    MIN_FREE_BYTES,
+    PairGenerationError,
+    check_free_space,
+    record_pair,
+)
+from motif_rl.io import folder_lock, output_folder
 
 _QUEUE = None  # the worker's progress queue (set by the pool initializer)
 
@@ -73,9 +85,23 @@ class GenerateConfig:
             raise ValueError("commit_every must be >= 1")
 
 
-def _init_worker(queue) -> None:
+def _exit_with_parent(parent: int, poll_s: float = 1.0) -> None:
+    """Daemon thread: end this worker (at once, exit code 1) when process ``parent`` is gone,
+    e.g. killed with SIGKILL, instead of writing on as an orphan."""
+
+    def watch() -> None:
+        while os.getppid() == parent:
+            time.sleep(poll_s)
+        os._exit(1)
+
+    threading.Thread(target=watch, name="exit-with-parent", daemon=True).start()
+
+
+def _init_worker(queue, parent: int | None = None) -> None:
     global _QUEUE
     _QUEUE = queue
+    if parent is not None:
+        _exit_with_parent(parent)
     import torch
 
     torch.set_num_threads(1)
@@ -100,19 +126,38 @@ def _run_pair(cfg: GenerateConfig, robot: str, task: str, update=None) -> tuple[
         )
     except (PairGenerationError, DataFormatError) as err:
         return robot, task, str(err)
+    except OSError as err:
+        if err.errno == errno.ENOSPC:
+            return (
+                robot,
+                task,
+                (
+                    f"pair {robot}/{task}: the disk of {cfg.out} is full; free some space and "
+                    "rerun the same command (committed demos are kept)"
+                ),
+            )
+        return robot, task, f"pair {robot}/{task}: {type(err).__name__}: {err}"
     except Exception as err:  # a crash in one pair must not hide the others' results
         return robot, task, f"pair {robot}/{task}: {type(err).__name__}: {err}"
     return robot, task, ""
 
 
 def generate(cfg: GenerateConfig) -> dict[tuple[str, str], str]:
-    """Generate every pair of ``cfg``.
+    """Generate every pair of ``cfg`` (holding ``cfg.out/.lock``; a second call waits).
 
-    Returns ``{(robot, task): error}`` for the pairs that fell short.
+    Returns ``{(robot, task): error}`` for the pairs that fell short. Raises
+    :class:`~motif_rl.io.OutputPathError` for an ``out`` that is a file and
+    :class:`PairGenerationError` when its disk is (nearly) full.
     """
+    out = output_folder(cfg.out)
+    check_free_space(out, MIN_FREE_BYTES, "demos generate")
+    with folder_lock(out / ".lock", f"demo generation in {out}", prefix="[demos]"):
+        return _generate(cfg)
+
+
+def _generate(cfg: GenerateConfig) -> dict[tuple[str, str], str]:
     from tqdm import tqdm
 
-    cfg.out.mkdir(parents=True, exist_ok=True)
     pairs = [(r, t) for r in cfg.robots for t in cfg.tasks]
     bars = {
         p: tqdm(
@@ -151,7 +196,7 @@ def generate(cfg: GenerateConfig) -> dict[tuple[str, str], str]:
         ctx = mp.get_context("spawn")  # SAPIEN/mplib state must not be forked
         q = ctx.Queue()
         with ProcessPoolExecutor(
-            cfg.workers, mp_context=ctx, initializer=_init_worker, initargs=(q,)
+            cfg.workers, mp_context=ctx, initializer=_init_worker, initargs=(q, os.getpid())
         ) as pool:
             futures = [pool.submit(_run_pair, cfg, r, t) for r, t in pairs]
             pending = set(futures)

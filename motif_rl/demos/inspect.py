@@ -11,11 +11,18 @@ from motif_rl.data.trajectory_file import MANIFEST, DataFormatError, read_json
 
 
 def dataset_pairs(root: Path) -> list[tuple[str, str]]:
-    """Pairs listed by the manifest, else every ``<robot>/<Task>.json`` found."""
+    """Pairs listed by the manifest plus every ``<robot>/<Task>.json`` found (hidden folders such
+    as a generation's ``.scratch-*`` are not pairs)."""
     manifest = root / MANIFEST
-    if manifest.exists():
-        return [tuple(key.split("/", 1)) for key in read_json(manifest).get("pairs", {})]
-    return sorted((p.parent.name, p.stem) for p in root.glob("*/*.json"))
+    listed = (
+        [tuple(key.split("/", 1)) for key in read_json(manifest).get("pairs", {})]
+        if manifest.exists()
+        else []
+    )
+    found = sorted(
+        (p.parent.name, p.stem) for p in root.glob("*/*.json") if not p.parent.name.startswith(".")
+    )
+    return list(dict.fromkeys(listed + found))
 
 
 def inspect_dataset(root: str | Path) -> tuple[list[PairSummary], list[str]]:
@@ -32,6 +39,11 @@ def inspect_dataset(root: str | Path) -> tuple[list[PairSummary], list[str]]:
             k: v.get("requested", 0) for k, v in read_json(root / MANIFEST).get("pairs", {}).items()
         }
     summaries, problems = [], []
+    for stale in sorted(root.glob(".scratch-*")):
+        print(
+            f"[demos] note: {stale} is the scratch folder of a running or killed generation "
+            "(not a pair; the next `demos generate` removes it)"
+        )
     for robot, task in pairs:
         try:
             s = validate_pair(root, robot, task, full=True)
@@ -39,11 +51,13 @@ def inspect_dataset(root: str | Path) -> tuple[list[PairSummary], list[str]]:
             problems.append(str(err.args[0] if isinstance(err, KeyError) else err))
             continue
         summaries.append(s)
-        want = requested.get(f"{robot}/{task}", 0)
+        # the manifest's count (rewritten by every generate), else the json's (a first run killed
+        # before it wrote the manifest)
+        want = requested.get(f"{robot}/{task}") or s.requested
         if s.episodes < want:
             problems.append(
-                f"pair {robot}/{task}: partial, {s.episodes}/{want} episodes; rerun `motif-rl "
-                "demos generate` to fill it in"
+                f"pair {robot}/{task}: partial, {s.episodes}/{want} episodes; rerun the same "
+                "`motif-rl demos generate` command to fill it in"
             )
     return summaries, problems
 

@@ -3,8 +3,9 @@
 The recorder writes every kept episode to a scratch file; every ``commit_every``
 successes the pair's dataset files are rewritten as (episodes already there) + (new
 ones), each to a temp name and then renamed, h5 first and json last. The json is the
-commit record: a killed run leaves the last committed files, and a rerun continues from
-the attempt after the last committed one (same seeds as an uninterrupted run).
+commit record (it holds the h5's sha256; every dataset carries a fletcher32 checksum): a
+killed run leaves the last committed files, and a rerun continues from the attempt after
+the last committed one (same seeds as an uninterrupted run).
 """
 
 from __future__ import annotations
@@ -21,14 +22,18 @@ from motif_rl.data.trajectory_check import validate_pair
 from motif_rl.data.trajectory_file import (
     FORMAT_VERSION,
     DataFormatError,
+    copy_checksummed,
     pair_paths,
     progress,
     read_json,
+    seal,
     write_json,
 )
 from motif_rl.io import atomic_output
 from motif_rl.seeds import demo_seed
 
+# Free disk space below which recording stops with an error (HDF5 crashes on a full disk).
+MIN_FREE_BYTES = 64 * 2**20
 ProgressFn = Callable[[int, int], None]  # (successes so far, attempts so far)
 
 
@@ -79,8 +84,26 @@ def committed_state(root: Path, robot: str, task: str, base_seed: int) -> PairSt
     )
 
 
+def check_free_space(root: Path, need_bytes: int, what: str) -> None:
+    """PairGenerationError (a clear message) when ``root``'s disk has less than ``need_bytes``
+    free: HDF5 ends in a crash, not an error, on a full disk."""
+    free = shutil.disk_usage(root).free
+    if free < need_bytes:
+        raise PairGenerationError(
+            f"{what}: only {free / 2**20:.0f} MB free on the disk of {root}, about "
+            f"{need_bytes / 2**20:.0f} MB needed; free some space and rerun the same command "
+            "(committed demos are kept)"
+        )
+
+
 def _commit(
-    root: Path, robot: str, task: str, recorder, new_ids: list[int], state: PairState
+    root: Path,
+    robot: str,
+    task: str,
+    recorder,
+    new_ids: list[int],
+    state: PairState,
+    requested: int = 0,
 ) -> None:
     """Rewrite the pair's files as old episodes + the recorder's episodes ``new_ids``."""
     import h5py
@@ -94,17 +117,24 @@ def _commit(
     recorder._h5_file.flush()
     rec_json = recorder._json_data
     rec_eps = {ep["episode_id"]: ep for ep in rec_json["episodes"]}
-    with atomic_output(h5_path) as tmp_h5, h5py.File(tmp_h5, "w") as dst:
-        if old:
-            with h5py.File(h5_path, "r") as src:
-                for k in range(len(episodes)):
-                    src.copy(src[f"traj_{k}"], dst, name=f"traj_{k}")
-        for rid in new_ids:
-            k = len(episodes)
-            recorder._h5_file.copy(recorder._h5_file[f"traj_{rid}"], dst, name=f"traj_{k}")
-            ep = dict(rec_eps[rid], episode_id=k)
-            dst[f"traj_{k}"].create_dataset("progress", data=progress(int(ep["elapsed_steps"])))
-            episodes.append(ep)
+    size = h5_path.stat().st_size if h5_path.exists() else 0
+    scratch = Path(recorder._h5_file.filename).stat().st_size
+    check_free_space(root, 2 * (size + scratch) + 64 * 2**20, f"pair {robot}/{task}")
+    with atomic_output(h5_path) as tmp_h5:
+        with h5py.File(tmp_h5, "w") as dst:
+            if old:
+                with h5py.File(h5_path, "r") as src:
+                    for k in range(len(episodes)):
+                        copy_checksummed(src[f"traj_{k}"], dst, f"traj_{k}")
+            for rid in new_ids:
+                k = len(episodes)
+                copy_checksummed(recorder._h5_file[f"traj_{rid}"], dst, f"traj_{k}")
+                ep = dict(rec_eps[rid], episode_id=k)
+                dst[f"traj_{k}"].create_dataset(
+                    "progress", data=progress(int(ep["elapsed_steps"])), fletcher32=True
+                )
+                episodes.append(ep)
+        sealed = seal({"motif": {}}, tmp_h5)["motif"]
     spec, pair = get_embodiment(robot), load_pair_spec(robot, task)
     meta = {k: v for k, v in rec_json.items() if k != "episodes"}
     meta["episodes"] = episodes
@@ -115,7 +145,9 @@ def _commit(
         "instruction": pair.instruction,
         "control_mode": spec.control_mode,
         "obs": "state",
+        **sealed,
         "generation": {
+            "requested": requested,
             "base_seed": state.base_seed,
             "attempts": state.attempts,
             "successes": len(episodes),
@@ -159,6 +191,7 @@ def record_pair(
         return state
     for stale in root.glob(f".scratch-{robot}-{task}-*"):  # left by a killed run
         shutil.rmtree(stale, ignore_errors=True)
+    check_free_space(root, MIN_FREE_BYTES, f"pair {robot}/{task}")
     scratch = Path(tempfile.mkdtemp(prefix=f".scratch-{robot}-{task}-", dir=root))
     env = RecordEpisode(
         make_maniskill_env(robot, task, obs="state"),
@@ -172,6 +205,16 @@ def record_pair(
     pending: list[int] = []
     try:
         while state.episodes + len(pending) < num and state.attempts < max_attempts:
+            if pending:  # keep HDF5 off a full disk (it crashes there); commit what succeeded
+                try:
+                    check_free_space(root, MIN_FREE_BYTES, f"pair {robot}/{task}")
+                except PairGenerationError:
+                    _commit(root, robot, task, env, pending, state, num)
+                    state.episodes += len(pending)
+                    pending = []
+                    raise
+            else:
+                check_free_space(root, MIN_FREE_BYTES, f"pair {robot}/{task}")
             t0 = time.perf_counter()
             result = run_expert(env, seed=demo_seed(base_seed, state.attempts))
             if result.success and result.steps < min_steps:  # solved at reset: nothing to imitate
@@ -188,13 +231,13 @@ def record_pair(
                 key = result.reason.split(" [")[0]
                 state.failures[key] = state.failures.get(key, 0) + 1
             if len(pending) >= commit_every:
-                _commit(root, robot, task, env, pending, state)
+                _commit(root, robot, task, env, pending, state, num)
                 state.episodes += len(pending)
                 pending = []
             if on_progress:
                 on_progress(state.episodes + len(pending), state.attempts)
         if pending:
-            _commit(root, robot, task, env, pending, state)
+            _commit(root, robot, task, env, pending, state, num)
             state.episodes += len(pending)
     finally:
         env.close()

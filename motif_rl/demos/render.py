@@ -13,9 +13,16 @@ from pathlib import Path
 import numpy as np
 
 from motif_rl.data.trajectory_check import validate_pair
-from motif_rl.data.trajectory_file import MANIFEST, pair_paths, read_json, write_json
+from motif_rl.data.trajectory_file import (
+    MANIFEST,
+    copy_checksummed,
+    pair_paths,
+    read_json,
+    seal,
+    write_json,
+)
 from motif_rl.demos.inspect import dataset_pairs
-from motif_rl.io import atomic_output
+from motif_rl.io import atomic_output, folder_lock, output_folder
 
 
 def render_pair(
@@ -44,7 +51,7 @@ def render_pair(
         ):
             for k in tqdm(range(count), desc=f"render {robot}/{task}", unit="ep"):
                 name = f"traj_{k}"
-                fin.copy(fin[name], fout, name=name)
+                copy_checksummed(fin[name], fout, name)
                 env.reset(**meta["episodes"][k]["reset_kwargs"])
                 states = _load_group(fin[name]["env_states"])
                 frames: dict[str, list[np.ndarray]] = {}
@@ -60,13 +67,14 @@ def render_pair(
                         dtype=np.uint8,
                         compression="gzip",
                         compression_opts=4,
+                        fletcher32=True,
                     )
     finally:
         env.close()
     meta["episodes"] = meta["episodes"][:count]
     meta["motif"]["obs"] = "rgb"
     meta["motif"]["rendered_from"] = str(src_h5)
-    write_json(dst_json, meta)
+    write_json(dst_json, seal(meta, dst_h5))
     return count
 
 
@@ -81,7 +89,12 @@ def render_dataset(src, dst, robots=None, tasks=None, max_episodes: int | None =
         raise FileExistsError(
             "render writes a new dataset: --out must differ from the source directory"
         )
-    dst.mkdir(parents=True, exist_ok=True)
+    output_folder(dst)
+    with folder_lock(dst / ".lock", f"rendering into {dst}", prefix="[demos]"):
+        _render_into(src, dst, robots, tasks, max_episodes)
+
+
+def _render_into(src: Path, dst: Path, robots, tasks, max_episodes: int | None) -> None:
     pairs = [
         (r, t)
         for r, t in dataset_pairs(src)

@@ -17,12 +17,18 @@ def cmd_eval(args) -> int:
     from motif_rl.eval.resume import OutputDirInUse, pair_errors
     from motif_rl.eval.runner import EvalRequest, run_evaluation
     from motif_rl.eval.tables import run_report_markdown
+    from motif_rl.io import FolderLocked, OutputPathError
 
     try:
         allocation = policy_allocation(args.policy)
+        source = (
+            f"--policy {args.policy} was trained with the split of"
+            if allocation
+            else "the paper's Table 2a has"
+        )
         request = EvalRequest(
             policy=args.policy,
-            pairs=select_pairs(args.pairs, allocation),
+            pairs=select_pairs(args.pairs, allocation, source),
             out=args.out,
             episodes=args.episodes,
             workers=args.workers,
@@ -46,9 +52,18 @@ def cmd_eval(args) -> int:
         )
         if results is None:  # a rank > 0: its pairs are in --out, rank 0 reports
             return 0
-    except (PolicyError, OutputDirInUse, ResultsError, ValueError, KeyError) as err:
+    except (
+        PolicyError,
+        OutputDirInUse,
+        OutputPathError,
+        FolderLocked,
+        ResultsError,
+        ValueError,
+        KeyError,
+    ) as err:
         print(f"error: {err.args[0] if isinstance(err, KeyError) else err}", file=sys.stderr)
-        for e in pair_errors(args.out) if "request" in locals() else []:
+        errors = pair_errors(args.out) if "request" in locals() and _is_dir(args.out) else []
+        for e in errors:
             print(
                 f"  {e.get('pair')}: {str(e.get('message', '')).splitlines()[0]}", file=sys.stderr
             )
@@ -65,6 +80,12 @@ def cmd_eval(args) -> int:
         + (f"; videos in {args.out}/videos" if args.video else "")
     )
     return 1 if errors else 0
+
+
+def _is_dir(path: str) -> bool:
+    from pathlib import Path
+
+    return Path(path).is_dir()
 
 
 def cmd_report(args) -> int:
@@ -86,7 +107,9 @@ def register(subparsers) -> None:
         "eval",
         help="roll a policy out on (robot, task) pairs and write results.json, tables and plots",
         description="Evaluate a policy checkpoint (or 'random'/'hold') with TorchRL collectors. "
-        "Rerunning the same command resumes: finished pairs are kept, crashed ones retried.",
+        "Rerunning the same command resumes: finished pairs are kept, crashed ones retried. "
+        "A checkpoint is evaluated on the Few/Full split it was trained with (its manifest). "
+        "One evaluation at a time per --out: a second one waits for the first, then resumes.",
     )
     p.add_argument(
         "--policy",

@@ -71,12 +71,15 @@ def validate_allocation(allocation: Mapping[str, Mapping[str, str]]) -> Allocati
 
 
 def allocation_from_manifest(manifest: Mapping) -> Allocation | None:
-    """The Few/Full table a run trained with (``manifest["split"]["allocation"]``), if recorded."""
-    split = manifest.get("split") if isinstance(manifest, Mapping) else None
-    if isinstance(split, Mapping) and split.get("allocation"):
-        return validate_allocation(split["allocation"])
-    if isinstance(manifest, Mapping) and manifest.get("allocation"):
-        return validate_allocation(manifest["allocation"])
+    """The Few/Full table a run trained with, if recorded: ``manifest["dataset"]["allocation"]``
+    (what every ``train`` stage writes), else ``manifest["split"]["allocation"]`` or
+    ``manifest["allocation"]``."""
+    if not isinstance(manifest, Mapping):
+        return None
+    for section in (manifest.get("dataset"), manifest.get("split"), manifest):
+        table = section.get("allocation") if isinstance(section, Mapping) else None
+        if isinstance(table, Mapping) and table:
+            return validate_allocation(table)
     return None
 
 
@@ -92,19 +95,25 @@ def is_few(allocation: Mapping[str, Mapping[str, str]], robot: str, task: str) -
 
 
 def check_pairs(
-    allocation: Mapping[str, Mapping[str, str]], pairs: Iterable[tuple[str, str]]
+    allocation: Mapping[str, Mapping[str, str]],
+    pairs: Iterable[tuple[str, str]],
+    source: str = "the allocation has",
 ) -> None:
-    """Raise KeyError naming every pair that the allocation does not contain."""
+    """Raise KeyError naming every pair that the allocation does not contain (``source`` says
+    whose allocation it is, for the message)."""
     unknown = [pair_key(r, t) for r, t in pairs if t not in allocation.get(r, {})]
     if unknown:
         known = ", ".join(pair_key(r, t) for r, t in allocation_pairs(allocation))
-        raise KeyError(f"unknown pair(s) {', '.join(unknown)}; the allocation has: {known}")
+        raise KeyError(f"unknown pair(s) {', '.join(unknown)}; {source}: {known}")
 
 
 def select_pairs(
-    spec: str, allocation: Mapping[str, Mapping[str, str]] | None = None
+    spec: str,
+    allocation: Mapping[str, Mapping[str, str]] | None = None,
+    source: str = "the allocation has",
 ) -> list[tuple[str, str]]:
-    """Pairs named by an ``--pairs`` value: ``all``, ``few``, ``full`` or ``robot:task,...``."""
+    """Pairs named by an ``--pairs`` value: ``all``, ``few``, ``full`` or ``robot:task,...``;
+    KeyError for a pair outside ``allocation`` (checked before anything runs)."""
     allocation = validate_allocation(PAPER_ALLOCATION if allocation is None else allocation)
     every = allocation_pairs(allocation)
     word = spec.strip().lower()
@@ -115,5 +124,5 @@ def select_pairs(
     pairs = [parse_pair_key(p) for p in spec.split(",") if p.strip()]
     if not pairs:
         raise ValueError("--pairs is empty: use all, few, full or robot:task,...")
-    check_pairs(allocation, pairs)
+    check_pairs(allocation, pairs, source)
     return list(dict.fromkeys(pairs))

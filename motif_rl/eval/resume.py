@@ -10,7 +10,9 @@ Layout of an evaluation output dir (the eval runner writes it pair by pair)::
       results.json, results.csv     rebuilt from pairs/ after every pair (see results.py)
 
 A second evaluation into the same dir with the same identity resumes: finished pairs
-are loaded, not re-run. A different identity is refused unless ``overwrite=True``.
+are loaded, not re-run. A different identity is refused unless ``overwrite=True``. An error
+file of a pair that has a finished result (a concurrent run lost the race to finish it) is
+stale and is removed when the dir is claimed or read.
 """
 
 from __future__ import annotations
@@ -55,6 +57,7 @@ def claim_output_dir(
     if run_file.is_file():
         previous = _read_json(run_file)
         if previous == identity:
+            clear_stale_errors(out_dir)
             return True
         if not overwrite:
             raise OutputDirInUse(
@@ -73,6 +76,18 @@ def claim_output_dir(
             (out_dir / name).unlink(missing_ok=True)
     atomic_write_text(run_file, dumps_json(identity))
     return False
+
+
+def clear_stale_errors(out_dir: str | os.PathLike) -> list[str]:
+    """Remove ``errors/<pair>.json`` of every pair that has a finished ``pairs/<pair>.json``;
+    returns the file names removed."""
+    errors, pairs = Path(out_dir) / ERRORS_DIR, Path(out_dir) / PAIRS_DIR
+    if not errors.is_dir():
+        return []
+    stale = [p for p in sorted(errors.glob("*.json")) if (pairs / p.name).is_file()]
+    for path in stale:
+        path.unlink(missing_ok=True)
+    return [p.name for p in stale]
 
 
 def save_pair(
@@ -128,8 +143,10 @@ def finished_pairs(
 
 def pair_errors(out_dir: str | os.PathLike) -> list[dict]:
     """Error entries of pairs whose env crashed (and that have not finished since)."""
-    folder = Path(out_dir) / ERRORS_DIR
-    return [_read_json(p) for p in sorted(folder.glob("*.json"))] if folder.is_dir() else []
+    folder, done = Path(out_dir) / ERRORS_DIR, Path(out_dir) / PAIRS_DIR
+    if not folder.is_dir():
+        return []
+    return [_read_json(p) for p in sorted(folder.glob("*.json")) if not (done / p.name).is_file()]
 
 
 def pending_pairs(

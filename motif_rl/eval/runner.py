@@ -15,7 +15,9 @@ holds ``num_envs`` whole episodes side by side, (num_envs, T); the same wrapper 
 
 Episodes run to the time limit (success does not end them) so that both the paper's
 criterion (``success_once``) and ``success_at_end`` are measured. Each finished pair is
-written to its own file and never rewritten; rerunning the same command resumes.
+written to its own file and never rewritten; rerunning the same command resumes. One
+evaluation at a time per output dir: ``run_evaluation`` holds ``<out>/.lock`` (a second one
+waits, saying so, then resumes: it finds the pairs finished).
 """
 
 from __future__ import annotations
@@ -284,15 +286,21 @@ def run_evaluation(request: EvalRequest, progress: bool = True) -> dict:
     from motif_rl.eval.policies import policy_allocation
     from motif_rl.eval.protocol import PAPER_ALLOCATION, check_pairs
     from motif_rl.eval.resume import claim_output_dir, pending_pairs
+    from motif_rl.io import folder_lock, output_folder
 
     allocation = request.allocation or policy_allocation(request.policy) or PAPER_ALLOCATION
     check_pairs(allocation, request.pairs)
-    out = Path(request.out)
-    claim_output_dir(out, request.identity(), overwrite=request.overwrite)
-    evaluate_pairs(
-        request, pending_pairs(out, request.pairs), allocation, progress, total=len(request.pairs)
-    )
-    return write_reports(request, allocation)
+    out = output_folder(request.out)
+    with folder_lock(out / ".lock", f"evaluation into {out}", prefix="[eval]"):
+        claim_output_dir(out, request.identity(), overwrite=request.overwrite)
+        evaluate_pairs(
+            request,
+            pending_pairs(out, request.pairs),
+            allocation,
+            progress,
+            total=len(request.pairs),
+        )
+        return write_reports(request, allocation)
 
 
 def write_reports(request: EvalRequest, allocation: dict) -> dict:

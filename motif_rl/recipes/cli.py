@@ -11,9 +11,11 @@ RUN_ERRORS = (RuntimeError, ValueError, KeyError, FileExistsError)
 def cmd_run(args) -> int:
     from motif_rl.config import ConfigError
     from motif_rl.config.loader import load_run_recipe
+    from motif_rl.io import output_folder
     from motif_rl.recipes.pipeline import RecipeRun, run_dir_for
 
     try:
+        output_folder(args.runs_dir, "--runs-dir")  # an existing file: a clear error, exit 2
         cfg, dp = load_run_recipe(args.recipe, args.overrides)
         run_dir = run_dir_for(cfg, args.runs_dir, dp)
         run = RecipeRun(cfg, run_dir, progress=not args.no_progress, dp=dp)
@@ -45,6 +47,7 @@ def cmd_run(args) -> int:
 
 
 def cmd_sweep(args) -> int:
+    from motif_rl.io import OutputPathError, output_folder
     from motif_rl.recipes.sweep import (
         SweepError,
         parse_recipes,
@@ -55,10 +58,11 @@ def cmd_sweep(args) -> int:
     )
 
     try:
+        output_folder(args.runs_dir, "--runs-dir")
         cells = plan_sweep(
             parse_recipes(args.recipes), parse_shots(args.shots), args.overrides, args.runs_dir
         )
-    except SweepError as err:
+    except (SweepError, OutputPathError) as err:
         print(f"error: {err}", file=sys.stderr)
         return 2
     out = sweep_dir_for(cells, args.runs_dir)

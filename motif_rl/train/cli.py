@@ -2,11 +2,16 @@
 
 Every ``train`` command has the shape of ``train.command`` (options, exit codes, torchrun
 relaunch). Imports only argparse at module level; the handlers import torch & co.
+
+One training per run folder: a stage holds ``<out>/.lock`` while it trains, and a second
+``train <stage>`` into the same folder is refused at once (exit 1, naming the holder's pid and
+host) rather than both writing one folder.
 """
 
 from __future__ import annotations
 
 import argparse
+import contextlib
 import sys
 from pathlib import Path
 
@@ -15,6 +20,20 @@ from motif_rl.train.command import add_stage_arguments, run_stage_command
 
 def _out(args, cfg, name: str) -> Path:
     return Path(args.out) if args.out else Path("runs") / cfg.name / name
+
+
+def _locked(out: Path, stage: str):
+    """Hold ``out/.lock`` (rank 0 only: the other torchrun ranks write with it); raises
+    ``FolderLocked`` (a RuntimeError: exit 1) when another training holds it."""
+    from motif_rl.distributed.launch import is_main_process
+    from motif_rl.io import folder_lock, output_folder
+
+    if not is_main_process():
+        return contextlib.nullcontext()
+    output_folder(out)
+    return folder_lock(
+        out / ".lock", f"train {stage} into {out}", prefix=f"[train {stage}]", wait=False
+    )
 
 
 def cmd_train_tokenizer(args) -> int:
@@ -27,7 +46,8 @@ def cmd_train_tokenizer(args) -> int:
         from motif_rl.train.tokenizer import train_tokenizer
 
         out = _out(args, cfg, "tokenizer")
-        return train_tokenizer(cfg, out, resume=args.resume, progress=not args.no_progress)
+        with _locked(out, "tokenizer"):
+            return train_tokenizer(cfg, out, resume=args.resume, progress=not args.no_progress)
 
     return run_stage_command(args, "tokenizer", load, train)
 
@@ -44,14 +64,16 @@ def cmd_train_predictor(args) -> int:
         pcfg = cfg.predictor
         default = Path("runs") / cfg.name / "tokenizer"
         tokenizer = args.tokenizer or pcfg.tokenizer_checkpoint or str(default)
-        return train_predictor(
-            cfg,
-            pcfg,
-            _out(args, cfg, "predictor"),
-            tokenizer_checkpoint=tokenizer,
-            resume=args.resume,
-            progress=not args.no_progress,
-        )
+        out = _out(args, cfg, "predictor")
+        with _locked(out, "predictor"):
+            return train_predictor(
+                cfg,
+                pcfg,
+                out,
+                tokenizer_checkpoint=tokenizer,
+                resume=args.resume,
+                progress=not args.no_progress,
+            )
 
     def note(final: Path) -> str:
         return f" (held-out metrics: {final.parent.parent / 'eval.json'})"
@@ -73,14 +95,15 @@ def cmd_train_policy(args) -> int:
 
         pcfg = cfg.policy
         out = _out(args, cfg, "policy" if pcfg.motif == "predicted" else f"policy_{pcfg.motif}")
-        return train_policy(
-            cfg,
-            pcfg,
-            load_conditioning(args.predictor),
-            out,
-            resume=args.resume,
-            progress=not args.no_progress,
-        )
+        with _locked(out, "policy"):
+            return train_policy(
+                cfg,
+                pcfg,
+                load_conditioning(args.predictor),
+                out,
+                resume=args.resume,
+                progress=not args.no_progress,
+            )
 
     return run_stage_command(args, "policy", load, train, extra_options=("predictor",))
 
@@ -96,9 +119,10 @@ def cmd_train_baseline_dp(args) -> int:
 
         cfg, dcfg = loaded
         out = _out(args, cfg, "baseline_dp")
-        return train_diffusion_policy(
-            cfg, dcfg, out, resume=args.resume, progress=not args.no_progress
-        )
+        with _locked(out, "baseline-dp"):
+            return train_diffusion_policy(
+                cfg, dcfg, out, resume=args.resume, progress=not args.no_progress
+            )
 
     return run_stage_command(args, "baseline-dp", load, train)
 
@@ -138,6 +162,28 @@ def _predictor_option(parser) -> None:
     )
 
 
+def _list_stage_fields(parser, stage: str) -> None:
+    """``--help`` ends with the stage's config fields, their defaults and help (built only when
+    help is printed: config/show.py ``section_fields``)."""
+    plain = parser.format_help
+
+    def format_help() -> str:
+        import typing
+
+        from motif_rl.config import DiffusionPolicyConfig, RecipeConfig
+        from motif_rl.config.show import section_fields
+
+        section = "baseline_dp" if stage == "baseline-dp" else stage
+        cls = (
+            DiffusionPolicyConfig
+            if section == "baseline_dp"
+            else typing.get_type_hints(RecipeConfig)[section]
+        )
+        return f"{plain()}\n{section_fields(cls, section)}\n"
+
+    parser.format_help = format_help
+
+
 def register(subparsers) -> None:
     """Add the ``train`` and ``analyze`` command groups."""
     train = subparsers.add_parser("train", help="train one MOTIF stage").add_subparsers(
@@ -158,6 +204,7 @@ def register(subparsers) -> None:
     for name, help_text, out_default, example, extra, handler in stages:
         p = train.add_parser(name, help=help_text)
         add_stage_arguments(p, out_default, example, extra=extra)
+        _list_stage_fields(p, name)
         p.set_defaults(func=handler)
 
     analyze = subparsers.add_parser("analyze", help="inspect trained models").add_subparsers(
@@ -183,7 +230,9 @@ def register(subparsers) -> None:
 def _main(argv=None) -> int:  # python -m motif_rl.train.cli ...
     parser = argparse.ArgumentParser(prog="motif-rl")
     register(parser.add_subparsers(dest="command", required=True))
-    args = parser.parse_args(argv)
+    from motif_rl.config.overrides import parse_args_with_overrides
+
+    args = parse_args_with_overrides(parser, argv)
     return args.func(args)
 
 

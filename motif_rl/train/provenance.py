@@ -74,7 +74,13 @@ def run_manifest(
         "recipe": cfg.name,
         **extra,
         "dataset": dataset,
-        "split": "train",
+        # what eval reads back (motif_rl.eval.protocol.allocation_from_manifest)
+        "split": {
+            "subset": "train",
+            "allocation": d.allocation,
+            "shots": d.shots,
+            "full_demos": d.full_demos,
+        },
         "git": git_commit(),
         "seed": cfg.seed,
         "step": step,

@@ -167,3 +167,20 @@ def test_recipe_base_chain(tmp_path, monkeypatch):
     )
     with pytest.raises(ConfigError, match="loops"):
         load_recipe("loop")
+
+
+def test_yaml_syntax_errors_are_config_errors_with_the_line(tmp_path, monkeypatch):
+    (tmp_path / "bad.yaml").write_text("seed: 3\ntokenizer:\n  train: [1, 2\n")
+    monkeypatch.setenv("MOTIF_RECIPES_DIR", str(tmp_path))
+    with pytest.raises(ConfigError, match=r"bad.yaml: YAML syntax error at line \d+, column \d+"):
+        load_recipe("bad")
+
+
+def test_an_override_that_is_not_yaml_is_a_config_error():
+    with pytest.raises(ConfigError, match=r"tokenizer.train.betas=\[0.9,0.99: not valid YAML"):
+        load_recipe("cpu", ["tokenizer.train.betas=[0.9,0.99"])
+
+
+def test_a_mapping_override_without_spaces_is_read_as_meant():
+    cfg = load_recipe("cpu", ["data.allocation={panda:{PushCube:full}}"])
+    assert cfg.data.allocation == {"panda": {"PushCube": "full"}}

@@ -103,3 +103,32 @@ def test_bad_spec_values():
         SplitSpec(shots=0)
     with pytest.raises(ValueError, match="allocation.panda.PushCube"):
         SplitSpec(allocation={"panda": {"PushCube": "some"}})
+
+
+def test_errors_name_the_data_keys_users_write():
+    for bad, key in (
+        (dict(shots=0), "data.shots"),
+        (dict(full_demos=0), "data.full_demos"),
+        (dict(val_fraction=1.5), "data.val_fraction"),
+        (dict(allocation={"panda": {"PushCube": "some"}}), "data.allocation.panda.PushCube"),
+    ):
+        with pytest.raises(ValueError, match=key.replace(".", r"\.")) as err:
+            SplitSpec(**bad)
+        assert "split." not in str(err.value)
+
+
+def test_a_full_pair_short_of_full_demos_is_said_with_the_counts(pair_files, capsys):
+    alloc = {"panda": {"PushCube": "full"}}
+    sel = select_episodes(pair_files, SplitSpec(allocation=alloc, full_demos=50))
+    assert len(sel.pairs["panda/PushCube"].train) == 6
+    out = capsys.readouterr().out
+    assert "panda/PushCube" in out and "6 of data.full_demos=50" in out
+
+
+def test_no_validation_episodes_says_the_demos_are_all_kept(syn_dir, tmp_path):
+    from motif_rl.data.buffer import load_demonstrations
+
+    spec = SplitSpec(allocation={"panda": {"PushCube": "full"}}, full_demos=6, val_fraction=0.1)
+    with pytest.raises(ValueError, match="all\\s+kept for training") as err:
+        load_demonstrations(syn_dir, spec, subset="val", cache_root=tmp_path, progress=False)
+    assert "panda/PushCube: 6 kept of 6" in str(err.value)

@@ -206,3 +206,17 @@ def test_render_step_adds_the_cameras_a_vision_recipe_needs(demo_dir, runs_root,
     assert meta["motif"]["obs"] == "rgb" and len(meta["episodes"]) == 1  # only what the split uses
     again = run.render()  # a second run finds the pair rendered
     assert again.output == out and json.loads((out / "panda" / "PushCube.json").read_text()) == meta
+
+
+@pytest.mark.parametrize("command", ["run", "sweep"])
+def test_runs_dir_that_is_a_file_is_a_clear_error(tmp_path, capsys, command):
+    from motif_rl.cli import main
+
+    not_a_dir = tmp_path / "runs"
+    not_a_dir.write_text("a file")
+    recipe = ["--recipe", "quickstart"] if command == "run" else ["--recipes", "quickstart"]
+    code = main([command, *recipe, "--runs-dir", str(not_a_dir)])
+    assert code == 2
+    err = capsys.readouterr().err
+    assert "--runs-dir" in err and "is an existing file" in err
+    assert not_a_dir.read_text() == "a file"  # nothing damaged

@@ -109,3 +109,56 @@ def test_train_command_relaunch_words_keep_the_stage_options(monkeypatch):
         "--resume",
         "policy.train.epochs=2",
     ]
+
+
+def test_a_second_training_into_one_out_is_refused_naming_the_holder(tmp_path, capsys):
+    """Another process trains into --out (it holds out/.lock): this one exits 1 at once, before
+    reading any data, instead of both writing one folder."""
+    import socket
+    import subprocess
+    import sys
+
+    out = tmp_path / "run"
+    out.mkdir()
+    code = (
+        "import fcntl, json, os, socket, time\n"
+        f"fh = open({str(out / '.lock')!r}, 'a+'); fcntl.flock(fh, fcntl.LOCK_EX)\n"
+        "fh.write(json.dumps({'pid': os.getpid(), 'host': socket.gethostname(), "
+        "'what': 'train tokenizer', 'since': 'now'})); fh.flush()\n"
+        "print('held', flush=True); time.sleep(60)\n"
+    )
+    holder = subprocess.Popen([sys.executable, "-c", code], stdout=subprocess.PIPE, text=True)
+    try:
+        assert holder.stdout.readline().strip() == "held"
+        rc = main(["train", "tokenizer", "--recipe", "cpu", "--out", str(out), "--no-progress"])
+    finally:
+        holder.kill()
+        holder.wait()
+    err = capsys.readouterr().err
+    assert rc == 1 and f"is in use: pid {holder.pid} on {socket.gethostname()}" in err
+    assert sorted(p.name for p in out.iterdir()) == [".lock"]  # nothing written
+
+
+def test_overrides_may_follow_later_options():
+    from motif_rl.cli import build_parser
+    from motif_rl.config.overrides import parse_args_with_overrides
+
+    args = parse_args_with_overrides(
+        build_parser(),
+        [
+            "train",
+            "tokenizer",
+            "--recipe",
+            "cpu",
+            "a.b=1",
+            "--no-progress",
+            "tokenizer.train.lr=5e-3",
+        ],
+    )
+    assert args.overrides == ["a.b=1", "tokenizer.train.lr=5e-3"] and args.no_progress
+    import pytest
+
+    with pytest.raises(SystemExit):
+        parse_args_with_overrides(
+            build_parser(), ["train", "tokenizer", "--recipe", "cpu", "--bogus"]
+        )

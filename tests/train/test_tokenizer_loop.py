@@ -42,7 +42,7 @@ def test_two_step_smoke_from_the_cpu_recipe(tmp_path):
         and ck.manifest["stage"] == "tokenizer"
         and ck.manifest["seed"] == 0
     )
-    assert "commit" in ck.manifest["git"] and ck.manifest["split"] == "train"
+    assert "commit" in ck.manifest["git"] and ck.manifest["split"]["subset"] == "train"
     assert ck.config["tokenizer"]["model"]["d_model"] == 16
     assert set(ck.normalization) == {"pose_mean", "pose_std"}
     names = {line.split(",")[1] for line in (tmp_path / "metrics.csv").read_text().splitlines()[1:]}
