@@ -5,7 +5,8 @@ safetensors, everything else to JSON.
       config.json               the full recipe config (RecipeConfig as a dict)
       model.safetensors         network weights (prefixed, e.g. "tokenizer.", "discriminator.")
       normalization.safetensors normalisation statistics (e.g. pose_mean, pose_std)
-      manifest.json             stage, dataset, split, git commit, seed, step, versions
+      manifest.json             stage, dataset, split, git commit, seed, step, versions, and
+                                robot_table (robot names, row i = robot_id i at training time)
       train_state.json          (optional) optimiser/scheduler state, step, RNG states ...
       train_state.safetensors   (optional) ... and their tensors
 
@@ -26,6 +27,7 @@ from typing import Any
 import torch
 from safetensors.torch import load_file, save_file
 
+from motif_rl.embodiment.table import RobotTableError, check_robot_table, robot_table, table_rows
 from motif_rl.io import atomic_directory, atomic_write_text
 
 CONFIG_FILE = "config.json"
@@ -35,6 +37,8 @@ MANIFEST_FILE = "manifest.json"
 TRAIN_STATE_JSON = "train_state.json"
 TRAIN_STATE_TENSORS = "train_state.safetensors"
 LATEST_FILE = "LATEST"
+# manifest key of the robot table: robot names, row i = the robot_id i the checkpoint used
+ROBOT_TABLE_KEY = "robot_table"
 
 
 class CheckpointError(RuntimeError):
@@ -106,8 +110,12 @@ def save_checkpoint(
     manifest: dict[str, Any],
     train_state: dict[str, Any] | None = None,
 ) -> Path:
-    """Write a checkpoint directory at ``path`` atomically (replacing an existing one)."""
+    """Write a checkpoint directory at ``path`` atomically (replacing an existing one).
+
+    The manifest gets this process's robot table (``ROBOT_TABLE_KEY``) unless it has one.
+    """
     path = Path(path)
+    manifest = {**manifest, ROBOT_TABLE_KEY: list(manifest.get(ROBOT_TABLE_KEY) or robot_table())}
     with atomic_directory(path) as tmp:
         _write_json(tmp / CONFIG_FILE, config)
         _save_tensors(tmp / MODEL_FILE, model_state)
@@ -122,6 +130,9 @@ def save_checkpoint(
 
 
 # -- reading ------------------------------------------------------------------------------------
+_LEGACY_WARNED: set[str] = set()
+
+
 @dataclass
 class Checkpoint:
     """A loaded checkpoint directory."""
@@ -132,6 +143,34 @@ class Checkpoint:
     normalization: dict[str, torch.Tensor]
     manifest: dict[str, Any]
     train_state: dict[str, Any] | None
+
+    @property
+    def robot_table(self) -> list[str]:
+        """Robot names of the checkpoint, row i = its ``robot_id`` i. A checkpoint written before
+        tables were stored gets this process's registry order (said once per checkpoint)."""
+        saved = self.manifest.get(ROBOT_TABLE_KEY)
+        if saved is not None:
+            return list(saved)
+        if str(self.path) not in _LEGACY_WARNED:
+            _LEGACY_WARNED.add(str(self.path))
+            print(
+                f"[checkpoint] {self.path} has no robot table (written before motif-rl stored "
+                f"one): assuming this process's robot order {', '.join(robot_table())}",
+                flush=True,
+            )
+        return robot_table()
+
+    def robot_rows(self, needed: list[str] | tuple[str, ...] = ()) -> list[int]:
+        """For each ``robot_id`` of this process, the checkpoint's row of that robot (-1: none).
+
+        Raises :class:`CheckpointError` if the checkpoint names a robot that is not registered
+        here, or lacks one of ``needed``.
+        """
+        try:
+            check_robot_table(self.robot_table, f"checkpoint {self.path}", needed)
+            return table_rows(self.robot_table, f"checkpoint {self.path}")
+        except RobotTableError as err:
+            raise CheckpointError(str(err)) from None
 
     def submodule_state(self, prefix: str) -> dict[str, torch.Tensor]:
         """Weights under ``prefix.`` with the prefix removed (e.g. ``"tokenizer"``)."""

@@ -1,7 +1,12 @@
-"""The ``motif-rl`` command line. Overrides are dotted ``key=value`` words after the options.
+"""The ``motif-rl`` command line. Overrides are dotted ``key=value`` words after the subcommand
+(before, between or after its options).
 
 Commands: ``assets``, ``envs check``, ``demos``, ``train``, ``analyze``, ``eval``, ``report``,
 ``run``, ``sweep``, ``residual``.
+
+``motif-rl --plugin MODULE <command> ...`` imports a robot plugin before the command (repeatable,
+or comma-separated); installed ``motif_rl.robots`` entry points and ``$MOTIF_PLUGINS`` are
+imported too, by every command and every worker process (docs/embodiments.md).
 """
 
 from __future__ import annotations
@@ -58,6 +63,20 @@ def cmd_envs_check(args) -> int:
             print(format_row(row), flush=True)
     total = len(robots) * len(tasks)
     print(f"{total - failed}/{total} pairs OK")
+    if args.deep:
+        from motif_rl.experts.contract import check_agent_contract, format_contract
+
+        for r in robots:
+            rows = check_agent_contract(r, seed=args.seed)
+            failed += sum(not c.ok for c in rows)
+            print(format_contract(r, rows), flush=True)
+    else:
+        print(
+            "OK = the env builds, resets and steps; it does not mean experts can use the robot. "
+            "For a new robot also run `motif-rl envs check --deep --robots NAME` (the agent "
+            "contract) and `motif-rl demos generate --robots NAME --num 3 --out DIR` "
+            "(docs/embodiments.md)"
+        )
     return 0 if failed == 0 else 1
 
 
@@ -72,6 +91,8 @@ COMMAND_MODULES = {
     "run": "motif_rl.recipes.cli",
     "sweep": "motif_rl.recipes.cli",
     "residual": "motif_rl.rl.cli",
+    "data": "motif_rl.lerobot.cli",
+    "config": "motif_rl.config.cli",
 }
 
 
@@ -80,8 +101,31 @@ def _register_command_modules(sub) -> None:
         importlib.import_module(module_name).register(sub)
 
 
+def plugin_words(argv: list[str]) -> list[str]:
+    """The ``--plugin`` values before the command word (comma-separated lists split)."""
+    found, i = [], 0
+    while i < len(argv) and argv[i].startswith("-"):
+        word = argv[i]
+        if word == "--plugin" and i + 1 < len(argv):
+            found += _csv(argv[i + 1])
+            i += 2
+            continue
+        if word.startswith("--plugin="):
+            found += _csv(word.split("=", 1)[1])
+        i += 1
+    return found
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="motif-rl", description=__doc__.splitlines()[0])
+    parser.add_argument(
+        "--plugin",
+        action="append",
+        default=[],
+        metavar="MODULE",
+        help="import this robot plugin module first (repeatable; also $MOTIF_PLUGINS and "
+        "installed 'motif_rl.robots' entry points); child processes import it too",
+    )
     sub = parser.add_subparsers(dest="command", required=True)
 
     p = sub.add_parser("assets", help="provision robot descriptions into the ManiSkill asset dir")
@@ -100,6 +144,12 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--obs", default="state", choices=["state", "rgb"])
     p.add_argument("--steps", type=int, default=50, help="random-action steps per pair")
     p.add_argument("--seed", type=int, default=0)
+    p.add_argument(
+        "--deep",
+        action="store_true",
+        help="also check each robot's agent contract in the simulator: TCP link, approach axis, "
+        "fingers, grasp command, workspace reach (docs/embodiments.md)",
+    )
     p.set_defaults(func=cmd_envs_check)
 
     _register_command_modules(sub)
@@ -107,8 +157,17 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: list[str] | None = None) -> int:
+    from motif_rl.config.overrides import parse_args_with_overrides
+    from motif_rl.embodiment import PluginError, load_plugins
+
+    argv = list(sys.argv[1:] if argv is None else argv)
+    try:  # before the parser is built: robots are looked up from here on
+        load_plugins(plugin_words(argv))
+    except PluginError as err:
+        print(f"error: {err}", file=sys.stderr)
+        return 2
     parser = build_parser()
-    args = parser.parse_args(argv)
+    args = parse_args_with_overrides(parser, argv)  # key=value words anywhere after the command
     return args.func(args)
 
 

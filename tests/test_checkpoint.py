@@ -79,7 +79,7 @@ def test_save_load_and_no_pickle(tmp_path, monkeypatch):
 def test_atomic_replace_leaves_no_temp_dirs(tmp_path):
     _save(tmp_path / "ck", manifest={"v": 1})
     _save(tmp_path / "ck", manifest={"v": 2})
-    assert load_checkpoint(tmp_path / "ck").manifest == {"v": 2}
+    assert load_checkpoint(tmp_path / "ck").manifest["v"] == 2
     assert [p.name for p in tmp_path.iterdir()] == ["ck"]
 
 
@@ -87,7 +87,7 @@ def test_failed_write_keeps_the_old_checkpoint(tmp_path):
     _save(tmp_path / "ck", manifest={"v": 1})
     with pytest.raises(TypeError):
         _save(tmp_path / "ck", manifest={"v": 2}, train_state={"bad": object()})
-    assert load_checkpoint(tmp_path / "ck").manifest == {"v": 1}
+    assert load_checkpoint(tmp_path / "ck").manifest["v"] == 1
     assert [p.name for p in tmp_path.iterdir()] == ["ck"]
 
 

@@ -1,3 +1,5 @@
+from pathlib import Path
+
 import pytest
 
 from motif_rl.cli import main
@@ -55,3 +57,60 @@ def test_assets_command_reports_each_robot(capsys, tmp_path, monkeypatch):
 def test_unknown_option_is_an_error():
     with pytest.raises(SystemExit):
         main(["envs", "check", "--bogus"])
+
+
+EXAMPLE = Path(__file__).resolve().parents[1] / "examples" / "motif-robot-example" / "src"
+
+
+def _motif_rl(*words, cwd):
+    """The plain `motif-rl` CLI in a fresh process that sees the example plugin on its path (it
+    is not installed into the project's venv: its robot would join every test's registry)."""
+    import os
+    import subprocess
+    import sys
+
+    env = {k: v for k, v in os.environ.items() if k != "MOTIF_PLUGINS"}
+    env["PYTHONPATH"] = str(EXAMPLE)
+    return subprocess.run(
+        [sys.executable, "-m", "motif_rl.cli", *words],
+        capture_output=True,
+        text=True,
+        env=env,
+        cwd=cwd,
+        timeout=600,
+    )
+
+
+def test_envs_check_says_what_ok_does_not_mean(capsys, monkeypatch):
+    import motif_rl.envs.check as check
+
+    monkeypatch.setattr(check, "check_pair", lambda r, t, **kw: check.PairCheck(r, t, True, 8))
+    assert main(["envs", "check", "--robots", "panda", "--tasks", "PushCube"]) == 0
+    out = capsys.readouterr().out
+    assert "1/1 pairs OK" in out and "does not mean experts can use the robot" in out
+    assert "envs check --deep" in out and "demos generate --robots NAME --num 3" in out
+
+
+@pytest.mark.sim
+def test_example_plugin_robot_through_the_plain_cli(tmp_path):
+    """--plugin: envs check --deep, a 3-demo generate and inspect of the new robot's data."""
+    plug = ("--plugin", "motif_robot_example")
+    out = _motif_rl(
+        *plug, "envs", "check", "--deep", "--robots", "example_panda", "--tasks", "PushCube",
+        "--steps", "2", cwd=tmp_path,
+    )  # fmt: skip
+    assert out.returncode == 0, out.stdout + out.stderr
+    assert "example_panda/PushCube" in out.stdout and "1/1 pairs OK" in out.stdout
+    assert "approach axis  OK" in out.stdout and "fingers close  OK" in out.stdout
+    demos = tmp_path / "demos"
+    out = _motif_rl(
+        *plug, "demos", "generate", "--robots", "example_panda", "--tasks", "PushCube",
+        "--num", "3", "--out", str(demos), cwd=tmp_path,
+    )  # fmt: skip
+    assert out.returncode == 0, out.stdout + out.stderr
+    assert (demos / "example_panda" / "PushCube.h5").exists()
+    out = _motif_rl(*plug, "demos", "inspect", str(demos), cwd=tmp_path)
+    assert out.returncode == 0 and "1 pairs readable, 0 problems" in out.stdout
+    bare = _motif_rl("demos", "inspect", str(demos), cwd=tmp_path)  # without the plugin
+    assert "unknown robot 'example_panda'" in bare.stdout + bare.stderr
+    assert "--plugin" in bare.stdout + bare.stderr

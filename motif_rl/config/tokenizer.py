@@ -55,8 +55,9 @@ class TokenizerModelConfig:
     conv_strides: list[int] = field(default_factory=lambda: [2, 1])
     # k: a step attends to steps t-k .. t+k
     local_neighborhood: int = 8
-    # classes of the embodiment discriminator (robots in the registry)
-    num_embodiments: int = 3
+    # classes of the embodiment discriminator: 0 = the robots of the training data (derived
+    # from data.allocation, the usual choice); any other value must equal that count
+    num_embodiments: int = 0
     # hidden width of the embodiment discriminator MLP
     discriminator_hidden: int = 256
     # hidden layers of the embodiment discriminator MLP
@@ -76,13 +77,17 @@ class TokenizerModelConfig:
             "decoder_layers",
             "num_heads",
             "ff_mult",
-            "num_embodiments",
             "discriminator_hidden",
         ):
             _check(
                 getattr(self, name) >= 1,
                 f"tokenizer.model.{name} must be >= 1, got {getattr(self, name)}",
             )
+        _check(
+            self.num_embodiments >= 0,
+            "tokenizer.model.num_embodiments must be >= 0 (0 = derived from the data's robots), "
+            f"got {self.num_embodiments}",
+        )
         _check(
             self.codebook_size >= 2,
             f"tokenizer.model.codebook_size must be >= 2, got {self.codebook_size}",
@@ -125,6 +130,33 @@ class TokenizerModelConfig:
             self.reinit_every >= 0,
             f"tokenizer.model.reinit_every must be >= 0, got {self.reinit_every}",
         )
+
+
+def allocated_robots(allocation: dict[str, dict[str, str]]) -> list[str]:
+    """Robots with at least one "few"/"full" task in ``allocation``: the training data's robots,
+    in robot-table order (``motif_rl.embodiment``; unregistered names last, as given)."""
+    from motif_rl.embodiment import list_embodiments
+
+    used = [r for r, row in allocation.items() if any(k != "none" for k in row.values())]
+    table = list_embodiments()
+    return [r for r in table if r in used] + [r for r in used if r not in table]
+
+
+def discriminator_classes(
+    model: TokenizerModelConfig, allocation: dict[str, dict[str, str]]
+) -> list[str]:
+    """The robots the embodiment discriminator tells apart (class i = robot i of the list):
+    the training data's robots. ``model.num_embodiments`` 0 takes their count; another value
+    that differs is an error naming both (checked before any data is read)."""
+    robots = allocated_robots(allocation)
+    _check(bool(robots), "data.allocation trains on no robot (every pair is 'none')")
+    _check(
+        model.num_embodiments in (0, len(robots)),
+        f"tokenizer.model.num_embodiments={model.num_embodiments}, but data.allocation trains "
+        f"on {len(robots)} robots ({', '.join(robots)}): the discriminator classifies the "
+        "training data's robots; drop the override (0 = derived) or change data.allocation",
+    )
+    return robots
 
 
 @dataclass

@@ -6,6 +6,10 @@ import math
 from dataclasses import dataclass, field
 
 Vec3 = tuple[float, float, float]
+# Default grasp command as a fraction of the way from "closed" to "open": the PD target sits just
+# inside the object instead of fully shut, so fingers don't fight the contact forever (a fully
+# shut WidowX AI gripper keeps its wrist joints creeping and the robot never "static").
+GRIP_FRACTION = 0.2
 
 
 @dataclass(frozen=True)
@@ -13,7 +17,7 @@ class EmbodimentSpec:
     """One robot as motif-rl sees it. Frozen: build a new spec instead of editing one.
 
     Adding a robot means writing one of these (see docs/embodiments.md) plus its
-    environment spec under ``envs/robots/``.
+    environment spec (``robots/<name>.yaml`` under ``env_dir`` or the library's ``envs/``).
     """
 
     # Registry key used everywhere (CLI, recipes, TensorDicts): e.g. "panda".
@@ -40,7 +44,7 @@ class EmbodimentSpec:
     gripper_open: float
     # Gripper command that closes the gripper fully.
     gripper_closed: float
-    # Robot base position in the world (metres); the robot faces +x.
+    # Robot base position in the world (metres); with ``base_orientation`` the robot faces +x.
     base_position: Vec3
     # Joint configuration at the start of every episode (qpos, ``num_joints`` values).
     rest_qpos: tuple[float, ...]
@@ -54,6 +58,17 @@ class EmbodimentSpec:
     display_name: str = ""
     # Names of wrist-mounted cameras the agent carries (empty when it has none).
     wrist_cameras: tuple[str, ...] = field(default_factory=tuple)
+    # Base orientation in the world, quaternion (w, x, y, z): turns the agent's own base frame
+    # so that the arm faces +x (identity when the agent already does).
+    base_orientation: tuple[float, float, float, float] = (1.0, 0.0, 0.0, 0.0)
+    # Gripper command the experts grasp with; None = ``gripper_closed`` moved
+    # ``GRIP_FRACTION`` of the way towards ``gripper_open`` (a PD target just inside the
+    # object). Set it for a gripper that saturates its force limit there (a revolute jaw).
+    gripper_grasp: float | None = None
+    # Folder with this robot's env specs: ``robots/<name>.yaml`` and optional per-task
+    # overrides ``tasks/<Task>.yaml`` (``robots: {<name>: ...}``), layered on top of the
+    # library's ``envs/`` (docs/embodiments.md). "" = the robot's YAML lives in ``envs/``.
+    env_dir: str = ""
 
     def __post_init__(self) -> None:
         if not self.name or not self.name.replace("_", "").isalnum():
@@ -81,8 +96,29 @@ class EmbodimentSpec:
             )
         if self.rest_qpos_noise < 0:
             raise ValueError(f"{self.name}: rest_qpos_noise must be >= 0")
+        if len(self.base_orientation) != 4 or not math.isclose(
+            math.hypot(*self.base_orientation), 1.0, abs_tol=1e-3
+        ):
+            raise ValueError(
+                f"{self.name}: base_orientation must be a unit quaternion (w, x, y, z), got "
+                f"{self.base_orientation}"
+            )
+        if self.gripper_grasp is not None:
+            lo, hi = sorted((self.gripper_open, self.gripper_closed))
+            if not lo <= self.gripper_grasp <= hi:
+                raise ValueError(
+                    f"{self.name}: gripper_grasp={self.gripper_grasp} must lie between "
+                    f"gripper_closed={self.gripper_closed} and gripper_open={self.gripper_open}"
+                )
         if not self.display_name:
             object.__setattr__(self, "display_name", self.name)
+
+    @property
+    def grasp_command(self) -> float:
+        """Gripper command the experts grasp with (``gripper_grasp`` or the default fraction)."""
+        if self.gripper_grasp is not None:
+            return self.gripper_grasp
+        return self.gripper_closed + GRIP_FRACTION * (self.gripper_open - self.gripper_closed)
 
     @property
     def proprio_dim(self) -> int:

@@ -27,11 +27,39 @@ from motif_rl.embodiment import get_embodiment, list_embodiments
 MAX_TASK_ENTITIES = 3  # task_state holds up to this many (pose) entities; unused rows are masked
 
 
+SPECS_ENV = "MOTIF_ENV_SPECS"
+
+
 def env_spec_dir() -> Path:
-    """Folder with the YAML specs (``$MOTIF_ENV_SPECS`` or the repo's ``envs/``)."""
-    if os.environ.get("MOTIF_ENV_SPECS"):
-        return Path(os.environ["MOTIF_ENV_SPECS"])
+    """The library's own spec folder (the repo's ``envs/``)."""
     return Path(__file__).resolve().parents[2] / "envs"
+
+
+def env_spec_dirs() -> tuple[Path, ...]:
+    """Spec folders in search order, lowest precedence first.
+
+    1. the library's ``envs/``;
+    2. each registered robot's ``EmbodimentSpec.env_dir`` (a plugin's own specs), in registry
+       order;
+    3. the folders of ``$MOTIF_ENV_SPECS`` (``os.pathsep``-separated), in order.
+
+    A robot's ``robots/<name>.yaml`` is taken from the last folder that has one; a task's
+    ``tasks/<Task>.yaml`` files are deep-merged in this order, so a later folder may add or
+    change single keys (e.g. ``robots: {<name>: {layout: ...}}``) without copying the task.
+    """
+    dirs = [env_spec_dir()]
+    for name in list_embodiments():
+        own = get_embodiment(name).env_dir
+        if own:
+            dirs.append(Path(own).expanduser().resolve())
+    dirs += [
+        Path(p).expanduser().resolve() for p in os.environ.get(SPECS_ENV, "").split(os.pathsep) if p
+    ]
+    return tuple(dict.fromkeys(dirs))
+
+
+def _dirs(spec_dir: Path | str | None) -> tuple[Path, ...]:
+    return (Path(spec_dir),) if spec_dir is not None else env_spec_dirs()
 
 
 @dataclass(frozen=True)
@@ -116,15 +144,26 @@ def _read_yaml(path: Path) -> dict:
 
 
 @cache
-def _task_files(spec_dir: Path) -> dict[str, Path]:
-    return {p.stem: p for p in sorted((spec_dir / "tasks").glob("*.yaml"))}
+def _task_files(dirs: tuple[Path, ...]) -> dict[str, tuple[Path, ...]]:
+    """Task name -> its ``tasks/<Task>.yaml`` files, lowest precedence first."""
+    out: dict[str, tuple[Path, ...]] = {}
+    for d in dirs:
+        for p in sorted((d / "tasks").glob("*.yaml")):
+            out[p.stem] = (*out.get(p.stem, ()), p)
+    return out
 
 
 def list_tasks(spec_dir: Path | None = None) -> list[str]:
-    """Task names with a spec under ``envs/tasks``, in the paper's column order."""
-    order = ["PushCube", "PlaceSphere", "PullCube", "LiftPegUpright", "PickCube", "StackCube"]
-    names = list(_task_files(Path(spec_dir or env_spec_dir())))
-    return [t for t in order if t in names] + [t for t in names if t not in order]
+    """Task names with a spec under ``tasks/`` of the spec folders, in the paper's column order."""
+    return _ordered(_task_files(_dirs(spec_dir)))
+
+
+TASK_ORDER = ("PushCube", "PlaceSphere", "PullCube", "LiftPegUpright", "PickCube", "StackCube")
+
+
+def _ordered(names) -> list[str]:
+    names = list(names)
+    return [t for t in TASK_ORDER if t in names] + [t for t in names if t not in TASK_ORDER]
 
 
 _KNOWN_TASK_KEYS = {
@@ -142,32 +181,42 @@ _KNOWN_ROBOT_KEYS = {"robot", "layout", "cameras", "attrs", "max_episode_steps"}
 
 
 def load_pair_spec(robot: str, task: str, spec_dir: Path | None = None) -> PairSpec:
-    """Merge ``envs/robots/<robot>.yaml`` and ``envs/tasks/<task>.yaml`` for one pair."""
-    return _load_pair_spec(robot, task, Path(spec_dir or env_spec_dir()))
+    """Merge ``robots/<robot>.yaml`` and ``tasks/<task>.yaml`` of the spec folders for one pair
+    (:func:`env_spec_dirs`; ``spec_dir``: that one folder only)."""
+    get_embodiment(robot)  # unknown robots fail here, listing the valid names (and plugins)
+    return _load_pair_spec(robot, task, _dirs(spec_dir))
 
 
 @cache
-def _load_pair_spec(robot: str, task: str, spec_dir: Path) -> PairSpec:
-    get_embodiment(robot)  # unknown robots fail here, listing the valid names
-    files = _task_files(spec_dir)
+def _load_pair_spec(robot: str, task: str, dirs: tuple[Path, ...]) -> PairSpec:
+    files = _task_files(dirs)
     if task not in files:
-        raise KeyError(f"unknown task {task!r}; available tasks: {', '.join(list_tasks(spec_dir))}")
-    task_path = files[task]
-    task_data = _read_yaml(task_path)
-    robot_path = spec_dir / "robots" / f"{robot}.yaml"
-    if not robot_path.exists():
-        raise FileNotFoundError(
-            f"robot {robot!r} is registered but has no env spec {robot_path}; add one "
-            "(see docs/embodiments.md)"
-        )
-    robot_data = _read_yaml(robot_path)
-    for path, data, known in (
-        (task_path, task_data, _KNOWN_TASK_KEYS),
-        (robot_path, robot_data, _KNOWN_ROBOT_KEYS),
-    ):
-        unknown = set(data) - known
+        raise KeyError(f"unknown task {task!r}; available tasks: {', '.join(_ordered(files))}")
+    task_data: dict = {}
+    for path in files[task]:
+        layer = _read_yaml(path)
+        unknown = set(layer) - _KNOWN_TASK_KEYS
         if unknown:
-            raise ValueError(f"{path}: unknown keys {sorted(unknown)}; allowed: {sorted(known)}")
+            raise ValueError(
+                f"{path}: unknown keys {sorted(unknown)}; allowed: {sorted(_KNOWN_TASK_KEYS)}"
+            )
+        task_data = deep_merge(task_data, layer)
+    task_path = files[task][-1]
+    robot_paths = [d / "robots" / f"{robot}.yaml" for d in dirs]
+    found = [p for p in robot_paths if p.exists()]
+    if not found:
+        raise FileNotFoundError(
+            f"robot {robot!r} is registered but has no env spec robots/{robot}.yaml in any spec "
+            f"folder ({', '.join(str(p) for p in robot_paths)}); add one, e.g. next to the "
+            "plugin with EmbodimentSpec(env_dir=...) (see docs/embodiments.md)"
+        )
+    robot_path = found[-1]
+    robot_data = _read_yaml(robot_path)
+    unknown = set(robot_data) - _KNOWN_ROBOT_KEYS
+    if unknown:
+        raise ValueError(
+            f"{robot_path}: unknown keys {sorted(unknown)}; allowed: {sorted(_KNOWN_ROBOT_KEYS)}"
+        )
     per_robot = (task_data.get("robots") or {}).get(robot, {}) or {}
     unknown = set(per_robot) - _KNOWN_ROBOT_KEYS
     if unknown:

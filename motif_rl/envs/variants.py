@@ -56,6 +56,11 @@ class _LayoutSetPose:
         self._set_pose(_layout_pose(self._layout, pose, scale_z=False))
 
 
+def base_pose(spec: EmbodimentSpec) -> sapien.Pose:
+    """World pose of the robot base: ``base_position`` + ``base_orientation`` (faces +x)."""
+    return sapien.Pose(p=list(spec.base_position), q=list(spec.base_orientation))
+
+
 class MotifTaskMixin:
     """Spec-driven changes on top of an upstream ManiSkill tabletop task."""
 
@@ -75,7 +80,7 @@ class MotifTaskMixin:
         # Attributes first: upstream reads them while building the scene and cameras.
         for name, value in self.pair_spec.attrs.items():
             setattr(self, name, tuple(value) if isinstance(value, list) else value)
-        BaseEnv._load_agent(self, options, sapien.Pose(p=list(self.embodiment.base_position)))
+        BaseEnv._load_agent(self, options, base_pose(self.embodiment))
 
     def _initialize_episode(self, env_idx: torch.Tensor, options: dict):
         layout = self.pair_spec.layout
@@ -99,7 +104,7 @@ class MotifTaskMixin:
             noise = torch.randn(b, spec.num_arm_joints) * spec.rest_qpos_noise
             qpos[:, : spec.num_arm_joints] += noise
             self.agent.reset(qpos)
-            self.agent.robot.set_pose(sapien.Pose(p=list(spec.base_position)))
+            self.agent.robot.set_pose(base_pose(spec))
         # The base never moves during an episode: observations reuse its pose.
         self._motif_base_pose = self.agent.robot.pose.raw_pose.clone()
 

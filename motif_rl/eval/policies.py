@@ -9,6 +9,7 @@ to the function that turns the checkpoint into a TorchRL actor for one robot:
 
     policy            the MOTIF policy              motif_rl.policy.actor.load_actor
     diffusion_policy  the Diffusion Policy baseline motif_rl.baselines.actor.load_dp_actor
+                      (refused when its robot table is not this process's: its one-hot)
     gt_motif_oracle   the gt-motif upper bound      motif_rl.policy.oracle.load_oracle_actor
     residual          a policy refined by residual RL: its base policy (recorded in the
                       checkpoint) through :func:`load_policy`, plus the residual
@@ -35,6 +36,23 @@ def load_refined_actor(ckpt_dir: Path, robot: str) -> TensorDictModuleBase:
     return load_residual_actor(ckpt_dir, robot, load_base=_load_base_policy)
 
 
+def load_dp_actor_checked(ckpt_dir: Path, robot: str) -> TensorDictModuleBase:
+    """``load_dp_actor`` for a checkpoint whose robot table is this process's: the DP baseline
+    feeds ``robot_id`` as a one-hot, whose columns cannot be re-ordered by name at load time."""
+    from motif_rl.checkpoint import CheckpointError, load_checkpoint
+    from motif_rl.embodiment import robot_table
+
+    ckpt = load_checkpoint(ckpt_dir)
+    ckpt.robot_rows((robot,))  # unregistered robots: names the plugin to load
+    if ckpt.robot_table != robot_table():
+        raise CheckpointError(
+            f"the DP baseline {ckpt.path} was trained with the robot table "
+            f"{ckpt.robot_table}, this process has {robot_table()}: its robot one-hot would "
+            "mix robots; load the same robot plugins in the same order as at training"
+        )
+    return load_dp_actor(ckpt_dir, robot)
+
+
 def _load_base_policy(spec: str, robot: str) -> TensorDictModuleBase:
     return load_policy(spec, robot, None)  # no env: a base policy needs no action spec
 
@@ -42,7 +60,7 @@ def _load_base_policy(spec: str, robot: str) -> TensorDictModuleBase:
 # manifest "stage" -> loader (ckpt_dir, robot) -> TorchRL actor
 ACTOR_LOADERS: dict[str, Callable[[Path, str], TensorDictModuleBase]] = {
     "policy": load_motif_actor,
-    "diffusion_policy": load_dp_actor,
+    "diffusion_policy": load_dp_actor_checked,
     RESIDUAL_STAGE: load_refined_actor,
     ORACLE_STAGE: load_oracle_actor,
 }

@@ -67,10 +67,53 @@ def run_expert(env, seed: int, task: str | None = None) -> ExpertResult:
         return ExpertResult(False, planner.elapsed_steps, str(err))
     success = bool(planner.last_info.get("success", False))
     return ExpertResult(
-        success,
-        planner.elapsed_steps,
-        "" if success else "task not solved at the end of the expert",
+        success, planner.elapsed_steps, "" if success else end_state_reason(base, planner.last_info)
     )
+
+
+def end_state_reason(base_env, info: dict) -> str:
+    """Why an expert that ran to its end did not solve the task, measured on the final state:
+    ``"<cause> [<numbers>]"`` (failure tables group by the text before `` [``).
+
+    Causes: "grasp slipped" (a ``*grasp*`` flag of the task is false), "object off-goal at the
+    end" (the first task entity is away from the second), else "task not solved at the end".
+    """
+    import numpy as np
+
+    flags = {
+        k: bool(v.reshape(-1)[0]) if hasattr(v, "reshape") else bool(v)
+        for k, v in info.items()
+        if k.startswith("is_") and getattr(v, "numel", lambda: 1)() == 1
+    }
+    false = [k for k, v in flags.items() if not v]
+    names = list(getattr(base_env.pair_spec, "entities", ()))
+    pos = {}
+    for n in names:
+        try:
+            pos[n] = np.asarray(getattr(base_env, n).pose.sp.p, dtype=np.float64)
+        except AttributeError:
+            continue
+    facts = [f"{k}=False" for k in false]
+    try:
+        tcp = np.asarray(base_env.agent.tcp.pose.sp.p, dtype=np.float64)
+    except AttributeError:
+        tcp = None
+    if names and names[0] in pos and tcp is not None:
+        facts.append(f"TCP {np.linalg.norm(tcp - pos[names[0]]):.3f} m from {names[0]}")
+    if len(names) >= 2 and names[0] in pos and names[1] in pos:
+        d = pos[names[0]] - pos[names[1]]
+        facts.append(
+            f"{names[0]} {np.linalg.norm(d[:2]):.3f} m (xy) / {abs(d[2]):.3f} m (z) from {names[1]}"
+        )
+        if hasattr(base_env, "goal_radius"):
+            facts.append(f"goal_radius {float(base_env.goal_radius):.3f} m")
+    if any("grasp" in k for k in false):
+        cause = "grasp slipped"
+    elif len(names) >= 2 and names[0] in pos and names[1] in pos:
+        cause = "object off-goal at the end"
+    else:
+        cause = "task not solved at the end"
+    return f"{cause} [{'; '.join(facts)}]" if facts else cause
 
 
 __all__ = [
@@ -78,6 +121,7 @@ __all__ = [
     "EmbodimentPlanner",
     "ExpertFailure",
     "ExpertResult",
+    "end_state_reason",
     "ensure_convex_collision_meshes",
     "get_expert",
     "run_expert",

@@ -23,6 +23,7 @@ from mani_skill.examples.motionplanning.two_finger_gripper.motionplanner import 
 from transforms3d.quaternions import axangle2quat, qmult
 
 from motif_rl.embodiment import EmbodimentSpec
+from motif_rl.embodiment.spec import GRIP_FRACTION  # noqa: F401  (re-exported)
 from motif_rl.experts.collision_meshes import ensure_convex_collision_meshes
 
 AXES = "xyz"
@@ -30,10 +31,8 @@ DOWN = np.array([0.0, 0.0, -1.0])
 # Tilts (rad) of a top-down approach towards "away from the base", tried in order when a
 # pose is out of reach: a short arm (WidowX AI) cannot point straight down far or high up.
 TILTS = tuple(np.radians([0.0, 15.0, 30.0, 45.0, 60.0]))
-# Grasp command as a fraction of the way from "closed" to "open": the PD target sits just
-# inside the object instead of fully shut, so fingers don't fight the contact forever (a
-# fully shut WidowX AI gripper keeps its wrist joints creeping and the robot never "static").
-GRIP_FRACTION = 0.2
+# The grasp command is the robot's ``EmbodimentSpec.grasp_command``: ``gripper_grasp`` when the
+# spec gives one, else GRIP_FRACTION of the way from "closed" to "open" (see embodiment.spec).
 
 
 class ExpertFailure(RuntimeError):
@@ -77,9 +76,7 @@ class EmbodimentPlanner(TwoFingerGripperMotionPlanningSolver):
             )
         self.MOVE_GROUP = spec.tcp_link
         self.OPEN = spec.gripper_open
-        self.CLOSED = spec.gripper_closed + GRIP_FRACTION * (
-            spec.gripper_open - spec.gripper_closed
-        )
+        self.CLOSED = spec.grasp_command
         self.stop_on_success = stop_on_success
         ensure_convex_collision_meshes(base.agent.urdf_path)
         super().__init__(

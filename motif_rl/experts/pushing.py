@@ -16,8 +16,14 @@ def push_to(
 
     The closed gripper, pointing down, is lowered ``gap`` behind the object's face (on the
     side away from the goal), then moved straight along the object→goal line until the
-    object's centre is ``short`` before the goal's centre (well inside the goal region).
+    object's centre is ``short`` before the goal's centre (well inside the goal region; at most
+    30 % of the env's ``goal_radius``, so small goals are reached too).
     """
+    # Stop ``short`` of the goal centre, but well inside a small goal (success is
+    # distance < goal_radius): at most 30 % of the task's goal radius.
+    radius = getattr(planner.base_env, "goal_radius", None)
+    if radius is not None:
+        short = min(short, 0.3 * float(radius))
     obj_p, goal_p = actor_position(obj), actor_position(goal)
     direction = goal_p - obj_p
     direction[2] = 0.0

@@ -34,7 +34,7 @@ from motif_rl.checkpoint import CheckpointError, load_checkpoint, load_state_che
 from motif_rl.config.overrides import from_dict
 from motif_rl.config.policy import PolicyStageConfig
 from motif_rl.data.normalization import NormalizationStats
-from motif_rl.embodiment import get_embodiment
+from motif_rl.embodiment import RobotTableError, check_robot_table, get_embodiment, robot_table
 from motif_rl.policy.conditioning import Conditioning, load_conditioning
 from motif_rl.policy.flow import FlowMatching
 from motif_rl.policy.model import MotifFlowPolicy, PolicyShapes
@@ -137,6 +137,39 @@ def make_actor(
     )
 
 
+def stats_by_name(ckpt) -> NormalizationStats:
+    """The checkpoint's normalisation stats with row i = this process's ``robot_id`` i.
+
+    Rows are saved in the training process's robot order (``manifest.dataset.robots``); they are
+    mapped here by robot name, so a process that registered its robots in another order (other
+    plugins, another import order) de-normalises each robot with its own row. Robots the
+    checkpoint has no row for get the identity range [-1, 1] (their actors are refused anyway).
+    """
+    saved = NormalizationStats.from_state_dict(
+        ckpt.manifest["dataset"]["robots"], ckpt.normalization
+    )
+    here = robot_table()
+    if saved.robots == here:
+        return saved
+    check_robot_table(saved.robots, f"checkpoint {ckpt.path}")
+    rows = [saved.robots.index(n) if n in saved.robots else -1 for n in here]
+
+    def take(table: torch.Tensor, fill: float) -> torch.Tensor:
+        out = torch.full((len(here), table.shape[1]), fill, dtype=table.dtype)
+        for i, r in enumerate(rows):
+            if r >= 0:
+                out[i] = table[r]
+        return out
+
+    return NormalizationStats(
+        robots=here,
+        proprio_low=take(saved.proprio_low, -1.0),
+        proprio_high=take(saved.proprio_high, 1.0),
+        action_low=take(saved.action_low, -1.0),
+        action_high=take(saved.action_high, 1.0),
+    )
+
+
 def policy_from_checkpoint(ckpt) -> tuple[MotifFlowPolicy, PolicyStageConfig]:
     """The Stage III model of a loaded checkpoint (its weights, eval mode) and its ``policy``
     config."""
@@ -145,6 +178,7 @@ def policy_from_checkpoint(ckpt) -> tuple[MotifFlowPolicy, PolicyStageConfig]:
             f"{ckpt.path} is a {ckpt.manifest.get('stage')!r} checkpoint, not a Stage III policy "
             "checkpoint"
         )
+    ckpt.robot_rows()  # every robot it was trained with must be registered (names the plugin)
     pcfg = from_dict(PolicyStageConfig, ckpt.config["policy"], prefix="policy.")
     policy = MotifFlowPolicy(
         pcfg.model, PolicyShapes(**ckpt.manifest["shapes"]), pcfg.flow.num_buckets
@@ -195,9 +229,10 @@ def load_actor(
             )
         conditioning = load_conditioning(path)
     check_conditioning(ckpt.manifest.get("conditioning", {}), conditioning, ckpt.path)
-    stats = NormalizationStats.from_state_dict(
-        ckpt.manifest["dataset"]["robots"], ckpt.normalization
-    )
+    try:
+        stats = stats_by_name(ckpt)
+    except RobotTableError as err:
+        raise CheckpointError(str(err)) from None
     actor = make_actor(
         policy,
         FlowMatching.from_config(pcfg.flow),

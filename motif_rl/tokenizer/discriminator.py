@@ -27,13 +27,17 @@ class EmbodimentDiscriminator(nn.Module):
     ):
         super().__init__()
         self.grl = GradientReversal(grl_scale)
+        self.num_classes = num_embodiments
         self.classifier = make_mlp(latent_dim, num_embodiments, hidden_dim, depth)
 
     @classmethod
     def from_config(cls, cfg: TokenizerModelConfig) -> EmbodimentDiscriminator:
-        return cls(
-            cfg.latent_dim, cfg.num_embodiments, cfg.discriminator_hidden, cfg.discriminator_depth
-        )
+        """``cfg.num_embodiments`` classes (0, i.e. not yet derived from the data: one per
+        registered robot)."""
+        from motif_rl.embodiment import list_embodiments
+
+        n = cfg.num_embodiments or len(list_embodiments())
+        return cls(cfg.latent_dim, n, cfg.discriminator_hidden, cfg.discriminator_depth)
 
     def forward(self, z: torch.Tensor) -> torch.Tensor:
         return self.classifier(self.grl(z))

@@ -123,10 +123,29 @@ class MotifTokenizerLoss(LossModule):
         tokenizer: MotifTokenizer,
         discriminator: EmbodimentDiscriminator | None,
         cfg: TokenizerLossConfig,
+        robots: list[str] | None = None,
     ):
+        """``robots``: the discriminator's classes by name (class i = ``robots[i]``, see
+        ``config.tokenizer.discriminator_classes``); None = class i is ``robot_id`` i."""
         super().__init__()
         if cfg.use_adv and discriminator is None:
             raise ValueError("tokenizer.loss.use_adv=true needs an EmbodimentDiscriminator")
+        from motif_rl.embodiment import list_embodiments
+
+        table = list_embodiments()
+        self.robots = list(robots) if robots is not None else table[: _classes(discriminator)]
+        if discriminator is not None and len(self.robots) != discriminator.num_classes:
+            raise ValueError(
+                f"the discriminator has {discriminator.num_classes} classes but {len(self.robots)}"
+                f" robots were given ({', '.join(self.robots)}): build it with "
+                "num_embodiments=len(robots)"
+            )
+        # robot_id (this process's robot table) -> discriminator class, -1 = not a class
+        self.register_buffer(
+            "class_of",
+            torch.tensor([self.robots.index(n) if n in self.robots else -1 for n in table]),
+            persistent=False,
+        )
         self.cfg = cfg
         self.tokenizer = tokenizer
         self.tokenizer_module = make_tokenizer_module(tokenizer)
@@ -134,6 +153,20 @@ class MotifTokenizerLoss(LossModule):
         self.discriminator_module = (
             make_discriminator_module(discriminator) if discriminator is not None else None
         )
+
+    def classes(self, robot_id: torch.Tensor) -> torch.Tensor:
+        """Discriminator targets (B,) of ``robot_id`` (B,); a robot that is not a class fails
+        naming it (a window of a robot outside the training data's robots)."""
+        cls = self.class_of.to(robot_id.device)[robot_id.long()]
+        if bool((cls < 0).any()):
+            from motif_rl.embodiment import list_embodiments
+
+            bad = sorted({list_embodiments()[int(r)] for r in robot_id[cls < 0].tolist()})
+            raise ValueError(
+                f"windows of robot(s) {', '.join(bad)} reached the embodiment discriminator, "
+                f"whose classes are {', '.join(self.robots)} (the robots of data.allocation)"
+            )
+        return cls
 
     def _forward_value_estimator_keys(self, **kwargs) -> None:  # no value estimator here
         pass
@@ -165,12 +198,16 @@ class MotifTokenizerLoss(LossModule):
         if cfg.use_adv:
             td = self.discriminator_module(td)
             ce, acc = embodiment_adversarial_loss(
-                td.get(keys.EMBODIMENT_LOGITS), td.get(k.robot_id).reshape(-1)
+                td.get(keys.EMBODIMENT_LOGITS), self.classes(td.get(k.robot_id).reshape(-1))
             )
             out["loss_adv"] = cfg.lambda_adv * ce
             out["adv_ce"] = ce.detach()
             out["disc_accuracy"] = acc
         return TensorDict(out, batch_size=[])
+
+
+def _classes(discriminator: EmbodimentDiscriminator | None) -> int | None:
+    return None if discriminator is None else discriminator.num_classes
 
 
 def total_loss(loss_td: TensorDictBase) -> torch.Tensor:

@@ -26,7 +26,8 @@ def load_tokenizer(
     """Rebuild the tokenizer a checkpoint was trained with and load its weights (eval mode).
 
     ``expected`` / ``window_size``: what the caller's recipe says; a checkpoint trained with
-    other sizes (e.g. another preset) is rejected with the list of differing fields.
+    other sizes (e.g. another preset) is rejected with the list of differing fields. The
+    discriminator (``with_discriminator``) carries ``robots``: its classes by name.
     """
     ckpt = load_checkpoint(path)
     try:
@@ -43,7 +44,10 @@ def load_tokenizer(
             "not a tokenizer checkpoint"
         )
     if expected is not None:
-        check_config_matches(saved_model, to_dict(expected), "tokenizer.model", ckpt.path)
+        want = to_dict(expected)
+        if want.get("num_embodiments") == 0:  # "derived from the data": whatever it was
+            want["num_embodiments"] = saved_model.get("num_embodiments", 0)
+        check_config_matches(saved_model, want, "tokenizer.model", ckpt.path)
     if window_size is not None and window_size != saved_window:
         raise CheckpointError(
             f"checkpoint {ckpt.path} was trained on windows of {saved_window} steps, "
@@ -60,4 +64,8 @@ def load_tokenizer(
             disc = EmbodimentDiscriminator.from_config(cfg)
             load_state_checked(disc, state, "discriminator", ckpt.path)
             disc.eval()
+            # class i = robots[i] (older checkpoints: the first robots of their robot table)
+            disc.robots = list(
+                ckpt.manifest.get("discriminator_robots") or ckpt.robot_table[: disc.num_classes]
+            )
     return tokenizer, disc, ckpt

@@ -9,6 +9,7 @@ checkpoint).
 
 from __future__ import annotations
 
+from dataclasses import replace
 from pathlib import Path
 
 import torch
@@ -19,6 +20,7 @@ from motif_rl.checkpoint import (
 )
 from motif_rl.config import RecipeConfig
 from motif_rl.config.overrides import to_dict
+from motif_rl.config.tokenizer import discriminator_classes
 from motif_rl.data.sources import WindowSource, make_sources, pose_statistics
 from motif_rl.distributed.ddp import sync_from_main
 from motif_rl.rng import seed_everything
@@ -67,6 +69,14 @@ def train_tokenizer(
     Under ``torchrun`` every rank calls this: DDP averages the gradients, each rank draws its own
     windows, rank 0 alone writes checkpoints and metrics (``motif_rl.distributed``).
     """
+    # The discriminator's classes are the training data's robots (checked before any data).
+    disc_robots = discriminator_classes(cfg.tokenizer.model, cfg.data.allocation)
+    cfg = replace(
+        cfg,
+        tokenizer=replace(
+            cfg.tokenizer, model=replace(cfg.tokenizer.model, num_embodiments=len(disc_robots))
+        ),
+    )
     stage = cfg.tokenizer
     run = open_stage("tokenizer", "tokenizer", stage.train, cfg, out_dir, resume, progress)
     tcfg, device = run.tcfg, run.device
@@ -74,7 +84,9 @@ def train_tokenizer(
     # 1. Data: random window batches from the training split; a held-out split for validation.
     if sources is None:
         sources = run.dist_ctx.main_first(
-            lambda: make_sources(cfg.data, "tokenizer", progress=progress and run.is_main)
+            lambda: make_sources(
+                cfg.data, "tokenizer", None, progress and run.is_main, tcfg.pair_balance
+            )
         )
     train_src, val_src = sources
     generator = seed_everything(cfg.seed)  # torch/numpy/python seeded; `generator` draws batches
@@ -85,7 +97,7 @@ def train_tokenizer(
     tokenizer.set_normalization(
         *pose_statistics(train_src, torch.Generator().manual_seed(cfg.seed + 3))
     )
-    loss_module = MotifTokenizerLoss(tokenizer, discriminator, stage.loss).to(device)
+    loss_module = MotifTokenizerLoss(tokenizer, discriminator, stage.loss, disc_robots).to(device)
 
     # 3. Optimiser: AdamW over encoder, codebook, decoder and discriminator; warm-up + cosine
     #    spanning the full run (an epoch is num_windows / (batch_size x ranks) steps).
@@ -104,6 +116,7 @@ def train_tokenizer(
             step=step,
             total_steps=run.total_steps,
             num_train_windows=train_src.num_windows,
+            discriminator_robots=disc_robots,
             **run.manifest_fields(),
         )
         return run.ckpts.save(

@@ -80,3 +80,56 @@ def test_per_robot_override_beats_robot_default(spec_copy: Path):
         -0.3,
         0.0,
     )  # envs/tasks/PushCube.yaml, not envs/robots/widowxai.yaml
+
+
+def test_overlay_folders_layer_on_top_of_the_library(tmp_path: Path, monkeypatch):
+    """$MOTIF_ENV_SPECS adds single keys; it no longer replaces the library's folder."""
+    over = tmp_path / "over"
+    (over / "tasks").mkdir(parents=True)
+    (over / "tasks" / "PushCube.yaml").write_text(
+        "robots:\n  panda:\n    layout: {center: [0.05, 0.0], scale: 0.9}\n"
+    )
+    monkeypatch.setenv("MOTIF_ENV_SPECS", str(over))
+    spec = load_pair_spec("panda", "PushCube")
+    assert spec.layout.center == (0.05, 0.0) and spec.layout.scale == 0.9
+    assert spec.instruction == "push the cube to the goal region"  # the library's task file
+    assert load_pair_spec("widowxai", "PushCube").layout.center == (-0.3, 0.0)  # untouched
+    assert list_tasks() == PAPER_TASKS
+
+
+def test_a_plugin_robot_ships_its_own_specs(tmp_path: Path):
+    """EmbodimentSpec(env_dir=...) brings robots/<name>.yaml and per-task overrides."""
+    import os
+    import subprocess
+    import sys
+
+    own = tmp_path / "specs"
+    (own / "robots").mkdir(parents=True)
+    (own / "tasks").mkdir()
+    (own / "robots" / "specbot.yaml").write_text(
+        "robot: specbot\nlayout: {center: [-0.1, 0.0], scale: 0.8}\n"
+    )
+    (own / "tasks" / "PickCube.yaml").write_text(
+        "robots:\n  specbot:\n    layout: {center: [-0.2, 0.0], scale: 0.7}\n"
+    )
+    (tmp_path / "specbot_plugin.py").write_text(
+        "import dataclasses\n"
+        "from motif_rl.embodiment import get_embodiment, register_embodiment\n"
+        "register_embodiment(dataclasses.replace(get_embodiment('panda'), name='specbot', "
+        f"env_dir={str(own)!r}))\n"
+    )
+    code = (
+        "from motif_rl.envs.spec import load_pair_spec\n"
+        "print(load_pair_spec('specbot', 'PushCube').layout)\n"
+        "print(load_pair_spec('specbot', 'PickCube').layout)\n"
+        "print(load_pair_spec('panda', 'PickCube').layout)\n"
+    )
+    env = dict(os.environ, MOTIF_PLUGINS="specbot_plugin", PYTHONPATH=str(tmp_path))
+    out = subprocess.run(
+        [sys.executable, "-c", code], capture_output=True, text=True, env=env, timeout=120
+    )
+    assert out.returncode == 0, out.stderr
+    lines = out.stdout.splitlines()
+    assert lines[0] == "Layout(center=(-0.1, 0.0), scale=0.8)"  # its robot file
+    assert lines[1] == "Layout(center=(-0.2, 0.0), scale=0.7)"  # its per-task override
+    assert lines[2] == "Layout(center=(0.0, 0.0), scale=1.0)"  # other robots unchanged

@@ -9,13 +9,13 @@ from motif_rl.eval.policies import ACTOR_LOADERS, PolicyError, load_policy
 
 
 def test_every_stage_that_can_act_has_a_loader_function():
-    from motif_rl.baselines.actor import load_dp_actor
+    from motif_rl.eval.policies import load_dp_actor_checked
     from motif_rl.policy.actor import load_actor
     from motif_rl.policy.oracle import load_oracle_actor
 
     assert list(ACTOR_LOADERS) == ["policy", "diffusion_policy", "residual", "gt_motif_oracle"]
     assert ACTOR_LOADERS["policy"] is load_actor
-    assert ACTOR_LOADERS["diffusion_policy"] is load_dp_actor
+    assert ACTOR_LOADERS["diffusion_policy"] is load_dp_actor_checked  # + robot-table check
     assert ACTOR_LOADERS["gt_motif_oracle"] is load_oracle_actor
     assert all(callable(loader) for loader in ACTOR_LOADERS.values())
 

@@ -150,3 +150,49 @@ def test_tokenizer_checkpoint_is_not_a_policy(tmp_path):
     )
     with pytest.raises(CheckpointError, match="not a Stage III policy checkpoint"):
         load_actor(tmp_path / "c", "panda")
+
+
+def _reordered_copy(src, dst, order):
+    """``src`` as if trained in a process whose robot table was ``order`` (rows permuted)."""
+    import json
+    import shutil
+
+    from safetensors.torch import load_file, save_file
+
+    from motif_rl.checkpoint import MANIFEST_FILE, NORMALIZATION_FILE
+
+    ck = load_checkpoint(src)
+    shutil.copytree(ck.path, dst)
+    manifest = json.loads((dst / MANIFEST_FILE).read_text())
+    old = manifest["dataset"]["robots"]
+    rows = [old.index(n) for n in order if n in old]
+    norm = load_file(str(dst / NORMALIZATION_FILE))
+    norm = {
+        k: (v[rows].contiguous() if k.startswith("normalization.") else v) for k, v in norm.items()
+    }
+    save_file(norm, str(dst / NORMALIZATION_FILE))
+    manifest["dataset"]["robots"] = [n for n in order if n in old]
+    manifest["robot_table"] = list(order)
+    (dst / MANIFEST_FILE).write_text(json.dumps(manifest))
+    return dst
+
+
+def test_checkpoint_trained_with_another_robot_order_maps_by_name(policy_ckpt, tmp_path):
+    swapped = _reordered_copy(policy_ckpt, tmp_path / "swapped", ["widowxai", "panda", "xarm6"])
+    for robot in ("panda", "widowxai"):
+        chunks = []
+        for ck in (policy_ckpt, swapped):
+            actor = load_actor(ck, robot, conditioning=tiny_conditioning())
+            with set_exploration_type(ExplorationType.DETERMINISTIC):
+                chunks.append(actor(obs(robot))[keys.POLICY_ACTION_CHUNK])
+        torch.testing.assert_close(chunks[0], chunks[1])  # the same robot's rows, by name
+
+
+def test_checkpoint_naming_an_unregistered_robot_is_refused(policy_ckpt, tmp_path):
+    ghost = _reordered_copy(
+        policy_ckpt, tmp_path / "ghost", ["panda", "xarm6", "widowxai", "ghost"]
+    )
+    with pytest.raises(
+        CheckpointError, match=r"robot\(s\) ghost, which are not registered.*plugin"
+    ):
+        load_actor(ghost, "panda", conditioning=tiny_conditioning())
