@@ -30,6 +30,7 @@ from motif_rl.data.smoothing import SmoothingConfig, smooth_tcp_poses
 from motif_rl.data.split import SplitSelection, SplitSpec, select_episodes
 from motif_rl.data.trajectory_file import DataFormatError, find_pair_files, read_pair_file
 from motif_rl.io import atomic_directory
+from motif_rl.quiet import quiet_third_party
 
 CACHE_FORMAT = 1  # bump when the stored layout changes: old caches are then rebuilt
 SUBSETS = ("train", "val")
@@ -164,6 +165,12 @@ class DemoDataset:
         return self.make_buffer(slice_len=32, num_slices=128)
 
 
+def _registered_robots() -> list[str]:
+    from motif_rl.embodiment import list_embodiments
+
+    return list(list_embodiments())
+
+
 def _cache_key(
     pairs: dict, selection: SplitSelection, subset: str, smoothing: SmoothingConfig
 ) -> str:
@@ -172,6 +179,8 @@ def _cache_key(
         "subset": subset,
         "smoothing": asdict(smoothing),
         "padded_dims": padded_dims(),
+        # ROBOT_ID values are registry indices: another registration order is another cache
+        "robots": _registered_robots(),
         "pairs": {
             name: {"file": pairs[name].fingerprint(), "positions": list(getattr(sel, subset))}
             for name, sel in selection.pairs.items()
@@ -210,6 +219,7 @@ def load_demonstrations(
         rebuild: ignore an existing cache and parse the h5 files again.
         progress: show a tqdm bar while parsing.
     """
+    quiet_third_party()
     if subset not in SUBSETS:
         raise ValueError(f"subset must be one of {SUBSETS}, got {subset!r}")
     smoothing = smoothing or SmoothingConfig()
@@ -219,9 +229,19 @@ def load_demonstrations(
     selection = select_episodes(pair_files, split)
     pairs = {pf.pair: pf for pf in pair_files}
     if not any(getattr(sel, subset) for sel in selection.pairs.values()):
+        if subset == "val" and split is not None and split.val_fraction > 0:
+            counts = ", ".join(
+                f"{n}: {len(s.train)} kept of {s.available}" for n, s in selection.pairs.items()
+            )
+            raise ValueError(
+                f"no validation episodes in {dataset_dir}: data.val_fraction={split.val_fraction} "
+                "takes them from the demos after the kept ones, but every pair's demos are all "
+                f"kept for training ({counts}); generate more demos per pair or set "
+                "data.val_fraction=0"
+            )
         raise ValueError(
             f"the split leaves no {subset!r} episodes in {dataset_dir} (val needs "
-            "split.val_fraction > 0 and spare demos)"
+            "data.val_fraction > 0 and spare demos)"
         )
     root = Path(cache_root) if cache_root is not None else default_cache_root()
     cache_dir = root / _cache_key(pairs, selection, subset, smoothing)

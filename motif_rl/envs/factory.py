@@ -7,10 +7,12 @@ import torch
 
 from motif_rl.assets import require_robot_assets
 from motif_rl.embodiment import get_embodiment
+from motif_rl.embodiment.data_only import require_simulator
 from motif_rl.envs.maniskill_env import ManiSkillWrapper
 from motif_rl.envs.render import is_vulkan_error, vulkan_error
 from motif_rl.envs.spec import list_tasks, load_pair_spec
 from motif_rl.envs.variants import variant_class
+from motif_rl.quiet import quiet_third_party
 
 OBS_MODES = {"state": "state_dict", "rgb": "rgb"}
 
@@ -27,6 +29,7 @@ def make_maniskill_env(
 ):
     """The raw ManiSkill env (``gym.make`` of the pair's variant), after input checks."""
     spec = get_embodiment(robot)
+    require_simulator(spec)  # a data-only robot (imported dataset) has no ManiSkill agent
     if task not in list_tasks():
         raise KeyError(f"unknown task {task!r}; available tasks: {', '.join(list_tasks())}")
     if obs not in OBS_MODES:
@@ -44,6 +47,9 @@ def make_maniskill_env(
             "ManiSkill runs several envs in one process only on the GPU sim (physx_cuda); on CPU "
             "use num_envs=1 and torchrl's ParallelEnv or a multi-process collector"
         )
+    quiet_third_party()
+    if "render_backend" not in kwargs and not torch.cuda.is_available():
+        kwargs["render_backend"] = "sapien_cpu"  # what ManiSkill falls back to, minus its warning
     try:
         return gym.make(
             pair.gym_id,

@@ -1,0 +1,48 @@
+"""Silence the third-party messages that every env creation or dataset load printed and that say
+nothing to a user of motif-rl (each eval worker and demo process repeated them).
+
+    mani_skill  'No initial pose set for actor builder of goal_region ...'   (ManiSkill's own
+                tasks build their goal markers without a pose; harmless, a note for task authors)
+    mani_skill  'mani_skill is not installed with git.'  (it looks for its own git commit to
+                record in trajectory metadata; a pip install has none)
+    gymnasium   "Box low's/high's precision lowered by casting to float32"   (ManiSkill's float64
+                action bounds; the cast is what every policy wants)
+    torchrl     'Initialized LazyMemmapStorage with torch.Size([75482]) shape'  (INFO, once per
+                loaded split and stage)
+
+The render-device fallback warning ('Requested to use render device "sapien_cuda", but CUDA
+device was not found') is avoided at its source: ``make_maniskill_env`` asks for the CPU
+renderer when there is no CUDA. Everything else ManiSkill logs still shows.
+"""
+
+from __future__ import annotations
+
+import logging
+import warnings
+
+_DROPPED = (
+    "No initial pose set for actor builder",
+    "mani_skill is not installed with git",
+    "Initialized LazyMemmapStorage",
+)
+_installed = False
+
+
+class _DropKnownNoise(logging.Filter):
+    def filter(self, record: logging.LogRecord) -> bool:
+        msg = record.getMessage()
+        return not any(text in msg for text in _DROPPED)
+
+
+def quiet_third_party() -> None:
+    """Install the filters once per process (idempotent)."""
+    global _installed
+    if _installed:
+        return
+    # ManiSkill's logger is named "mani_skill " (trailing space) and does not propagate.
+    for name in ("mani_skill ", "mani_skill", "torchrl"):
+        logging.getLogger(name).addFilter(_DropKnownNoise())
+    warnings.filterwarnings(
+        "ignore", message=r".*precision lowered by casting to float32.*", category=UserWarning
+    )
+    _installed = True
