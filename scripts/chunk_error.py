@@ -58,13 +58,21 @@ def motif_chunks(ckpt_dir: str, batch, noise: torch.Tensor) -> torch.Tensor:
     )(batch.clone())
     dim_mask = batch[keys.ACTION_DIM_MASK]
     motif = td[keys.MOTIF_Z_Q] if policy.uses_motifs else None
+    # what the DiT cross-attends to: the frozen Stage II tokens and/or its own task-state tokens
+    context, context_mask = policy.policy_context(
+        td[keys.CONTEXT_TOKENS],
+        td[keys.CONTEXT_MASK],
+        td[keys.TASK_STATE],
+        td[keys.TASK_STATE_MASK],
+        td[keys.TCP_POSE],
+    )
     chunk = policy.sample(
         FlowMatching.from_config(pcfg.flow),
         td[keys.PROPRIO],
         td[keys.ROBOT_ID].reshape(-1),
         motif,
-        td[keys.CONTEXT_TOKENS],
-        td[keys.CONTEXT_MASK],
+        context,
+        context_mask,
         noise=noise,
         action_dim_mask=dim_mask,
     )

@@ -1,6 +1,7 @@
 """Paired comparison of two evaluations on the same seeds: exact McNemar test on success_once.
 
     python scripts/paired_test.py RUN_A/eval RUN_B/eval [--key success_once|success_at_end]
+        [--pairs all|few|full]      (few: the Transfer metric's pairs)
 
 Reads every ``<eval>/pairs/*.json`` (the per-episode outcomes ``motif-rl eval`` writes), matches
 episodes by (robot, task, seed) and prints the successes of each side, the discordant counts
@@ -15,10 +16,14 @@ import math
 from pathlib import Path
 
 
-def outcomes(eval_dir: str) -> dict[tuple[str, str, int], dict]:
+def outcomes(eval_dir: str, pairs: str = "all") -> dict[tuple[str, str, int], dict]:
     out = {}
     for path in sorted(Path(eval_dir, "pairs").glob("*.json")):
-        for e in json.loads(path.read_text()).get("episodes", []):
+        record = json.loads(path.read_text())
+        few = bool(record.get("result", {}).get("few"))
+        if (pairs == "few" and not few) or (pairs == "full" and few):
+            continue
+        for e in record.get("episodes", []):
             out[(e["robot"], e["task"], int(e["seed"]))] = e
     if not out:
         raise SystemExit(f"{eval_dir}/pairs holds no episode outcomes: is it a motif-rl eval dir?")
@@ -36,8 +41,9 @@ def main() -> None:
     ap.add_argument("a", help="evaluation dir A (the 'before')")
     ap.add_argument("b", help="evaluation dir B (the 'after')")
     ap.add_argument("--key", default="success_once", choices=["success_once", "success_at_end"])
+    ap.add_argument("--pairs", default="all", choices=["all", "few", "full"])
     args = ap.parse_args()
-    a, b = outcomes(args.a), outcomes(args.b)
+    a, b = outcomes(args.a, args.pairs), outcomes(args.b, args.pairs)
     common = sorted(set(a) & set(b))
     if not common:
         raise SystemExit("the two evaluations share no (robot, task, seed) episodes")
@@ -45,7 +51,7 @@ def main() -> None:
     sb = sum(bool(b[k][args.key]) for k in common)
     only_a = sum(bool(a[k][args.key]) and not b[k][args.key] for k in common)
     only_b = sum(bool(b[k][args.key]) and not a[k][args.key] for k in common)
-    print(f"episodes paired: {len(common)}  ({args.key})")
+    print(f"episodes paired: {len(common)}  ({args.key}, {args.pairs} pairs)")
     print(f"A: {sa}/{len(common)}  B: {sb}/{len(common)}  only A: {only_a}  only B: {only_b}")
     print(f"exact McNemar p = {mcnemar_exact(only_a, only_b):.2g}")
 

@@ -45,11 +45,20 @@ class TrainConfig:
     num_threads: int = 0
     # bf16 autocast of the training forward on CUDA (ignored on CPU; no grad scaler needed for bf16)
     amp: bool = False
+    # how often each (robot, task) pair is drawn: P(pair) ~ (its episodes)^pair_balance.
+    # 1 = every episode equally likely (TorchRL's SliceSampler); 0 = every pair equally often;
+    # in between tempers the Few pairs' share (at K = 5: 0.8 % of windows at 1, 2.3 % at 0.5)
+    pair_balance: float = 1.0
 
     def __post_init__(self):
         _check(
             self.batch_size >= 2,
             f"train.batch_size must be >= 2 (InfoNCE needs pairs), got {self.batch_size}",
+        )
+        _check(
+            0.0 <= self.pair_balance <= 1.0,
+            f"train.pair_balance must be in [0, 1] (1 = uniform over episodes, 0 = uniform over "
+            f"pairs), got {self.pair_balance}",
         )
         _check(self.epochs >= 1, f"train.epochs must be >= 1, got {self.epochs}")
         _check(self.max_steps >= 0, f"train.max_steps must be >= 0, got {self.max_steps}")

@@ -37,17 +37,24 @@ class WindowSource:
     """Random window batches of one stage over one loaded split (one sampler per batch size).
 
     stage: "tokenizer" (Stage I), "predictor" (Stage II) or "policy" (Stage III and the DP
-    baseline); include_rgb: Stage II also returns the camera images.
+    baseline); include_rgb: Stage II also returns the camera images; pair_balance: P(pair) ~
+    n_p^pair_balance (``train.pair_balance``; 1 = every episode equally likely).
     """
 
     def __init__(
-        self, dataset: DemoDataset, data: DataConfig, stage: str, include_rgb: bool = False
+        self,
+        dataset: DemoDataset,
+        data: DataConfig,
+        stage: str,
+        include_rgb: bool = False,
+        pair_balance: float = 1.0,
     ):
         if stage not in STAGES:
             raise ValueError(
                 f"unknown stage {stage!r}; window sources exist for {', '.join(STAGES)}"
             )
         self.dataset, self.data, self.stage, self.include_rgb = dataset, data, stage, include_rgb
+        self.pair_balance = pair_balance
         self._samplers: dict[int, StageIWindows] = {}
         # an epoch covers every start row; Stages II/III skip each episode's final row
         self.num_windows = len(dataset) - (0 if stage == "tokenizer" else dataset.num_episodes)
@@ -56,7 +63,12 @@ class WindowSource:
         d = self.data
         if self.stage == "tokenizer":
             return StageIWindows(
-                self.dataset, batch_size, window=d.window_size, ktc=d.ktc, replacement=True
+                self.dataset,
+                batch_size,
+                window=d.window_size,
+                ktc=d.ktc,
+                replacement=True,
+                pair_balance=self.pair_balance,
             )
         if self.stage == "predictor":
             return StageIIWindows(
@@ -65,6 +77,7 @@ class WindowSource:
                 window=d.window_size,
                 ktc=d.ktc,
                 include_rgb=self.include_rgb,
+                pair_balance=self.pair_balance,
             )
         return StageIIIWindows(
             self.dataset,
@@ -72,6 +85,7 @@ class WindowSource:
             window=d.window_size,
             action_horizon=d.action_horizon,
             ktc=d.ktc,
+            pair_balance=self.pair_balance,
         )
 
     def sample(self, batch_size: int, generator: torch.Generator) -> TensorDictBase:
@@ -80,6 +94,7 @@ class WindowSource:
         if sampler is None:
             sampler = self._samplers[batch_size] = self._make_sampler(batch_size)
         sampler.buffer.set_rng(generator)
+        sampler.generator = generator
         return sampler.sample()
 
 
@@ -148,11 +163,16 @@ def check_cameras(dataset: DemoDataset, cameras: list[str], folder) -> None:
 
 
 def make_sources(
-    data: DataConfig, stage: str, cameras: list[str] | None = None, progress: bool = True
+    data: DataConfig,
+    stage: str,
+    cameras: list[str] | None = None,
+    progress: bool = True,
+    pair_balance: float = 1.0,
 ) -> tuple[WindowSource, WindowSource]:
     """(train, validation) sources of ``stage`` for ``data``.
 
-    cameras: image keys Stage II's vision encoder needs (None: no images). Validation windows
+    cameras: image keys Stage II's vision encoder needs (None: no images). pair_balance: of the
+    training windows only (validation stays uniform over episodes). Validation windows
     come from the episodes after each pair's kept ones (``data.val_fraction``); with
     val_fraction=0 the training source is reused (its numbers then say nothing about held-out data).
     """
@@ -160,7 +180,7 @@ def make_sources(
     train_ds = load_split(data, "train", progress=progress)
     if include_rgb:
         check_cameras(train_ds, cameras, dataset_folder(data))
-    train = WindowSource(train_ds, data, stage, include_rgb)
+    train = WindowSource(train_ds, data, stage, include_rgb, pair_balance)
     if data.val_fraction == 0:
         return train, train
     return train, WindowSource(load_split(data, "val", progress=progress), data, stage, include_rgb)

@@ -22,6 +22,12 @@ window are one padded window. The sampler picks an episode uniformly, then a sta
 uniformly inside it (TorchRL's semantics: short episodes are not down-weighted). Stage
 II/III never start at the final row (it has no action): such draws are re-drawn.
 
+Pair balancing (``pair_balance`` = a < 1): a draw from episode e of pair p is kept with
+probability (n_p^(a-1)) / max (n^(a-1)), so a pair is drawn ~ n_p^a instead of ~ n_p (n_p = the
+pair's episodes; a = 0: every pair equally often). Rejection on top of TorchRL's SliceSampler
+keeps its slicing and padding exactly (its prioritized variant needs a C++ sum tree that the CPU
+wheel lacks: ``SumSegmentTreeFp32 is not available``).
+
 One epoch (``len(sampler)`` batches) = as many windows as there are start rows.
 """
 
@@ -37,6 +43,35 @@ from motif_rl.canonical import KTCTransform
 from motif_rl.data.buffer import DemoDataset, dim_mask_tables
 
 MASK_KEY = ("collector", "mask")
+
+
+def pair_keep_probability(dataset: DemoDataset, pair_balance: float) -> torch.Tensor | None:
+    """(rows,) probability of keeping a window that starts at each storage row, so that pairs
+    are drawn ~ n_p^pair_balance; None when nothing is rejected (balance 1 or one pair size)."""
+    if not 0.0 <= pair_balance <= 1.0:
+        raise ValueError(f"pair_balance must be in [0, 1], got {pair_balance}")
+    sizes: dict[tuple[str, str], int] = {}
+    for e in dataset.episodes:
+        sizes[(e.robot, e.task)] = sizes.get((e.robot, e.task), 0) + 1
+    if pair_balance == 1.0 or len(set(sizes.values())) == 1:
+        return None
+    weight = {p: n ** (pair_balance - 1.0) for p, n in sizes.items()}
+    top = max(weight.values())
+    keep = torch.empty(len(dataset))
+    for e in dataset.episodes:
+        keep[e.start : e.start + e.length] = weight[(e.robot, e.task)] / top
+    return keep
+
+
+def pair_shares(dataset: DemoDataset, pair_balance: float) -> dict[str, float]:
+    """Expected share of windows of each "robot/task" pair (episodes drawn uniformly, then kept
+    with :func:`pair_keep_probability`)."""
+    sizes: dict[str, int] = {}
+    for e in dataset.episodes:
+        sizes[f"{e.robot}/{e.task}"] = sizes.get(f"{e.robot}/{e.task}", 0) + 1
+    mass = {p: n**pair_balance for p, n in sizes.items()}
+    total = sum(mass.values())
+    return {p: m / total for p, m in mass.items()}
 
 
 class _WindowSampler:
@@ -59,6 +94,7 @@ class _WindowSampler:
         align_approach_axis: bool,
         replacement: bool,
         seed: int | None,
+        pair_balance: float = 1.0,
     ):
         if batch_size < 1:
             raise ValueError(f"batch_size must be >= 1, got {batch_size}")
@@ -72,18 +108,30 @@ class _WindowSampler:
         d = dataset.data
         self._col = {k: d.get(k) for k in d.keys()}  # memmapped columns, looked up once
         self._done = self._col[keys.DONE].reshape(-1)
+        self._keep = pair_keep_probability(dataset, pair_balance)  # (rows,) or None
+        self.generator: torch.Generator | None = None  # for the keep draws; set by the source
 
     def _draw(self) -> tuple[torch.Tensor, torch.Tensor]:
         """(B, L) row indices and (B, L) bool mask of real steps."""
         B, L = self.batch_size, self.slice_len
-        if not self.exclude_final_row:
+        if not self.exclude_final_row and self._keep is None:
             idx, info = self.buffer.sampler.sample(self.buffer.storage, B * L)
             return idx[0], info[MASK_KEY]
-        # Over-draw a little and drop windows that start on an episode's final row.
+        # Over-draw and drop windows that start on an episode's final row (Stages II/III) or
+        # that pair balancing rejects.
+        extra = max(8, B // 4)
+        if self._keep is not None:
+            extra += math.ceil(B / float(self._keep.mean()))
         idx_parts, mask_parts, have = [], [], 0
         for _ in range(100):
-            idx, info = self.buffer.sampler.sample(self.buffer.storage, (B + max(8, B // 4)) * L)
-            good = ~self._done[idx[0][:, 0]]
+            idx, info = self.buffer.sampler.sample(self.buffer.storage, (B + extra) * L)
+            first = idx[0][:, 0]
+            good = torch.ones_like(first, dtype=torch.bool)
+            if self.exclude_final_row:
+                good &= ~self._done[first]
+            if self._keep is not None:
+                u = torch.rand(first.shape, generator=self.generator)
+                good &= u < self._keep[first]
             idx_parts.append(idx[0][good])
             mask_parts.append(info[MASK_KEY][good])
             have += int(good.sum())
@@ -147,6 +195,7 @@ class StageIWindows(_WindowSampler):
             per pass over the episodes; the last batch of a pass may be smaller; it has no
             ``span`` option, so windows of episodes longer than the window never cross their end).
         seed: seed of the sampler's own generator (None = torch's global RNG).
+        pair_balance: P(pair) ~ n_p^pair_balance (1 = uniform over episodes; see the module doc).
     """
 
     def __init__(
@@ -159,6 +208,7 @@ class StageIWindows(_WindowSampler):
         align_approach_axis: bool = True,
         replacement: bool = True,
         seed: int | None = None,
+        pair_balance: float = 1.0,
     ):
         super().__init__(
             dataset,
@@ -168,6 +218,7 @@ class StageIWindows(_WindowSampler):
             align_approach_axis=align_approach_axis,
             replacement=replacement,
             seed=seed,
+            pair_balance=pair_balance,
         )
         self.window = window
 
@@ -210,6 +261,7 @@ class StageIIIWindows(_WindowSampler):
         align_approach_axis: bool = True,
         replacement: bool = True,
         seed: int | None = None,
+        pair_balance: float = 1.0,
     ):
         if action_horizon < 1:
             raise ValueError(f"action_horizon (H_a) must be >= 1, got {action_horizon}")
@@ -221,6 +273,7 @@ class StageIIIWindows(_WindowSampler):
             align_approach_axis=align_approach_axis,
             replacement=replacement,
             seed=seed,
+            pair_balance=pair_balance,
         )
         self.window, self.action_horizon = window, action_horizon
         self.include_actions, self.include_rgb = include_actions, include_rgb

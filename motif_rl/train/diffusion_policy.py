@@ -39,7 +39,9 @@ def train_diffusion_policy(
     # 1. Data: the Stage III windows of the same split.
     if sources is None:
         sources = run.dist_ctx.main_first(
-            lambda: make_sources(cfg.data, "policy", progress=progress and run.is_main)
+            lambda: make_sources(
+                cfg.data, "policy", None, progress and run.is_main, tcfg.pair_balance
+            )
         )
     train_src, val_src = sources
     generator = seed_everything(cfg.seed)

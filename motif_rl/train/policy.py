@@ -71,7 +71,9 @@ def train_policy(
     # 1. Data (same split as Stages I/II) and the frozen conditioning chain.
     if sources is None:
         sources = run.dist_ctx.main_first(
-            lambda: make_sources(cfg.data, "policy", progress=progress and run.is_main)
+            lambda: make_sources(
+                cfg.data, "policy", None, progress and run.is_main, tcfg.pair_balance
+            )
         )
     train_src, val_src = sources
     generator = seed_everything(cfg.seed)

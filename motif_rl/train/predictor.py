@@ -135,7 +135,9 @@ def train_predictor(
     if sources is None:
         cameras = enc.cameras if enc.vision != "none" else None
         sources = dist_ctx.main_first(
-            lambda: make_sources(cfg.data, "predictor", cameras, progress=progress and run.is_main)
+            lambda: make_sources(
+                cfg.data, "predictor", cameras, progress and run.is_main, tcfg.pair_balance
+            )
         )
     train_src, val_src = sources
     generator = seed_everything(cfg.seed)

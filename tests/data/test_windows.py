@@ -166,3 +166,69 @@ def test_synthetic_tasks_align_across_robots(tmp_path):
         )
     for w in wins[1:]:
         assert (w - wins[0]).abs().max() < 0.1  # same template up to the random yaw/scale jitter
+
+
+@pytest.fixture(scope="module")
+def unbalanced_ds(syn_dir, tmp_path_factory):
+    """panda/PushCube keeps 1 episode (a Few pair, K = 1); the other 5 pairs keep 6 each."""
+    from motif_rl.data.split import SplitSpec
+
+    allocation = {r: {"PushCube": "full", "PickCube": "full"} for r in ("panda", "xarm6")}
+    allocation["panda"]["PushCube"] = "few"
+    allocation["widowxai"] = {"PushCube": "full", "PickCube": "full"}
+    spec = SplitSpec(allocation=allocation, shots=1, full_demos=6)
+    return load_demonstrations(
+        syn_dir, spec, cache_root=tmp_path_factory.mktemp("cache"), progress=False
+    )
+
+
+def _measured_shares(ds, sampler_cls, balance, draws=60):
+    s = sampler_cls(ds, batch_size=256, seed=0, pair_balance=balance)
+    s.generator = torch.Generator().manual_seed(1)
+    counts: dict[str, int] = {}
+    for _ in range(draws):
+        for eid in s.sample().get(keys.EPISODE_ID).tolist():
+            e = ds.episodes[int(eid)]
+            counts[f"{e.robot}/{e.task}"] = counts.get(f"{e.robot}/{e.task}", 0) + 1
+    total = sum(counts.values())
+    return {p: c / total for p, c in counts.items()}
+
+
+@pytest.mark.parametrize("sampler_cls", [StageIWindows, StageIIIWindows])
+@pytest.mark.parametrize("balance", [1.0, 0.5, 0.0])
+def test_pair_balance_draws_pairs_as_promised(unbalanced_ds, sampler_cls, balance):
+    from motif_rl.data.windows import pair_shares
+
+    want = pair_shares(unbalanced_ds, balance)
+    got = _measured_shares(unbalanced_ds, sampler_cls, balance)
+    assert set(got) == set(want)
+    for pair, share in want.items():
+        assert abs(got[pair] - share) < 0.02, (pair, got[pair], share)
+    few = want["panda/PushCube"]
+    # 1 episode among 1 + 5 x 6 = 31: 3.2 % at 1, 1 / 6 = 16.7 % at 0, sqrt-tempered between
+    expected_few = {1.0: 1 / 31, 0.5: 1 / (1 + 5 * 6**0.5), 0.0: 1 / 6}[balance]
+    assert few == pytest.approx(expected_few)
+
+
+def test_pair_balance_one_is_the_unbalanced_sampler_bit_for_bit(unbalanced_ds):
+    a = StageIIIWindows(unbalanced_ds, batch_size=32, seed=3).sample()
+    b = StageIIIWindows(unbalanced_ds, batch_size=32, seed=3, pair_balance=1.0).sample()
+    assert torch.equal(a.get(keys.ACTION_CHUNK), b.get(keys.ACTION_CHUNK))
+    assert torch.equal(a.get(keys.EPISODE_ID), b.get(keys.EPISODE_ID))
+
+
+def test_pair_balance_keeps_windows_inside_their_episode(unbalanced_ds):
+    b = StageIIIWindows(unbalanced_ds, batch_size=128, seed=0, pair_balance=0.0).sample()
+    assert b.batch_size == torch.Size([128])
+    progress = b.get(keys.PROGRESS)
+    assert ((progress >= 0) & (progress < 1)).all()  # never the final row (1.0): it has no action
+    assert b.get(keys.ACTION_CHUNK_MASK)[:, 0].all()  # so every window has a first real action
+    with pytest.raises(ValueError, match="pair_balance must be in"):
+        StageIWindows(unbalanced_ds, batch_size=8, pair_balance=1.5)
+
+
+def test_train_config_rejects_a_balance_outside_0_1():
+    from motif_rl.config.train import TrainConfig
+
+    with pytest.raises(ValueError, match="pair_balance"):
+        TrainConfig(pair_balance=-0.1)
