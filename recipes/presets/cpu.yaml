@@ -36,7 +36,10 @@ policy:
   # widowxai/PullCube 76 -> 68 % (not significant), quickstart 20.0 -> 41.7 % on the same seeds
   # (docs/results.md).
   model: {hidden_size: 128, num_layers: 4, num_heads: 4, dropout: 0.0, projector_hidden: 128, time_frequency_dim: 128, context: state}
-  train: {batch_size: 64, epochs: 4, lr: 1.0e-3, num_threads: 1}
+  # pair_balance 0.5: (robot, task) pairs drawn ~ sqrt(their episodes), so a Few pair is not 1 %
+  # of the windows: quickstart Transfer 33.3 -> 56.7 % on the same seeds, Global 41.7 -> 51.7 %
+  # (docs/results.md, ablation ladder).
+  train: {batch_size: 64, epochs: 4, lr: 1.0e-3, num_threads: 1, pair_balance: 0.5}
 baseline_dp:
   # the Diffusion Policy baseline at the same CPU size as Stage III (run.method=diffusion-policy)
   hidden_size: 128
