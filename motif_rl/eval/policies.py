@@ -37,18 +37,21 @@ def load_refined_actor(ckpt_dir: Path, robot: str) -> TensorDictModuleBase:
 
 
 def load_dp_actor_checked(ckpt_dir: Path, robot: str) -> TensorDictModuleBase:
-    """``load_dp_actor`` for a checkpoint whose robot table is this process's: the DP baseline
-    feeds ``robot_id`` as a one-hot, whose columns cannot be re-ordered by name at load time."""
+    """``load_dp_actor`` for a checkpoint in which ``robot`` has the id it has in this process: the
+    DP baseline feeds ``robot_id`` as a one-hot, whose columns cannot be re-ordered by name at load
+    time (robots registered after it, in either process, do not matter)."""
     from motif_rl.checkpoint import CheckpointError, load_checkpoint
     from motif_rl.embodiment import robot_table
 
     ckpt = load_checkpoint(ckpt_dir)
     ckpt.robot_rows((robot,))  # unregistered robots: names the plugin to load
-    if ckpt.robot_table != robot_table():
+    theirs, mine = ckpt.robot_table, robot_table()
+    if theirs.index(robot) != mine.index(robot):
         raise CheckpointError(
-            f"the DP baseline {ckpt.path} was trained with the robot table "
-            f"{ckpt.robot_table}, this process has {robot_table()}: its robot one-hot would "
-            "mix robots; load the same robot plugins in the same order as at training"
+            f"the DP baseline {ckpt.path} was trained with {robot} as robot {theirs.index(robot)} "
+            f"(robot table {theirs}), this process has it as robot {mine.index(robot)} ({mine}): "
+            "its robot one-hot would mix robots; load the same robot plugins in the same order "
+            "as at training"
         )
     return load_dp_actor(ckpt_dir, robot)
 
