@@ -34,6 +34,7 @@ One epoch (``len(sampler)`` batches) = as many windows as there are start rows.
 from __future__ import annotations
 
 import math
+from collections import Counter
 
 import torch
 from tensordict import TensorDict
@@ -45,14 +46,17 @@ from motif_rl.data.buffer import DemoDataset, dim_mask_tables
 MASK_KEY = ("collector", "mask")
 
 
+def _pair_sizes(dataset: DemoDataset) -> dict[tuple[str, str], int]:
+    """Episodes of each (robot, task) pair, in storage order."""
+    return dict(Counter((e.robot, e.task) for e in dataset.episodes))
+
+
 def pair_keep_probability(dataset: DemoDataset, pair_balance: float) -> torch.Tensor | None:
     """(rows,) probability of keeping a window that starts at each storage row, so that pairs
     are drawn ~ n_p^pair_balance; None when nothing is rejected (balance 1 or one pair size)."""
     if not 0.0 <= pair_balance <= 1.0:
         raise ValueError(f"pair_balance must be in [0, 1], got {pair_balance}")
-    sizes: dict[tuple[str, str], int] = {}
-    for e in dataset.episodes:
-        sizes[(e.robot, e.task)] = sizes.get((e.robot, e.task), 0) + 1
+    sizes = _pair_sizes(dataset)
     if pair_balance == 1.0 or len(set(sizes.values())) == 1:
         return None
     weight = {p: n ** (pair_balance - 1.0) for p, n in sizes.items()}
@@ -66,12 +70,9 @@ def pair_keep_probability(dataset: DemoDataset, pair_balance: float) -> torch.Te
 def pair_shares(dataset: DemoDataset, pair_balance: float) -> dict[str, float]:
     """Expected share of windows of each "robot/task" pair (episodes drawn uniformly, then kept
     with :func:`pair_keep_probability`)."""
-    sizes: dict[str, int] = {}
-    for e in dataset.episodes:
-        sizes[f"{e.robot}/{e.task}"] = sizes.get(f"{e.robot}/{e.task}", 0) + 1
-    mass = {p: n**pair_balance for p, n in sizes.items()}
+    mass = {p: n**pair_balance for p, n in _pair_sizes(dataset).items()}
     total = sum(mass.values())
-    return {p: m / total for p, m in mass.items()}
+    return {f"{robot}/{task}": m / total for (robot, task), m in mass.items()}
 
 
 class _WindowSampler:

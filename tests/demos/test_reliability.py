@@ -16,6 +16,7 @@ import pytest
 from motif_rl.cli import main
 from motif_rl.data.trajectory_file import DataFormatError, pair_paths, read_json, write_json
 from motif_rl.demos.inspect import inspect_dataset
+from tests.concurrency import run_twice
 from tests.demos.sealed import write_sealed_pair
 
 REPO = Path(__file__).resolve().parents[2]
@@ -45,18 +46,8 @@ def test_a_sealed_pair_passes_inspect(pair):
 def test_two_generations_into_one_folder_wait_instead_of_duplicating(tmp_path):
     out = tmp_path / "D"
     code = f"from tests.demos.sealed import main; main({str(out)!r}, 12)"
-    procs = [
-        subprocess.Popen(
-            [sys.executable, "-c", code],
-            cwd=REPO,
-            stdout=subprocess.PIPE,
-            stderr=subprocess.STDOUT,
-            text=True,
-        )
-        for _ in range(2)
-    ]
-    logs = [p.communicate(timeout=120)[0] for p in procs]
-    assert [p.returncode for p in procs] == [0, 0], logs
+    codes, logs = run_twice([sys.executable, "-c", code], cwd=REPO)
+    assert codes == [0, 0], logs
     seeds = [e["episode_seed"] for e in read_json(pair_paths(out, *PUSH)[1])["episodes"]]
     assert seeds == list(range(12))  # not 24 with 0..9 twice
     assert any("[demos] waiting for demo generation" in log for log in logs), logs

@@ -4,7 +4,6 @@ the split a checkpoint was trained with, a bad --out, file modes."""
 import json
 import os
 import stat
-import subprocess
 import sys
 from pathlib import Path
 
@@ -23,6 +22,7 @@ from motif_rl.eval.resume import (
     save_pair_error,
 )
 from motif_rl.seeds import eval_seed
+from tests.concurrency import run_twice
 
 HERE = Path(__file__).parent
 IDENTITY = {"policy": "random", "episodes": 2, "seed": 0, "obs": "state"}
@@ -34,17 +34,8 @@ def _outcomes(robot, task):
 
 def test_two_evaluations_into_one_out_both_succeed_and_leave_no_error(tmp_path):
     out = tmp_path / "E"
-    procs = [
-        subprocess.Popen(
-            [sys.executable, str(HERE / "fake_eval_process.py"), str(out)],
-            stdout=subprocess.PIPE,
-            stderr=subprocess.STDOUT,
-            text=True,
-        )
-        for _ in range(2)
-    ]
-    logs = [p.communicate(timeout=120)[0] for p in procs]
-    assert [p.returncode for p in procs] == [0, 0], logs
+    codes, logs = run_twice([sys.executable, str(HERE / "fake_eval_process.py"), str(out)])
+    assert codes == [0, 0], logs
     assert not (out / "errors").exists() or not list((out / "errors").glob("*.json"))
     assert any("[eval] waiting for evaluation into" in log for log in logs), logs
     results = json.loads((out / "results.json").read_text())
