@@ -127,6 +127,8 @@ class PairSpec:
     attrs: dict[str, Any] = field(default_factory=dict)
     # Explicit cameras by uid ("base_camera", "render_camera", "wrist_camera", ...).
     cameras: dict[str, CameraSpec] = field(default_factory=dict)
+    # Options of the pair's expert (:data:`EXPERT_KEYS`); absent keys: the expert's default.
+    expert: dict[str, Any] = field(default_factory=dict)
 
     @property
     def gym_id(self) -> str:
@@ -177,7 +179,34 @@ _KNOWN_TASK_KEYS = {
     "cameras",
     "layout",
 }
-_KNOWN_ROBOT_KEYS = {"robot", "layout", "cameras", "attrs", "max_episode_steps"}
+_KNOWN_ROBOT_KEYS = {"robot", "layout", "cameras", "attrs", "max_episode_steps", "expert"}
+# ``expert:`` options (robot spec, or a task's per-robot override) and what each must be.
+EXPERT_KEYS = {
+    # TCP height (m above the table) of the pushing experts (PushCube, PullCube); absent or
+    # null: derived from the fingers' geometry (motif_rl.experts.pushing.push_height).
+    "push_height": "a height in metres, 0 < h < 0.5, or null (derived from the fingers)",
+}
+
+
+def _check_expert(options: Any, where: Path) -> dict:
+    """The ``expert:`` mapping of a spec file, validated (ValueError naming the file)."""
+    if options is None:
+        return {}
+    if not isinstance(options, dict):
+        raise ValueError(f"{where}: 'expert' must be a mapping of {sorted(EXPERT_KEYS)}")
+    unknown = set(options) - set(EXPERT_KEYS)
+    if unknown:
+        raise ValueError(
+            f"{where}: expert has unknown keys {sorted(unknown)}; allowed: {sorted(EXPERT_KEYS)}"
+        )
+    height = options.get("push_height")
+    if height is not None and (
+        isinstance(height, bool) or not isinstance(height, (int, float)) or not 0 < height < 0.5
+    ):
+        raise ValueError(
+            f"{where}: expert.push_height={height!r} must be {EXPERT_KEYS['push_height']}"
+        )
+    return dict(options)
 
 
 def load_pair_spec(robot: str, task: str, spec_dir: Path | None = None) -> PairSpec:
@@ -222,6 +251,10 @@ def _load_pair_spec(robot: str, task: str, dirs: tuple[Path, ...]) -> PairSpec:
     if unknown:
         raise ValueError(f"{task_path}: robots.{robot} has unknown keys {sorted(unknown)}")
     # Precedence: task-wide < robot defaults < task's per-robot override.
+    expert = {
+        **_check_expert(robot_data.get("expert"), robot_path),
+        **_check_expert(per_robot.get("expert"), task_path),
+    }
     merged = deep_merge(
         {k: task_data.get(k) or {} for k in ("attrs", "cameras")},
         {k: robot_data.get(k) or {} for k in ("attrs", "cameras")},
@@ -252,6 +285,7 @@ def _load_pair_spec(robot: str, task: str, dirs: tuple[Path, ...]) -> PairSpec:
             uid: CameraSpec(**{k: tuple(v) if isinstance(v, list) else v for k, v in cam.items()})
             for uid, cam in merged["cameras"].items()
         },
+        expert={k: v for k, v in expert.items() if v is not None},
     )
 
 

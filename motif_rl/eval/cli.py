@@ -11,7 +11,7 @@ import sys
 def cmd_eval(args) -> int:
     from motif_rl.distributed.context import launched_by_torchrun
     from motif_rl.eval.distributed import run_distributed_evaluation
-    from motif_rl.eval.policies import PolicyError, policy_allocation, policy_metadata
+    from motif_rl.eval.policies import PolicyError, eval_allocation, policy_metadata
     from motif_rl.eval.protocol import select_pairs
     from motif_rl.eval.results import ResultsError
     from motif_rl.eval.resume import OutputDirInUse, pair_errors
@@ -20,12 +20,7 @@ def cmd_eval(args) -> int:
     from motif_rl.io import FolderLocked, OutputPathError
 
     try:
-        allocation = policy_allocation(args.policy)
-        source = (
-            f"--policy {args.policy} was trained with the split of"
-            if allocation
-            else "the paper's Table 2a has"
-        )
+        allocation, source = eval_allocation(args.policy, args.allocation, args.recipe)
         request = EvalRequest(
             policy=args.policy,
             pairs=select_pairs(args.pairs, allocation, source),
@@ -108,7 +103,8 @@ def register(subparsers) -> None:
         help="roll a policy out on (robot, task) pairs and write results.json, tables and plots",
         description="Evaluate a policy checkpoint (or 'random'/'hold') with TorchRL collectors. "
         "Rerunning the same command resumes: finished pairs are kept, crashed ones retried. "
-        "A checkpoint is evaluated on the Few/Full split it was trained with (its manifest). "
+        "A checkpoint is evaluated on the Few/Full split it was trained with (its manifest); "
+        "random/hold on --allocation or --recipe's (default: the paper's Table 2a). "
         "One evaluation at a time per --out: a second one waits for the first, then resumes.",
     )
     p.add_argument(
@@ -117,6 +113,19 @@ def register(subparsers) -> None:
         help="policy checkpoint directory, 'random' or 'hold' (keeps the arm still)",
     )
     p.add_argument("--pairs", default="all", help="all | few | full | robot:Task,robot:Task,...")
+    p.add_argument(
+        "--allocation",
+        default=None,
+        metavar="TABLE|FILE",
+        help="Few/Full table for random/hold, e.g. '{panda: {PushCube: few}, my_robot: "
+        "{PushCube: full}}', or a YAML/JSON file of one (default: the paper's Table 2a; a "
+        "checkpoint always uses its own training split)",
+    )
+    p.add_argument(
+        "--recipe",
+        default=None,
+        help="take the Few/Full table from this recipe's data.allocation (name or .yaml path)",
+    )
     p.add_argument(
         "--episodes", type=int, default=50, help="episodes per pair (default 50, as the paper)"
     )

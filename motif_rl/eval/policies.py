@@ -4,6 +4,10 @@
 commands the current arm joint positions with the gripper open (a deterministic
 do-nothing policy, used as a base policy in tests).
 
+Which pairs are Few and which Full (:func:`eval_allocation`): a checkpoint's own training split
+(its manifest); for ``random`` / ``hold`` the allocation given by ``--allocation`` (a table or a
+YAML/JSON file) or ``--recipe`` (that recipe's ``data.allocation``), else the paper's Table 2a.
+
 A checkpoint's ``manifest.json`` names its ``stage``; :data:`ACTOR_LOADERS` maps a stage
 to the function that turns the checkpoint into a TorchRL actor for one robot:
 
@@ -92,6 +96,74 @@ def policy_allocation(spec: str) -> dict | None:
     from motif_rl.eval.protocol import allocation_from_manifest
 
     return allocation_from_manifest(_manifest(Path(spec).expanduser().resolve()))
+
+
+def _allocation_table(value: str) -> dict:
+    """``--allocation``: an inline ``{robot: {Task: few|full}}`` table, or a YAML/JSON file of
+    one."""
+    import yaml
+
+    from motif_rl.config.overrides import parse_yaml_value
+
+    table = parse_yaml_value(value, "--allocation")
+    if isinstance(table, str) and Path(table).expanduser().is_file():
+        path = Path(table).expanduser()
+        try:
+            table = yaml.safe_load(path.read_text())
+        except (OSError, yaml.YAMLError) as err:
+            raise PolicyError(f"--allocation {path}: cannot read it as YAML/JSON ({err})") from None
+    if not isinstance(table, dict):
+        raise PolicyError(
+            f"--allocation {value!r}: expected a table like '{{panda: {{PushCube: few}}, xarm6: "
+            "{PushCube: full}}' or a YAML/JSON file holding one"
+        )
+    return table
+
+
+def eval_allocation(
+    spec: str, allocation: str | None = None, recipe: str | None = None
+) -> tuple[dict | None, str]:
+    """``(allocation, source)`` that ``motif-rl eval --policy spec`` evaluates with.
+
+    A checkpoint: the split it was trained with (``--allocation`` / ``--recipe`` may only
+    repeat it). ``random`` / ``hold``: ``--allocation`` (a table or a file), or the
+    ``data.allocation`` of ``--recipe``; neither: None (the paper's Table 2a). ``source`` names
+    where the table came from, for error messages (``"<source>: panda/PushCube, ..."``). Every
+    robot of a given table must be registered (its plugin loaded) and every task known.
+    """
+    from motif_rl.eval.protocol import validate_allocation
+
+    if allocation is not None and recipe is not None:
+        raise PolicyError("--allocation and --recipe both name an allocation: give one of them")
+    given, source = None, "the paper's Table 2a has (other robots: --allocation or --recipe)"
+    if allocation is not None:
+        given, source = validate_allocation(_allocation_table(allocation)), "--allocation has"
+    elif recipe is not None:
+        from motif_rl.config import load_recipe
+
+        given = validate_allocation(load_recipe(recipe).data.allocation)
+        source = f"recipe {recipe}'s data.allocation has"
+    if given is not None:
+        from motif_rl.embodiment import get_embodiment
+        from motif_rl.envs.spec import list_tasks
+
+        for robot, row in given.items():
+            get_embodiment(robot)  # KeyError naming the registered robots and the plugin fix
+            unknown = [t for t in row if t not in list_tasks()]
+            if unknown:
+                raise KeyError(
+                    f"{source.removesuffix(' has')}: unknown task(s) {', '.join(unknown)} for "
+                    f"{robot}; available tasks: {', '.join(list_tasks())}"
+                )
+    trained = policy_allocation(spec)
+    if trained is None:
+        return given, source
+    if given is not None and given != trained:
+        raise PolicyError(
+            f"--policy {spec} was trained with the split {trained}; {source.removesuffix(' has')} "
+            f"differs ({given}): a checkpoint is evaluated on its own split, drop the option"
+        )
+    return trained, f"--policy {spec} was trained with the split of"
 
 
 def policy_metadata(spec: str) -> dict:

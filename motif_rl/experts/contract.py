@@ -10,6 +10,8 @@ The agent contract (docs/embodiments.md, "The agent contract"), checked in the s
     grasp command   the expert's grasp command (``EmbodimentSpec.grasp_command``) moves the
                     fingers and keeps the wrist still (a saturated jaw drags the wrist)
     workspace       IK solutions at the corners of the workspace box (top-down or tilted)
+    grip force      on a real grasp of the cube, the grasp and closed commands' drive load
+                    against the joint force limit, and the wrist drift (experts/grip_force.py)
 
 Each check is one :class:`ContractCheck` row; one failing row means experts will fail too.
 """
@@ -157,6 +159,9 @@ def check_agent_contract(robot: str, task: str = "PickCube", seed: int = 0) -> l
                 warning=bool(misses),
             )
         )
+        from motif_rl.experts.grip_force import check_grip_force
+
+        rows.append(check_grip_force(env, planner))  # last: it moves the arm
     except Exception as err:  # a row, not a crash: say what broke
         rows.append(
             ContractCheck("env", False, f"{type(err).__name__}: {err}\n{traceback.format_exc(3)}")

@@ -63,6 +63,22 @@ def _pairs(cfg: RecipeConfig) -> list[tuple[str, str]]:
     ]
 
 
+def demo_jobs(pairs: list[tuple[str, str]]) -> list[tuple[list[str], list[str]]]:
+    """``(robots, tasks)`` generator runs (each makes every robot x task of its lists) that
+    together make exactly ``pairs``: robots that need the same tasks share one run, so an
+    allocation that is a full robots x tasks table is one run, and a sparse one (a Few pair
+    here, a robot with two tasks there) generates nothing outside it."""
+    by_robot: dict[str, list[str]] = {}
+    for robot, task in pairs:
+        by_robot.setdefault(robot, [])
+        if task not in by_robot[robot]:
+            by_robot[robot].append(task)
+    jobs: dict[tuple[str, ...], list[str]] = {}
+    for robot, tasks in by_robot.items():
+        jobs.setdefault(tuple(tasks), []).append(robot)
+    return [(robots, list(tasks)) for tasks, robots in jobs.items()]
+
+
 def check_demo_budget(cfg: RecipeConfig) -> None:
     """Refuse a K the generated demos cannot cover (the split would fail after minutes of
     generation)."""
@@ -166,8 +182,8 @@ class RecipeRun:
 
     # -- steps ---------------------------------------------------------------------
     def demos(self) -> Path:
-        """Generate the demos the allocation needs into data.dataset_dir (nothing when they are
-        there)."""
+        """Generate the demos of the allocated pairs, and only those (:func:`demo_jobs`), into
+        data.dataset_dir (nothing for pairs that have them)."""
         from motif_rl.demos.generate import GenerateConfig, generate
 
         d, r = self.cfg.data, self.cfg.run
@@ -178,21 +194,25 @@ class RecipeRun:
             / ".locks"
             / f"demos-{hashlib.sha256(str(root.resolve()).encode()).hexdigest()[:12]}.lock"
         )
+        failed: dict = {}
         with folder_lock(lock, f"demo generation in {root}"):
-            if all(_demos_present(root, robot, task, num, r.demo_seed) for robot, task in pairs):
-                return root
-            robots = list(dict.fromkeys(p[0] for p in pairs))
-            tasks = list(dict.fromkeys(p[1] for p in pairs))
-            gen = GenerateConfig(
-                out=root,
-                robots=robots,
-                tasks=tasks,
-                num=num,
-                seed=r.demo_seed,
-                workers=r.demo_workers,
-                progress=self.progress,
-            )
-            failed = generate(gen)
+            for robots, tasks in demo_jobs(pairs):  # the allocated pairs, nothing else
+                if all(
+                    _demos_present(root, robot, task, num, r.demo_seed)
+                    for robot in robots
+                    for task in tasks
+                ):
+                    continue
+                gen = GenerateConfig(
+                    out=root,
+                    robots=robots,
+                    tasks=tasks,
+                    num=num,
+                    seed=r.demo_seed,
+                    workers=r.demo_workers,
+                    progress=self.progress,
+                )
+                failed.update(generate(gen))
         if failed:
             raise RuntimeError(
                 "demo generation fell short: "

@@ -133,3 +133,33 @@ def test_a_plugin_robot_ships_its_own_specs(tmp_path: Path):
     assert lines[0] == "Layout(center=(-0.1, 0.0), scale=0.8)"  # its robot file
     assert lines[1] == "Layout(center=(-0.2, 0.0), scale=0.7)"  # its per-task override
     assert lines[2] == "Layout(center=(0.0, 0.0), scale=1.0)"  # other robots unchanged
+
+
+def test_builtin_robots_set_no_expert_options():
+    """The pushing experts derive the push height from the fingers for the built-in robots."""
+    assert all(load_pair_spec(r, t).expert == {} for r, t in all_pairs())
+
+
+def test_expert_push_height_from_the_robot_file_and_a_task_override(spec_copy: Path):
+    robot = spec_copy / "robots" / "panda.yaml"
+    robot.write_text(robot.read_text() + "expert: {push_height: 0.03}\n")
+    assert load_pair_spec("panda", "PushCube", spec_dir=spec_copy).expert == {"push_height": 0.03}
+    task = spec_copy / "tasks" / "PullCube.yaml"
+    task.write_text(task.read_text() + "  panda:\n    expert: {push_height: null}\n")
+    assert load_pair_spec("panda", "PullCube", spec_dir=spec_copy).expert == {}  # derived again
+
+
+@pytest.mark.parametrize(
+    ("line", "match"),
+    [
+        ("expert: {push_height: 2}", "push_height=2 must be a height in metres"),
+        ("expert: {push_height: high}", "push_height='high'"),
+        ("expert: {push_hieght: 0.03}", "expert has unknown keys.*push_hieght"),
+        ("expert: 0.03", "'expert' must be a mapping"),
+    ],
+)
+def test_bad_expert_options_are_rejected(spec_copy: Path, line, match):
+    robot = spec_copy / "robots" / "panda.yaml"
+    robot.write_text(robot.read_text() + line + "\n")
+    with pytest.raises(ValueError, match=match):
+        load_pair_spec("panda", "PushCube", spec_dir=spec_copy)

@@ -72,6 +72,7 @@ def test_deep_check_passes_the_panda_contract():
         "fingers close",
         "grasp command",
         "workspace",
+        "grip force",
     }
     assert all(r.ok for r in rows.values()), rows
 
