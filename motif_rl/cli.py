@@ -2,17 +2,21 @@
 (before, between or after its options).
 
 Commands: ``assets``, ``envs check``, ``demos``, ``train``, ``analyze``, ``eval``, ``report``,
-``run``, ``sweep``, ``residual``.
+``run``, ``sweep``, ``residual``, ``data``, ``config``, ``serve``.
 
 ``motif-rl --plugin MODULE <command> ...`` imports a robot plugin before the command (repeatable,
 or comma-separated); installed ``motif_rl.robots`` entry points and ``$MOTIF_PLUGINS`` are
 imported too, by every command and every worker process (docs/embodiments.md).
+
+``motif-rl --verbose <command> ...`` shows the third-party messages ``motif_rl.quiet`` drops
+(sets ``MOTIF_VERBOSE=1``, which worker processes inherit; docs/output.md).
 """
 
 from __future__ import annotations
 
 import argparse
 import importlib
+import os
 import sys
 
 
@@ -71,12 +75,9 @@ def cmd_envs_check(args) -> int:
             failed += sum(not c.ok for c in rows)
             print(format_contract(r, rows), flush=True)
     else:
-        print(
-            "OK = the env builds, resets and steps; it does not mean experts can use the robot. "
-            "For a new robot also run `motif-rl envs check --deep --robots NAME` (the agent "
-            "contract) and `motif-rl demos generate --robots NAME --num 3 --out DIR` "
-            "(docs/embodiments.md)"
-        )
+        from motif_rl.envs.check import OK_MEANS
+
+        print(OK_MEANS)
     return 0 if failed == 0 else 1
 
 
@@ -93,12 +94,25 @@ COMMAND_MODULES = {
     "residual": "motif_rl.rl.cli",
     "data": "motif_rl.lerobot.cli",
     "config": "motif_rl.config.cli",
+    "serve": "motif_rl.serve.cli",
 }
 
 
 def _register_command_modules(sub) -> None:
     for module_name in dict.fromkeys(COMMAND_MODULES.values()):
         importlib.import_module(module_name).register(sub)
+
+
+def leading_options(argv: list[str]) -> list[str]:
+    """The words before the command word (global options and their values)."""
+    words, i = [], 0
+    while i < len(argv) and argv[i].startswith("-"):
+        words.append(argv[i])
+        if argv[i] == "--plugin" and i + 1 < len(argv):
+            words.append(argv[i + 1])
+            i += 1
+        i += 1
+    return words
 
 
 def plugin_words(argv: list[str]) -> list[str]:
@@ -125,6 +139,12 @@ def build_parser() -> argparse.ArgumentParser:
         metavar="MODULE",
         help="import this robot plugin module first (repeatable; also $MOTIF_PLUGINS and "
         "installed 'motif_rl.robots' entry points); child processes import it too",
+    )
+    parser.add_argument(
+        "--verbose",
+        action="store_true",
+        help="show the known-harmless third-party warnings motif-rl filters (docs/output.md); "
+        "same as MOTIF_VERBOSE=1, which worker processes inherit",
     )
     sub = parser.add_subparsers(dest="command", required=True)
 
@@ -159,8 +179,12 @@ def build_parser() -> argparse.ArgumentParser:
 def main(argv: list[str] | None = None) -> int:
     from motif_rl.config.overrides import parse_args_with_overrides
     from motif_rl.embodiment import PluginError, load_plugins
+    from motif_rl.quiet import VERBOSE_ENV, quiet_third_party
 
     argv = list(sys.argv[1:] if argv is None else argv)
+    if "--verbose" in leading_options(argv):
+        os.environ[VERBOSE_ENV] = "1"  # before anything logs; spawned workers inherit it
+    quiet_third_party()  # a no-op under --verbose
     try:  # before the parser is built: robots are looked up from here on
         load_plugins(plugin_words(argv))
     except PluginError as err:

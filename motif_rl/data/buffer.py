@@ -217,7 +217,7 @@ def load_demonstrations(
         cache_root: where memmap caches live (default ``$MOTIF_DATA_CACHE`` or
             ``$MOTIF_HOME/data-cache``).
         rebuild: ignore an existing cache and parse the h5 files again.
-        progress: show a tqdm bar while parsing.
+        progress: show a progress bar while parsing (motif_rl.progress).
     """
     quiet_third_party()
     if subset not in SUBSETS:
@@ -264,12 +264,12 @@ def _build(
     progress: bool,
 ) -> None:
     import h5py
-    from tqdm import tqdm
 
     from motif_rl.data.episodes import read_episode
     from motif_rl.data.trajectory_file import CAMERAS
     from motif_rl.embodiment import list_embodiments
     from motif_rl.envs.spec import instruction_index
+    from motif_rl.progress import progress_bar
 
     p_max, a_max = padded_dims()
     cams = set(CAMERAS)
@@ -284,7 +284,7 @@ def _build(
         records, row, handles = [], 0, {}
         try:
             for i, (pf, pos) in enumerate(
-                tqdm(chosen, desc="[data] reading demos", disable=not progress, unit="ep")
+                progress_bar(chosen, desc="[data] reading demos", disable=not progress, unit="ep")
             ):
                 if pf.h5_path not in handles:
                     for h in handles.values():

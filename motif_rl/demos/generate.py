@@ -156,11 +156,11 @@ def generate(cfg: GenerateConfig) -> dict[tuple[str, str], str]:
 
 
 def _generate(cfg: GenerateConfig) -> dict[tuple[str, str], str]:
-    from tqdm import tqdm
+    from motif_rl.progress import progress_bar
 
     pairs = [(r, t) for r in cfg.robots for t in cfg.tasks]
     bars = {
-        p: tqdm(
+        p: progress_bar(
             total=cfg.num,
             desc=f"{p[0]}/{p[1]}",
             position=i,

@@ -32,9 +32,9 @@ def render_pair(
     import h5py
     from mani_skill.trajectory.utils import index_dict
     from mani_skill.utils import common
-    from tqdm import tqdm
 
     from motif_rl.envs import make_maniskill_env
+    from motif_rl.progress import progress_bar
 
     summary = validate_pair(src, robot, task, full=True)
     src_h5, src_json = pair_paths(src, robot, task)
@@ -49,7 +49,7 @@ def render_pair(
             h5py.File(src_h5, "r") as fin,
             h5py.File(tmp, "w") as fout,
         ):
-            for k in tqdm(range(count), desc=f"render {robot}/{task}", unit="ep"):
+            for k in progress_bar(range(count), desc=f"render {robot}/{task}", unit="ep"):
                 name = f"traj_{k}"
                 copy_checksummed(fin[name], fout, name)
                 env.reset(**meta["episodes"][k]["reset_kwargs"])

@@ -237,17 +237,18 @@ def evaluate_pairs(
 ) -> None:
     """Evaluate the pairs ``todo`` into ``request.out``, each in its own process
     (``request.workers`` at a time); ``total``: pairs of the whole run, for the progress bar."""
-    from tqdm import tqdm
-
     from motif_rl.eval.protocol import is_few
     from motif_rl.eval.resume import save_pair_error
+    from motif_rl.progress import progress_bar
 
     out = Path(request.out)
     todo = list(todo)
     total = len(todo) if total is None else total
     ctx = mp.get_context("spawn")  # fresh interpreters: a simulator crash stays in its process
     running: dict[tuple[str, str], tuple[mp.Process, float]] = {}
-    bar = tqdm(total=total, initial=total - len(todo), desc="eval pairs", disable=not progress)
+    bar = progress_bar(
+        total=total, initial=total - len(todo), desc="eval pairs", disable=not progress
+    )
     while todo or running:
         while todo and len(running) < request.workers:
             robot, task = todo.pop(0)

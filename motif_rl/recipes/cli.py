@@ -35,14 +35,13 @@ def cmd_run(args) -> int:
             file=sys.stderr,
         )
         return 1
+    from motif_rl.recipes.summary import print_run_summary
+
     if results is not None:
         from motif_rl.eval.tables import run_report_markdown
 
         print(run_report_markdown(results))
-        print(
-            f"[run] results, tables and plots: {run_dir / 'eval'}"
-            + (f"; videos: {run_dir / 'eval' / 'videos'}" if cfg.run.eval_video else "")
-        )
+    print_run_summary(run_dir, results=results)  # the last thing a run prints: what, where, how
     return 0
 
 

@@ -24,10 +24,10 @@ from pathlib import Path
 
 import torch
 from tensordict import TensorDictBase
-from tqdm import tqdm
 
 from motif_rl.checkpoint import Checkpoint
 from motif_rl.distributed.ddp import wrap_ddp
+from motif_rl.progress import progress_bar
 from motif_rl.rng import capture_rng
 from motif_rl.train.metrics import rank_logger
 from motif_rl.train.resume import load_resume_checkpoint, restore_train_state
@@ -148,7 +148,7 @@ def fit(
     last_good: tuple[int, dict[str, float]] | None = None
     final = ckpts.latest() if start_step >= total_steps else None
     t0 = time.perf_counter()
-    bar = tqdm(
+    bar = progress_bar(
         range(start_step, total_steps),
         initial=start_step,
         total=total_steps,

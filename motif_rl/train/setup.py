@@ -47,7 +47,7 @@ class StageRun:
     tcfg: TrainConfig  # the section's optimisation block
     seed: int  # the recipe seed (rank r > 0 draws windows from seed + r)
     resume: bool  # continue from the latest checkpoint in out_dir
-    progress: bool  # tqdm bar (rank 0)
+    progress: bool  # progress bar (rank 0; motif_rl.progress)
     dist_ctx: DistContext  # one process, or this rank of a torchrun job
     ckpts: CheckpointManager  # <out_dir>/checkpoints
     optimizer: torch.optim.Optimizer | None = None  # set by optimize()
