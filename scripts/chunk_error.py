@@ -15,7 +15,13 @@ demonstrated first action (what a policy that stops moving would score).
 
 MOTIF policies are sampled as deployed (4 Euler steps, predicted motifs from the Stage II
 checkpoint they were trained with); the DP baseline with DDIM (its configured steps) and with
-DDPM (all training steps, posterior means).
+DDPM (all training steps): the transformer DP with posterior means, the U-Net DP
+(``baseline_dp.arch=unet``) with seeded step noise, from its EMA weights and the To-step
+observation history of each window, scored on the actions it executes from t on (its chunk
+starts at t - To + 1: H - To + 1 = 15 of the 16 demonstrated steps by default).
+
+Windows are normalised with the training split's min/max (what every policy was trained on),
+also for the held-out episodes.
 """
 
 from __future__ import annotations
@@ -25,16 +31,19 @@ import argparse
 import torch
 
 from motif_rl import keys
+from motif_rl.data.history import HISTORY, HistorySource
 
 
 def masked_mse_by_group(pred: torch.Tensor, batch, group: torch.Tensor) -> dict[str, float]:
     """Masked MSE over real chunk steps and action dims: {"all", "full", "few"} (group 0 = full,
-    1 = few)."""
+    1 = few). A ``pred`` shorter than the demonstrated chunk is scored on its first steps."""
     x1, step_mask, dim_mask = (
         batch[keys.ACTION_CHUNK],
         batch[keys.ACTION_CHUNK_MASK],
         batch[keys.ACTION_DIM_MASK],
     )
+    n = min(pred.shape[1], x1.shape[1])
+    pred, x1, step_mask = pred[:, :n], x1[:, :n], step_mask[:, :n]
     w = (step_mask.bool()[:, :, None] & dim_mask.bool()[:, None, :]).float()
     err = ((pred - x1) ** 2 * w).sum((1, 2))
     n = w.sum((1, 2))
@@ -79,11 +88,30 @@ def motif_chunks(ckpt_dir: str, batch, noise: torch.Tensor) -> torch.Tensor:
     return chunk * dim_mask[:, None, :]
 
 
-def dp_chunks(ckpt_dir: str, batch, noise: torch.Tensor) -> dict[str, torch.Tensor]:
+def dp_chunks(ckpt_dir: str, batch, noise: torch.Tensor, seed: int = 1) -> dict[str, torch.Tensor]:
     from motif_rl.baselines.actor import dp_from_checkpoint
+    from motif_rl.baselines.unet_policy import UNetDiffusionPolicy
     from motif_rl.checkpoint import load_checkpoint
 
     dp, dcfg = dp_from_checkpoint(load_checkpoint(ckpt_dir))
+    dim_mask = batch[keys.ACTION_DIM_MASK]
+    if isinstance(dp, UNetDiffusionPolicy):
+        To = dp.obs_horizon
+        h = batch[HISTORY]
+        cond = dp.global_cond(
+            *(h[k][:, -To:] for k in (keys.PROPRIO, keys.TCP_POSE, keys.TASK_STATE)),
+            h[keys.TASK_STATE_MASK][:, -To:],
+            batch[keys.ROBOT_ID],
+        )
+        g = torch.Generator().manual_seed(seed)
+        x = torch.randn(noise.shape[0], dp.pred_horizon, dp.action_dim_max, generator=g)
+        out = {}
+        for sampler, steps in (("ddim", dcfg.ddim_steps), ("ddpm", dcfg.num_train_steps)):
+            chunk = dp.sample(
+                cond, x, dim_mask, sampler, generator=torch.Generator().manual_seed(seed)
+            )
+            out[f"DP U-Net, {sampler.upper()} {steps} steps"] = chunk[:, To - 1 :]
+        return out
     obs = (
         batch[keys.PROPRIO],
         batch[keys.ROBOT_ID],
@@ -91,14 +119,23 @@ def dp_chunks(ckpt_dir: str, batch, noise: torch.Tensor) -> dict[str, torch.Tens
         batch[keys.TASK_STATE],
         batch[keys.TASK_STATE_MASK],
     )
-    dim_mask = batch[keys.ACTION_DIM_MASK][:, None, :]
+    mask = dim_mask[:, None, :]
     return {
-        f"DP, DDIM {dcfg.ddim_steps} steps": dp.sample(*obs, noise, sampler="ddim") * dim_mask,
+        f"DP, DDIM {dcfg.ddim_steps} steps": dp.sample(*obs, noise, sampler="ddim") * mask,
         f"DP, DDPM {dcfg.num_train_steps} steps": dp.sample(
             *obs, noise, sampler="ddpm", stochastic=False
         )
-        * dim_mask,
+        * mask,
     }
+
+
+def history_horizon(dp_paths: list[str]) -> int:
+    """The longest observation history any of the DP checkpoints needs (1 without a U-Net)."""
+    from motif_rl.checkpoint import load_checkpoint
+
+    return max(
+        [int(load_checkpoint(p).manifest["shapes"].get("obs_horizon", 1)) for p in dp_paths] or [1]
+    )
 
 
 def main() -> None:
@@ -133,13 +170,17 @@ def main() -> None:
     )
     args = ap.parse_args()
     from motif_rl.config import load_recipe
-    from motif_rl.data.sources import make_sources
+    from motif_rl.data.sources import load_split
     from motif_rl.predictor.metrics import pair_kind_table
 
     torch.set_num_threads(1)
     torch.manual_seed(args.seed)
     cfg = load_recipe(args.recipe, args.overrides)
-    _, val = make_sources(cfg.data, "policy", progress=False)
+    train_stats = load_split(cfg.data, "train", progress=False).stats
+    To = history_horizon(args.dp)
+    # the Stage III windows of the held-out episodes + their To-step observation history
+    held_out = load_split(cfg.data, "val" if cfg.data.val_fraction > 0 else "train", progress=False)
+    val = HistorySource(held_out, cfg.data, To, To, train_stats)
     batch = val.sample(args.windows, torch.Generator().manual_seed(args.seed))
     table, _ = pair_kind_table(cfg.data.allocation)
     group = table[batch[keys.ROBOT_ID].reshape(-1).long(), batch[keys.TASK_ID].reshape(-1).long()]
@@ -153,7 +194,9 @@ def main() -> None:
         for path in args.policy:
             rows[f"MOTIF-family policy {path}"] = motif_chunks(path, batch, noise)
         for path in args.dp:
-            rows.update({f"{k} {path}": v for k, v in dp_chunks(path, batch, noise).items()})
+            rows.update(
+                {f"{k} {path}": v for k, v in dp_chunks(path, batch, noise, args.seed).items()}
+            )
     print(
         f"held-out chunk MSE (normalised actions), {args.windows} windows of {args.recipe} "
         f"({int((group == 0).sum())} Full, {int((group == 1).sum())} Few)"

@@ -1,9 +1,28 @@
 """The Diffusion Policy baseline as the same chunk-executing TorchRL actor as MOTIF's.
 
-actor = load_dp_actor(ckpt_dir, "panda")     # DDIM by default; sampler="ddpm" for 100 steps
+actor = load_dp_actor(ckpt_dir, "panda")     # the checkpoint's sampler; sampler="ddim" | "ddpm"
 
-td --ProprioInput--> POLICY_PROPRIO --DPSampler--> ACTION_CHUNK (normalised, B, H_a, A_max)
-   --ActionOutput--> POLICY_ACTION_CHUNK --MultiStepActorWrapper--> ACTION (one per env step)
+U-Net (``baseline_dp.arch: unet``), per env step::
+
+    td --ObservationHistory--> ("dp_history", obs keys) (B, To, ...): the last To observations,
+                               all equal to the current one at is_init (as the references'
+                               frame stacking starts)
+    every n_action_steps (MultiStepActorWrapper):
+       --DPConditioning--> "dp_global_cond" (B, To x D_o + R)
+       --UNetSampler--> ACTION_CHUNK (normalised, B, H - To + 1, A_max): the predicted chunk from
+                        its index To - 1 on, i.e. the action at t on (ManiSkill train.py
+                        ``get_action``: ``start = obs_horizon - 1``)
+       --ActionOutput--> POLICY_ACTION_CHUNK --> ACTION (one per env step)
+
+Transformer (``arch: transformer``)::
+
+    td --ProprioInput--> POLICY_PROPRIO --DPSampler--> ACTION_CHUNK (normalised, B, H_a, A_max)
+       --ActionOutput--> POLICY_ACTION_CHUNK --MultiStepActorWrapper--> ACTION (one per env step)
+
+The evaluated weights are the EMA's (``dp_ema.*``) when the checkpoint has them and
+``baseline_dp.ema`` is true. Under ``ExplorationType.DETERMINISTIC`` a chunk is a fixed function
+of the observation: the U-Net's DDPM draws its initial and step noise from a generator seeded
+with ``noise_seed`` for each chunk; the transformer uses one fixed initial noise.
 """
 
 from __future__ import annotations
@@ -11,13 +30,15 @@ from __future__ import annotations
 from pathlib import Path
 
 import torch
-from tensordict.nn import TensorDictModule, TensorDictSequential
+from tensordict import TensorDictBase
+from tensordict.nn import TensorDictModule, TensorDictModuleBase, TensorDictSequential
 from torch import nn
 from torchrl.envs.utils import ExplorationType, exploration_type
 from torchrl.modules.tensordict_module.actors import MultiStepActorWrapper
 
 from motif_rl import keys
 from motif_rl.baselines.diffusion_policy import DiffusionPolicy, build_diffusion_policy
+from motif_rl.baselines.unet_policy import UNetDiffusionPolicy
 from motif_rl.checkpoint import CheckpointError, load_checkpoint, load_state_checked
 from motif_rl.config import DiffusionPolicyConfig
 from motif_rl.config.overrides import from_dict
@@ -27,10 +48,14 @@ from motif_rl.policy.actor import ChunkedActor
 from motif_rl.policy.modules import ActionOutput, ProprioInput
 from motif_rl.policy.projectors import UnknownRobotError
 
+HISTORY_KEY = "dp_history"  # rollout-time observation history, carried between env steps
+GLOBAL_COND = "dp_global_cond"  # (B, G) the U-Net's FiLM condition
+OBS_KEYS = (keys.PROPRIO, keys.TCP_POSE, keys.TASK_STATE, keys.TASK_STATE_MASK)
+
 
 class DPSampler(nn.Module):
-    """Observation -> normalised chunk (B, H_a, A_max) by DDPM or DDIM; fixed noise under
-    DETERMINISTIC."""
+    """Transformer DP: observation -> normalised chunk (B, H_a, A_max) by DDPM or DDIM; fixed
+    noise under DETERMINISTIC."""
 
     def __init__(self, policy: DiffusionPolicy, robot: str, sampler: str, noise_seed: int = 0):
         super().__init__()
@@ -67,17 +92,137 @@ class DPSampler(nn.Module):
         return out * self.dim_mask
 
 
-def dp_from_checkpoint(ckpt) -> tuple[DiffusionPolicy, DiffusionPolicyConfig]:
-    """The DP baseline model of a loaded checkpoint (its weights, eval mode) and its
-    ``baseline_dp`` config."""
+class ObservationHistory(TensorDictModuleBase):
+    """Every env step: ``("dp_history", k)`` (*batch, To, ...) = the last To values of each
+    observation key k, oldest first; an env at ``is_init`` starts over with To copies of its
+    current observation (``haosulab/ManiSkill`` ``examples/baselines/diffusion_policy/
+    diffusion_policy/make_env.py`` stacks the eval envs' observations with gymnasium's
+    ``FrameStack(env, obs_horizon)``, which fills the stack with the reset observation)."""
+
+    def __init__(self, obs_horizon: int):
+        super().__init__()
+        self.obs_horizon = obs_horizon
+        self.in_keys = [keys.IS_INIT, *OBS_KEYS]
+        self.out_keys = [(HISTORY_KEY, k) for k in OBS_KEYS]
+
+    def forward(self, td: TensorDictBase) -> TensorDictBase:
+        nb, To = td.batch_dims, self.obs_horizon
+        is_init = td.get(keys.IS_INIT).reshape(td.batch_size).bool()
+        for k in OBS_KEYS:
+            cur = td.get(k).unsqueeze(nb)  # (*batch, 1, ...)
+            fresh = cur.expand(*td.batch_size, To, *cur.shape[nb + 1 :])
+            prev = td.get((HISTORY_KEY, k), None)
+            if prev is None or prev.shape != fresh.shape:
+                new = fresh
+            else:
+                shifted = torch.cat([prev.narrow(nb, 1, To - 1), cur], dim=nb)
+                reset = is_init.reshape(*td.batch_size, *([1] * (fresh.ndim - nb)))
+                new = torch.where(reset, fresh, shifted)
+            td.set((HISTORY_KEY, k), new.clone())
+        return td
+
+
+class DPConditioning(TensorDictModuleBase):
+    """The U-Net's FiLM condition from the observation history (raw, robot-specific) ->
+    ``"dp_global_cond"`` (B, G). Without a history (one served observation) the current
+    observation stands for all To steps."""
+
+    def __init__(self, policy: UNetDiffusionPolicy, robot: str, proprio_in: ProprioInput):
+        super().__init__()
+        self.policy, self.proprio_in = policy, proprio_in
+        self.in_keys = [*OBS_KEYS, keys.ROBOT_ID]
+        self.out_keys = [GLOBAL_COND]
+
+    @torch.no_grad()
+    def forward(self, td: TensorDictBase) -> TensorDictBase:
+        To, B = self.policy.obs_horizon, td.batch_size[0]
+
+        def hist(k):
+            h = td.get((HISTORY_KEY, k), None)
+            if h is None:
+                cur = td.get(k)
+                h = cur[:, None].expand(B, To, *cur.shape[1:])
+            return h
+
+        rid = td.get(keys.ROBOT_ID).reshape(-1)
+        proprio = self.proprio_in(hist(keys.PROPRIO).float(), rid)  # (B, To, P_max) normalised
+        cond = self.policy.global_cond(
+            proprio,
+            hist(keys.TCP_POSE).float(),
+            hist(keys.TASK_STATE).float(),
+            hist(keys.TASK_STATE_MASK),
+            rid,
+        )
+        td.set(GLOBAL_COND, cond)
+        return td
+
+
+class UNetSampler(nn.Module):
+    """``"dp_global_cond"`` (B, G) -> the executed part of a sampled chunk, normalised
+    (B, H - To + 1, A_max)."""
+
+    def __init__(self, policy: UNetDiffusionPolicy, robot: str, sampler: str, noise_seed: int = 0):
+        super().__init__()
+        self.policy, self.sampler, self.noise_seed = policy, sampler, noise_seed
+        self.register_buffer(
+            "dim_mask", torch.arange(policy.action_dim_max) < get_embodiment(robot).action_dim
+        )
+
+    @torch.no_grad()
+    def forward(self, cond: torch.Tensor) -> torch.Tensor:
+        p, B = self.policy, cond.shape[0]
+        shape = (B, p.pred_horizon, p.action_dim_max)
+        gen = None
+        if exploration_type() == ExplorationType.DETERMINISTIC:
+            gen = torch.Generator().manual_seed(self.noise_seed)
+            noise = torch.randn(shape, generator=gen).to(cond.device)
+        else:
+            noise = torch.randn(shape, device=cond.device)
+        chunk = p.sample(cond, noise, self.dim_mask.expand(B, -1), self.sampler, generator=gen)
+        return chunk[:, p.obs_horizon - 1 :] * self.dim_mask
+
+
+class HistoryChunkedActor(ChunkedActor):
+    """:class:`ChunkedActor` that first records the observation history every env step."""
+
+    def __init__(self, wrapper: MultiStepActorWrapper, history: ObservationHistory):
+        super().__init__(wrapper)
+        self.history = history
+        self.in_keys = list(dict.fromkeys([*wrapper.in_keys, *history.in_keys]))
+        self.out_keys = [*wrapper.out_keys, *history.out_keys]
+
+    def forward(self, tensordict: TensorDictBase) -> TensorDictBase:
+        if keys.IS_INIT not in tensordict.keys():
+            return super().forward(tensordict)  # raises the KeyError naming InitTracker
+        self.history(tensordict)
+        return super().forward(tensordict)
+
+
+def dp_from_checkpoint(
+    ckpt, weights: str = "auto"
+) -> tuple[DiffusionPolicy | UNetDiffusionPolicy, DiffusionPolicyConfig]:
+    """The DP baseline model of a loaded checkpoint (eval mode) and its ``baseline_dp`` config.
+
+    weights: "auto" = the EMA's when the checkpoint has them and ``baseline_dp.ema`` is true,
+    else the raw ones; "ema" | "raw" to choose (``ema`` on a checkpoint without an EMA fails).
+    """
     if ckpt.manifest.get("stage") != "diffusion_policy":
         raise CheckpointError(
             f"{ckpt.path} is a {ckpt.manifest.get('stage')!r} checkpoint, not a Diffusion Policy "
             "baseline checkpoint"
         )
-    dcfg = from_dict(DiffusionPolicyConfig, ckpt.config["baseline_dp"], prefix="baseline_dp.")
+    saved = dict(ckpt.config["baseline_dp"])
+    saved.setdefault("arch", "transformer")  # checkpoints from before the U-Net
+    dcfg = from_dict(DiffusionPolicyConfig, saved, prefix="baseline_dp.")
     policy = build_diffusion_policy(dcfg, ckpt.manifest["shapes"])
-    load_state_checked(policy, ckpt.submodule_state("dp"), "dp", ckpt.path)
+    has_ema = any(k.startswith("dp_ema.averaged.") for k in ckpt.model_state)
+    if weights not in ("auto", "ema", "raw"):
+        raise ValueError(f"weights must be 'auto', 'ema' or 'raw', got {weights!r}")
+    if weights == "ema" and not has_ema:
+        raise CheckpointError(f"{ckpt.path} holds no EMA weights (baseline_dp.ema was false)")
+    use_ema = weights == "ema" or (weights == "auto" and has_ema and dcfg.ema)
+    prefix = "dp_ema.averaged" if use_ema else "dp"
+    load_state_checked(policy, ckpt.submodule_state(prefix), prefix, ckpt.path)
     return policy.eval(), dcfg
 
 
@@ -108,12 +253,34 @@ def load_dp_actor(
     stats = NormalizationStats.from_state_dict(
         ckpt.manifest["dataset"]["robots"], ckpt.normalization
     )
-    H = shapes["action_horizon"]
+    proprio_in = ProprioInput(robot, stats.proprio_normalizer(), shapes["proprio_dim_max"])
+    action_out = TensorDictModule(
+        ActionOutput(robot, stats.action_normalizer()),
+        in_keys=[keys.ACTION_CHUNK, keys.ROBOT_ID],
+        out_keys=[keys.POLICY_ACTION_CHUNK],
+    )
+    replan = n_action_steps or dcfg.n_action_steps
+    if isinstance(policy, UNetDiffusionPolicy):
+        seq = TensorDictSequential(
+            DPConditioning(policy, robot, proprio_in),
+            TensorDictModule(
+                UNetSampler(policy, robot, sampler or dcfg.sampler, dcfg.noise_seed),
+                in_keys=[GLOBAL_COND],
+                out_keys=[keys.ACTION_CHUNK],
+            ),
+            action_out,
+        )
+        wrapper = MultiStepActorWrapper(
+            seq,
+            n_steps=policy.pred_horizon - policy.obs_horizon + 1,
+            action_keys=[keys.ACTION],
+            chunk_keys=[keys.POLICY_ACTION_CHUNK],
+            replan_interval=replan,
+        )
+        return HistoryChunkedActor(wrapper, ObservationHistory(policy.obs_horizon)).to(device)
     seq = TensorDictSequential(
         TensorDictModule(
-            ProprioInput(robot, stats.proprio_normalizer(), shapes["proprio_dim_max"]),
-            in_keys=[keys.PROPRIO, keys.ROBOT_ID],
-            out_keys=[keys.POLICY_PROPRIO],
+            proprio_in, in_keys=[keys.PROPRIO, keys.ROBOT_ID], out_keys=[keys.POLICY_PROPRIO]
         ),
         TensorDictModule(
             DPSampler(policy, robot, sampler or dcfg.sampler, dcfg.noise_seed),
@@ -126,18 +293,14 @@ def load_dp_actor(
             ],
             out_keys=[keys.ACTION_CHUNK],
         ),
-        TensorDictModule(
-            ActionOutput(robot, stats.action_normalizer()),
-            in_keys=[keys.ACTION_CHUNK, keys.ROBOT_ID],
-            out_keys=[keys.POLICY_ACTION_CHUNK],
-        ),
+        action_out,
     )
     return ChunkedActor(
         MultiStepActorWrapper(
             seq,
-            n_steps=H,
+            n_steps=shapes["action_horizon"],
             action_keys=[keys.ACTION],
             chunk_keys=[keys.POLICY_ACTION_CHUNK],
-            replan_interval=n_action_steps or dcfg.n_action_steps,
+            replan_interval=replan,
         )
     ).to(device)

@@ -1,4 +1,9 @@
-"""State-based Diffusion Policy baseline (Chi et al. 2023; paper §5 / App. "Baselines").
+"""Diffusion Policy baseline (Chi et al. 2023; paper §5 / App. "Baselines"): the builder, the
+loss of both networks, and the transformer network (``baseline_dp.arch: transformer``).
+
+The default network (``arch: unet``) is the reference state-based DP, a 1-D temporal U-Net with
+FiLM on the observation history: ``motif_rl.baselines.unet_policy`` (its schedule is diffusers'
+DDPM/DDIM, ``motif_rl.baselines.schedulers``). The transformer variant, kept as an option::
 
     observation tokens: [proprio (P_max) + robot one-hot] , TCP pose , E task-state entities
         --Linear each--> (B, 2 + E, D)                                       cross-attended
@@ -10,11 +15,10 @@
     infer : DDPM: K ancestral steps;  DDIM (eta = 0): ``ddim_steps`` evenly spaced steps
 
 Why not torchrl's ``DiffusionActor`` / ``DiffusionBCLoss``: they denoise ONE action with an MLP
-(no chunks, no padding masks, no DDIM); DP's point is the action chunk. The network is the
-transformer variant of DP (time-conditioned, cross-attending to observation tokens), built
+(no chunks, no padding masks, no DDIM); DP's point is the action chunk. The transformer is built
 from the same ``motif_rl.nn.dit`` blocks; one shared action space padded to A_max (no
 embodiment-specific projectors: the standard end-to-end BC policy). No language (as in the
-paper's DP), one observation step (the paper's DP uses 2; Stage III windows carry one).
+paper's DP), one observation step.
 """
 
 from __future__ import annotations
@@ -28,15 +32,29 @@ from torch import nn
 from torchrl.objectives import LossModule
 
 from motif_rl import keys
+from motif_rl.baselines.unet_policy import UNetDiffusionPolicy, UNetShapes
 from motif_rl.config.diffusion_policy import DiffusionPolicyConfig
+from motif_rl.data.history import HISTORY
 from motif_rl.nn.dit import DiT
 from motif_rl.nn.time_embedding import bucket_sinusoid
 from motif_rl.policy.flow import masked_mse
 
 
-def build_diffusion_policy(dcfg: DiffusionPolicyConfig, shapes: dict) -> DiffusionPolicy:
-    """The network for a checkpoint's ``shapes`` (action_horizon, action/proprio dims,
-    num_robots)."""
+def build_diffusion_policy(
+    dcfg: DiffusionPolicyConfig, shapes: dict
+) -> DiffusionPolicy | UNetDiffusionPolicy:
+    """The ``dcfg.arch`` network for a checkpoint's ``shapes`` (action_horizon, action/proprio
+    dims, num_robots; num_entities for the U-Net)."""
+    if dcfg.arch == "unet":
+        return UNetDiffusionPolicy(
+            dcfg,
+            UNetShapes(
+                shapes["action_dim_max"],
+                shapes["proprio_dim_max"],
+                shapes["num_robots"],
+                shapes.get("num_entities", 3),
+            ),
+        )
     return DiffusionPolicy(
         dcfg,
         shapes["action_horizon"],
@@ -195,7 +213,12 @@ class DiffusionPolicy(nn.Module):
 
 
 class DiffusionLoss(LossModule):
-    """``loss_diffusion``: epsilon-prediction MSE over real chunk steps and action dims."""
+    """``loss_diffusion``: epsilon-prediction MSE over the robot's action dims, for either network.
+
+    transformer: the Stage III window (observation at t, chunk t .. t+H_a-1, its real steps).
+    unet: the history window's ``"dp"`` entries (``motif_rl.data.history``: To observations,
+    the H-step chunk from t-To+1, every step a target as in the references).
+    """
 
     @dataclass
     class _AcceptedKeys:
@@ -208,7 +231,7 @@ class DiffusionLoss(LossModule):
         task_state: str = keys.TASK_STATE
         task_state_mask: str = keys.TASK_STATE_MASK
 
-    def __init__(self, policy: DiffusionPolicy):
+    def __init__(self, policy: DiffusionPolicy | UNetDiffusionPolicy):
         super().__init__()
         self.policy = policy
 
@@ -216,6 +239,8 @@ class DiffusionLoss(LossModule):
         pass
 
     def forward(self, td: TensorDictBase) -> TensorDict:
+        if isinstance(self.policy, UNetDiffusionPolicy):
+            return self._unet_loss(td)
         k_ = self.tensor_keys
         a0, dim_mask = td.get(k_.action_chunk), td.get(k_.action_dim_mask)
         eps = torch.randn_like(a0) * dim_mask[:, None, :].to(a0.dtype)
@@ -233,4 +258,28 @@ class DiffusionLoss(LossModule):
         return TensorDict(
             {"loss_diffusion": masked_mse(eps_hat, eps, td.get(k_.action_chunk_mask), dim_mask)},
             batch_size=[],
+        )
+
+    def _unet_loss(self, td: TensorDictBase) -> TensorDict:
+        k_, policy = self.tensor_keys, self.policy
+        if HISTORY not in td.keys():
+            raise KeyError(
+                f"the U-Net DP trains on history windows (key {HISTORY!r}, "
+                "motif_rl.data.history.HistorySource), not on plain Stage III windows"
+            )
+        h = td.get(HISTORY)
+        a0, dim_mask = h.get(k_.action_chunk), td.get(k_.action_dim_mask)  # (B, H, A), (B, A)
+        cond = policy.global_cond(
+            h.get(k_.proprio),
+            h.get(k_.tcp_pose),
+            h.get(k_.task_state),
+            h.get(k_.task_state_mask),
+            td.get(k_.robot_id),
+        )
+        eps = torch.randn_like(a0) * dim_mask[:, None, :].to(a0.dtype)
+        k = torch.randint(0, policy.num_steps, (a0.shape[0],), device=a0.device)
+        eps_hat = policy(policy.add_noise(a0, eps, k), k, cond)
+        steps = torch.ones(a0.shape[:2], dtype=torch.bool, device=a0.device)
+        return TensorDict(
+            {"loss_diffusion": masked_mse(eps_hat, eps, steps, dim_mask)}, batch_size=[]
         )

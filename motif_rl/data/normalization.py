@@ -13,7 +13,9 @@ padded to the widest robot, matching the padded tensors in the replay buffer.
 
 Stats are computed once per dataset (:func:`compute_stats`, stored in the cache) and
 serialise to JSON (:meth:`NormalizationStats.to_json`) or to a flat tensor dict for
-safetensors (:meth:`NormalizationStats.state_dict`).
+safetensors (:meth:`NormalizationStats.state_dict`). :func:`observation_stats` gives the same
+per-robot min/max for the flat state observation [TCP pose, task state] (masked entity rows
+left out), which the Diffusion Policy baseline normalises too.
 """
 
 from __future__ import annotations
@@ -149,3 +151,45 @@ def compute_stats(
     return NormalizationStats(
         robots=list(robots), proprio_low=p_lo, proprio_high=p_hi, action_low=a_lo, action_high=a_hi
     )
+
+
+def masked_minmax_per_robot(
+    x: torch.Tensor, valid: torch.Tensor, robot_id: torch.Tensor, num_robots: int
+) -> tuple[torch.Tensor, torch.Tensor]:
+    """Per-robot, per-dim min/max of ``x`` (N, D) over the entries where ``valid`` (N, D) is
+    True; a (robot, dim) without a valid entry keeps -1 / 1 (the identity range)."""
+    x, valid = x.float(), valid.bool().expand_as(x)
+    low = -torch.ones(num_robots, x.shape[1])
+    high = torch.ones(num_robots, x.shape[1])
+    for r in range(num_robots):
+        rows, ok = x[robot_id == r], valid[robot_id == r]
+        seen = ok.any(0)
+        if bool(seen.any()):
+            lo = torch.where(ok, rows, torch.full_like(rows, float("inf"))).min(0).values
+            hi = torch.where(ok, rows, torch.full_like(rows, float("-inf"))).max(0).values
+            low[r] = torch.where(seen, lo, low[r])
+            high[r] = torch.where(seen, hi, high[r])
+    return low, high
+
+
+def observation_stats(
+    tcp_pose: torch.Tensor,
+    task_state: torch.Tensor,
+    task_state_mask: torch.Tensor,
+    robot_id: torch.Tensor,
+    num_robots: int,
+) -> EmbodimentNormalizer:
+    """Min/max normaliser of the flat state observation [TCP pose (7), task state (E x 7)] per
+    robot (R, 7 + 7E), from per-step tensors tcp_pose (N, 7), task_state (N, E, 7),
+    task_state_mask (N, E), robot_id (N,); masked entity rows are left out (the Diffusion Policy
+    baseline normalises its observation history with it)."""
+    N, E = task_state_mask.shape
+    flat = torch.cat([tcp_pose.reshape(N, 7), task_state.reshape(N, E * 7)], dim=1)
+    valid = torch.cat(
+        [
+            torch.ones(N, 7, dtype=torch.bool),
+            task_state_mask.bool()[:, :, None].expand(N, E, 7).reshape(N, E * 7),
+        ],
+        dim=1,
+    )
+    return EmbodimentNormalizer(*masked_minmax_per_robot(flat, valid, robot_id.long(), num_robots))

@@ -41,9 +41,25 @@ policy:
   # (docs/results.md, ablation ladder).
   train: {batch_size: 64, epochs: 4, lr: 1.0e-3, num_threads: 1, pair_balance: 0.5}
 baseline_dp:
-  # the Diffusion Policy baseline at the same CPU size as Stage III (run.method=diffusion-policy)
+  # The reference state-based Diffusion Policy (arch unet: 1-D temporal U-Net with FiLM on 2
+  # observations, 16 predicted / 8 executed actions, DDPM 100 squared-cosine steps, EMA;
+  # docs/baselines.md) at the references' own size: ManiSkill's [64, 128, 256] U-Net, 4.5 M
+  # parameters, already small enough for two cores.
+  arch: unet
+  # DDPM with all 100 steps at inference, as ManiSkill evaluates; sampler=ddim (ddim_steps) is
+  # ~10x cheaper per chunk on CPU.
+  sampler: ddpm
+  # Batch 256 (diffusion_policy's low-dim batch; ManiSkill's 1024 is a GPU batch): one step took
+  # 0.9 s on one core of the loaded 2-core machine (288 windows/s). The optimiser is the
+  # references' (AdamW, betas 0.95/0.999, weight decay 1e-6, no clipping, 500 warm-up steps; a
+  # `train:` section starts from TrainConfig's defaults, so they are spelled out) except the
+  # peak lr: the references' 1e-4 is for 30k-1M steps; in a CPU budget of a few thousand steps
+  # it under-fits (panda/PushCube, 200 steps: loss 0.58 at 1e-4, 0.06 at 1e-3), as the MOTIF
+  # stages above. baseline_dp.train.lr=1e-4 restores it. 20 epochs of the K = 5 split
+  # (~75k windows) are ~5,800 steps.
+  train: {batch_size: 256, epochs: 20, lr: 1.0e-3, weight_decay: 1.0e-6, betas: [0.95, 0.999], grad_clip: 0.0, num_threads: 1}
+  # the transformer variant at the same CPU size as Stage III (baseline_dp.arch=transformer)
   hidden_size: 128
   num_layers: 4
   num_heads: 4
   dropout: 0.0
-  train: {batch_size: 64, epochs: 4, lr: 1.0e-3, num_threads: 1}

@@ -1,4 +1,5 @@
-"""Diffusion Policy baseline: schedule, samplers with an oracle, 2-step training, the actor."""
+"""Diffusion Policy baseline, transformer variant (``baseline_dp.arch=transformer``): schedule,
+samplers with an oracle, 2-step training, the actor. The U-Net DP: test_unet_*.py."""
 
 import pytest
 import torch
@@ -48,6 +49,7 @@ def test_samplers_recover_the_data_with_an_oracle_noise_predictor(sampler):
 
 def _tiny(**kw):
     return DiffusionPolicyConfig(
+        arch="transformer",
         hidden_size=16,
         num_layers=1,
         num_heads=2,

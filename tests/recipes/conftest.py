@@ -51,6 +51,10 @@ TINY_DP = [
     "baseline_dp.ddim_steps=2",
     "baseline_dp.train.max_steps=2",
     "baseline_dp.train.batch_size=8",
+    # the U-Net (the default arch): two narrow levels, DDIM at inference
+    "baseline_dp.unet.down_dims=[16, 32]",
+    "baseline_dp.unet.diffusion_step_embed_dim=16",
+    "baseline_dp.sampler=ddim",
 ]
 TINY_RUN = [
     "run.demo_extra=1",
