@@ -1,7 +1,9 @@
 """Held-out Stage II metrics, split by Full vs Few pairs (paper Table 2a allocation).
 
 For each window: z = E_phi(window) (frozen target), z-hat = R_xi(context),
-codes = nearest Stage I codebook entries of both. Reported per group (all / full / few):
+codes = nearest Stage I codebook entries of both. Reported per group (all / full / few, then
+per robot: ``<robot>``, ``<robot>/full`` and ``<robot>/few``, so one robot's failing motif
+prediction does not hide in the pooled numbers):
 
 - ``loss_pred``:     1/M sum_m ||z-hat_m - z_m||^2           (the training objective)
 - ``mse``:           mean over tokens and dims of (z-hat - z)^2
@@ -58,16 +60,16 @@ def evaluate_predictor(
 ) -> dict[str, dict[str, float]]:
     """``{"all": {...}, "full": {...}, "few": {...}}`` over ``num_windows`` windows of
     ``source``."""
-    from tqdm import tqdm
+    from motif_rl.progress import progress_bar
 
     tokenizer = loss_module.tokenizer
     table, kinds = pair_kind_table(allocation)
     was_training = loss_module.training
     loss_module.eval()
     gen = torch.Generator().manual_seed(seed)
-    sqs, hits, codes, kind = [], [], [], []
+    sqs, hits, codes, kind, robot = [], [], [], [], []
     batches = max(1, -(-num_windows // batch_size))
-    for _ in tqdm(range(batches), desc="eval predictor", disable=not progress):
+    for _ in progress_bar(range(batches), desc="eval predictor", disable=not progress):
         batch = source.sample(batch_size, gen).to(device)
         loss_module(batch)
         td = loss_module.last_batch
@@ -80,32 +82,43 @@ def evaluate_predictor(
         hits.append((code_hat == code).cpu())
         codes.append(code.cpu())
         kind.append(table[td.get(keys.ROBOT_ID).cpu(), td.get(keys.TASK_ID).cpu()])
+        robot.append(td.get(keys.ROBOT_ID).cpu().reshape(-1))
     loss_module.train(was_training)
-    sq, hit, code, kind = (
+    sq, hit, code, kind, robot = (
         torch.cat(sqs)[:num_windows],
         torch.cat(hits)[:num_windows],
         torch.cat(codes)[:num_windows],
         torch.cat(kind)[:num_windows],
+        torch.cat(robot)[:num_windows],
     )
+
+    def group(sel):
+        return _group_metrics(sq[sel], hit[sel], code[sel]) if bool(sel.any()) else {"windows": 0}
+
     out = {"all": _group_metrics(sq, hit, code)}
     for k, name in enumerate(kinds[:2]):
-        sel = kind == k
-        out[name] = (
-            _group_metrics(sq[sel], hit[sel], code[sel]) if bool(sel.any()) else {"windows": 0}
-        )
+        out[name] = group(kind == k)
+    from motif_rl.embodiment import list_embodiments
+
+    for r, name in enumerate(list_embodiments()):
+        if bool((robot == r).any()):
+            out[name] = group(robot == r)
+            out[f"{name}/full"] = group((robot == r) & (kind == 0))
+            out[f"{name}/few"] = group((robot == r) & (kind == 1))
     return out
 
 
 def format_metrics(metrics: dict[str, dict[str, float]]) -> str:
     lines = [
-        f"{'group':<6} {'windows':>8} {'loss_pred':>10} {'mse':>10} {'code_acc':>9} {'majority':>9}"
+        f"{'group':<14} {'windows':>8} {'loss_pred':>10} {'mse':>10} {'code_acc':>9} "
+        f"{'majority':>9}"
     ]
     for group, m in metrics.items():
         if m.get("windows", 0) == 0:
-            lines.append(f"{group:<6} {0:>8}")
+            lines.append(f"{group:<14} {0:>8}")
             continue
         lines.append(
-            f"{group:<6} {m['windows']:>8} {m['loss_pred']:>10.4f} {m['mse']:>10.5f} "
+            f"{group:<14} {m['windows']:>8} {m['loss_pred']:>10.4f} {m['mse']:>10.5f} "
             f"{m['code_accuracy']:>9.3f} {m['majority_code_accuracy']:>9.3f}"
         )
     return "\n".join(lines)

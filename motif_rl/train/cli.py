@@ -1,4 +1,5 @@
-"""``motif-rl train tokenizer|predictor|policy|baseline-dp`` and ``motif-rl analyze tokenizer``.
+"""``motif-rl train tokenizer|predictor|policy|baseline-dp`` and ``motif-rl analyze
+tokenizer|predictor``.
 
 Every ``train`` command has the shape of ``train.command`` (options, exit codes, torchrun
 relaunch). Imports only argparse at module level; the handlers import torch & co.
@@ -145,6 +146,29 @@ def cmd_analyze_tokenizer(args) -> int:
     return 0
 
 
+def cmd_analyze_predictor(args) -> int:
+    from motif_rl.checkpoint import CheckpointError
+    from motif_rl.predictor.analysis import analyze_predictor, format_analysis
+
+    overrides = list(args.overrides or [])
+    if args.dataset:
+        overrides.append(f"data.dataset_dir={args.dataset}")
+    try:
+        report = analyze_predictor(
+            args.checkpoint,
+            out_dir=Path(args.out) if args.out else None,
+            num_windows=args.windows,
+            seed=args.seed,
+            overrides=overrides,
+            progress=not args.no_progress,
+        )
+    except (CheckpointError, RuntimeError, ValueError) as err:
+        print(f"error: {err}", file=sys.stderr)
+        return 1
+    print(format_analysis(report))
+    return 0
+
+
 def _tokenizer_option(parser) -> None:
     parser.add_argument(
         "--tokenizer",
@@ -225,6 +249,35 @@ def register(subparsers) -> None:
         "--seed", type=int, default=0, help="seed of the held-out window draw and the probe"
     )
     p.set_defaults(func=cmd_analyze_tokenizer)
+
+    p = analyze.add_parser(
+        "predictor",
+        help="held-out Stage II metrics (code accuracy, MSE) per Full/Few group and per robot",
+    )
+    p.add_argument(
+        "checkpoint", help="a predictor checkpoint dir, or a stage/run dir (its latest checkpoint)"
+    )
+    p.add_argument(
+        "--out",
+        default=None,
+        help="where to write analysis.json (default: <stage dir>/analysis)",
+    )
+    p.add_argument("--windows", type=int, default=2048, help="held-out windows to evaluate")
+    p.add_argument("--seed", type=int, default=0, help="seed of the held-out window draw")
+    p.add_argument(
+        "--dataset",
+        default=None,
+        help="the demonstrations dir, when the one recorded in the checkpoint moved "
+        "(= data.dataset_dir=DIR)",
+    )
+    p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    p.add_argument(
+        "overrides",
+        nargs="*",
+        metavar="key=value",
+        help="data.* keys (the held-out source) or predictor.encoders.vision_weights",
+    )
+    p.set_defaults(func=cmd_analyze_predictor)
 
 
 def _main(argv=None) -> int:  # python -m motif_rl.train.cli ...
