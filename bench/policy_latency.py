@@ -54,51 +54,31 @@ def _stats():
 
 
 def _conditioning(preset: str):
-    from motif_rl.config import TokenizerModelConfig
-    from motif_rl.config.predictor import EncoderConfig, PerceiverConfig
+    """The preset's Stage I tokenizer, Stage II encoders and predictor, random weights (their
+    sizes come from the recipe, so the timing follows the preset)."""
+    from dataclasses import replace
+
+    from motif_rl.config import load_recipe
     from motif_rl.encoders import build_context_encoder
     from motif_rl.policy.conditioning import Conditioning
     from motif_rl.predictor.model import MotifPredictor
     from motif_rl.tokenizer.model import MotifTokenizer
 
-    if preset == "cpu":
-        tok_cfg = TokenizerModelConfig(
-            d_model=64,
-            latent_dim=64,
-            encoder_layers=2,
-            decoder_layers=2,
-            num_heads=4,
-            discriminator_hidden=64,
-            dropout=0.0,
-        )
-        enc = EncoderConfig(
-            state=True,
-            vision="none",
-            language="fixed",
-            fixed_dim=32,
-            context_dim=64,
-            state_hidden=64,
-        )
-        per = PerceiverConfig(dim=64, depth=2, heads=4, dim_head=16)
-    else:
-        tok_cfg = TokenizerModelConfig()
-        enc = EncoderConfig(
-            state=True,
-            vision="none",
-            language="fixed",
-            fixed_dim=64,
-            context_dim=512,
-            state_hidden=128,
-        )
-        per = PerceiverConfig()
-    tok = MotifTokenizer(tok_cfg, 32)
+    recipe = load_recipe(preset)
+    tok_cfg = replace(recipe.tokenizer.model, num_embodiments=len(list_embodiments()))
+    # state + fixed language embeddings (no image encoder: the policy's cost is what is timed)
+    enc = replace(recipe.predictor.encoders, state=True, vision="none", language="fixed")
+    tok = MotifTokenizer(tok_cfg, recipe.data.window_size)
     ctx = build_context_encoder(enc)
-    return Conditioning(ctx, MotifPredictor(per, enc.context_dim, tok_cfg.latent_dim), tok)
+    return Conditioning(
+        ctx, MotifPredictor(recipe.predictor.model, enc.context_dim, tok_cfg.latent_dim), tok
+    )
 
 
 def motif_actor(preset: str):
     from motif_rl.config import load_recipe
     from motif_rl.data.buffer import padded_dims
+    from motif_rl.envs.spec import MAX_TASK_ENTITIES
     from motif_rl.policy.actor import make_actor
     from motif_rl.policy.flow import FlowMatching
     from motif_rl.policy.model import MotifFlowPolicy, PolicyShapes
@@ -107,7 +87,17 @@ def motif_actor(preset: str):
     cond = _conditioning(preset)
     p_max, a_max = padded_dims()
     m, d_e = cond.motif_shape
-    shapes = PolicyShapes(list_embodiments(), 16, a_max, p_max, cond.context_dim, d_e, m)
+    own_state = pcfg.model.context != "stage2"
+    shapes = PolicyShapes(
+        list_embodiments(),
+        16,
+        a_max,
+        p_max,
+        cond.context_dim,
+        d_e,
+        m,
+        task_entities=MAX_TASK_ENTITIES if own_state else 0,
+    )
     policy = MotifFlowPolicy(pcfg.model, shapes, pcfg.flow.num_buckets)
     with torch.no_grad():  # adaLN-Zero starts as the identity; give the blocks something to do
         for name, p in policy.named_parameters():
@@ -125,16 +115,17 @@ def motif_actor(preset: str):
 
 
 def dp_actor(sampler: str):
+    from dataclasses import replace
+
     from motif_rl.baselines.actor import DPSampler
     from motif_rl.baselines.diffusion_policy import DiffusionPolicy
     from motif_rl.config import load_recipe_sections
     from motif_rl.data.buffer import padded_dims
 
     p_max, a_max = padded_dims()
+    dcfg = replace(load_recipe_sections("cpu")[1], arch="transformer")  # the transformer DP
     return DPSampler(
-        DiffusionPolicy(
-            load_recipe_sections("cpu")[1], 16, a_max, p_max, len(list_embodiments())
-        ).eval(),
+        DiffusionPolicy(dcfg, 16, a_max, p_max, len(list_embodiments())).eval(),
         "panda",
         sampler,
     )
@@ -334,7 +325,7 @@ def main() -> None:
         )
         for sampler in ("ddpm", "ddim"):
             dp = dp_actor(sampler)
-            rows[f"DP cpu: {sampler} ({'100' if sampler == 'ddpm' else '10'} steps)"] = (
+            rows[f"DP transformer: {sampler} ({'100' if sampler == 'ddpm' else '10'} steps)"] = (
                 time_interleaved(
                     {"x": lambda dp=dp: dp(*o)},
                     max(5, args.repeats // 5 if sampler == "ddpm" else args.repeats),
@@ -361,8 +352,8 @@ def main() -> None:
         )
     for name in (
         "motif paper: actor chunk, fast",
-        "DP cpu: ddpm (100 steps)",
-        "DP cpu: ddim (10 steps)",
+        "DP transformer: ddpm (100 steps)",
+        "DP transformer: ddim (10 steps)",
     ):
         print(
             f"  {name}: {rows[name][0] / n_action_steps / env_ms:.3f} of an env step "

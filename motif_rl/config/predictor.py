@@ -22,6 +22,12 @@ VISION_OPTIONS = ("none", "cnn", "dinov2")
 LANGUAGE_OPTIONS = ("none", "fixed", "minilm", "t5")
 
 
+def _multiples_near(n: int, multiple: int) -> str:
+    """'112 or 126': the multiples of ``multiple`` around ``n`` (the fix of a bad image size)."""
+    below = n // multiple * multiple
+    return " or ".join(str(v) for v in (below, below + multiple) if v >= multiple)
+
+
 @dataclass
 class EncoderConfig:
     """Context encoders: their tokens are concatenated into CONTEXT_TOKENS."""
@@ -77,10 +83,14 @@ class EncoderConfig:
             f"predictor.encoders.cameras must be among {[keys.RGB_BASE, keys.RGB_WRIST]}, got "
             f"{self.cameras}",
         )
-        _check(
-            self.vision != "cnn" or self.image_size % 8 == 0,
-            f"vision=cnn needs predictor.encoders.image_size divisible by 8, got {self.image_size}",
-        )
+        for kind, multiple, why in (("cnn", 8, "3 stride-2 convs"), ("dinov2", 14, "patch size")):
+            _check(
+                self.vision != kind or self.image_size % multiple == 0,
+                f"vision={kind} needs predictor.encoders.image_size a multiple of {multiple} "
+                f"({why}), got {self.image_size}: set predictor.encoders.image_size="
+                f"{_multiples_near(self.image_size, multiple)}. Images are resized to image_size "
+                "before the encoder, so the cameras' own resolution may stay as it is",
+            )
         for name in ("state_hidden", "image_size", "cnn_channels", "fixed_dim", "context_dim"):
             _check(
                 getattr(self, name) >= 1,

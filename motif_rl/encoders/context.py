@@ -96,9 +96,12 @@ class ContextModule(TensorDictModule):
             hint = ""
             if any(k in (keys.RGB_BASE, keys.RGB_WRIST) for k in missing):
                 hint = (
-                    " The recipe's vision encoder needs camera images: record demonstrations "
-                    "with RGB (cameras in the env spec) or set predictor.encoders.vision=none "
-                    "(the state observation)."
+                    " The recipe's vision encoder needs camera images. Training on a state-only "
+                    "dataset: render it, `motif-rl demos render DATASET --out DATASET-rgb`, "
+                    "then set data.dataset_dir=DATASET-rgb (`motif-rl run --recipe` renders the "
+                    "episodes its split uses by itself). Evaluating: add --obs rgb. Or use the "
+                    "state observation: predictor.encoders.vision=none "
+                    "predictor.encoders.state=true."
                 )
             raise KeyError(
                 f"the context encoders need {missing}, which the batch lacks "

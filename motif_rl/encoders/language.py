@@ -24,7 +24,15 @@ import torch
 from torch import nn
 
 from motif_rl import keys
-from motif_rl.encoders.frozen import missing_weights_message, state_sha256, weights_source
+from motif_rl.encoders.frozen import (
+    WeightsFolderError,
+    check_local_weights,
+    missing_weights_message,
+    state_sha256,
+    unreadable_weights_error,
+    weights_fix,
+    weights_source,
+)
 
 T5_HUB_ID = "google-t5/t5-base"
 
@@ -91,25 +99,27 @@ def encode_minilm(texts: list[str], model=None) -> tuple[torch.Tensor, torch.Ten
 
 def load_t5(name_or_path: str = T5_HUB_ID):
     """(T5EncoderModel, tokenizer) from a local folder or a hub id (cached or downloadable)."""
-    from transformers import AutoTokenizer, T5EncoderModel
-
     source, local = weights_source(name_or_path)
-    hint = missing_weights_message(
+    names = (
         "T5 encoder",
-        source,
         T5_HUB_ID,
         "predictor.encoders.language_weights",
         "predictor.encoders.language=minilm or =fixed",
     )
-    if local and not __import__("pathlib").Path(source).is_dir():
-        raise FileNotFoundError(hint)
+    if local:  # before the import below, which alone takes seconds
+        check_local_weights(source, *names, model_type="t5", tokenizer=True)
+    from transformers import AutoTokenizer, T5EncoderModel
+
     try:
         model = T5EncoderModel.from_pretrained(source)
         tokenizer = AutoTokenizer.from_pretrained(source)
     except OSError as err:
-        raise FileNotFoundError(
-            f"{hint}\n(transformers said: {str(err).splitlines()[0]})"
+        raise WeightsFolderError(
+            f"{missing_weights_message(names[0], source, *names[1:])}\n"
+            f"(transformers said: {str(err).splitlines()[0]})"
         ) from None
+    except Exception as err:  # safetensors' SafetensorError, torch's unpickling errors
+        raise unreadable_weights_error(names[0], source, err, weights_fix(*names[1:])) from err
     return model.eval(), tokenizer
 
 

@@ -14,16 +14,18 @@ Image encoders (``forward(pixels (B, 3, S, S)) -> (B, P, D)``):
 
 from __future__ import annotations
 
-from pathlib import Path
-
 import torch
 import torch.nn.functional as F
 from torch import nn
 
 from motif_rl.encoders.frozen import (
     FrozenBackbone,
+    WeightsFolderError,
+    check_local_weights,
     missing_weights_message,
     state_sha256,
+    unreadable_weights_error,
+    weights_fix,
     weights_source,
 )
 
@@ -95,23 +97,25 @@ class Dinov2ImageEncoder(nn.Module):
         cls, name_or_path: str = DINOV2_HUB_ID, image_size: int = 224
     ) -> Dinov2ImageEncoder:
         source, local = weights_source(name_or_path)
-        hint = missing_weights_message(
+        names = (
             "DINOv2",
-            source,
             DINOV2_HUB_ID,
             "predictor.encoders.vision_weights",
             "predictor.encoders.vision=cnn (trained from scratch) or the state observation",
         )
-        if local and not Path(source).is_dir():
-            raise FileNotFoundError(hint)
-        from transformers import Dinov2Model  # after the path check: the import alone takes seconds
+        if local:  # before the import below, which alone takes seconds
+            check_local_weights(source, *names, model_type="dinov2")
+        from transformers import Dinov2Model
 
         try:
             model = Dinov2Model.from_pretrained(source)
         except OSError as err:
-            raise FileNotFoundError(
-                f"{hint}\n(transformers said: {str(err).splitlines()[0]})"
+            raise WeightsFolderError(
+                f"{missing_weights_message(names[0], source, *names[1:])}\n"
+                f"(transformers said: {str(err).splitlines()[0]})"
             ) from None
+        except Exception as err:  # safetensors' SafetensorError, torch's unpickling errors
+            raise unreadable_weights_error(names[0], source, err, weights_fix(*names[1:])) from err
         return cls(model, image_size, source=name_or_path)
 
     def forward(self, pixels: torch.Tensor) -> torch.Tensor:

@@ -11,7 +11,12 @@ import sys
 def cmd_eval(args) -> int:
     from motif_rl.distributed.context import launched_by_torchrun
     from motif_rl.eval.distributed import run_distributed_evaluation
-    from motif_rl.eval.policies import PolicyError, eval_allocation, policy_metadata
+    from motif_rl.eval.policies import (
+        PolicyError,
+        check_observation,
+        eval_allocation,
+        policy_metadata,
+    )
     from motif_rl.eval.protocol import select_pairs
     from motif_rl.eval.results import ResultsError
     from motif_rl.eval.resume import OutputDirInUse, pair_errors
@@ -21,6 +26,7 @@ def cmd_eval(args) -> int:
 
     try:
         allocation, source = eval_allocation(args.policy, args.allocation, args.recipe)
+        check_observation(args.policy, args.obs)  # before any process starts: says what to run
         request = EvalRequest(
             policy=args.policy,
             pairs=select_pairs(args.pairs, allocation, source),
@@ -145,7 +151,13 @@ def register(subparsers) -> None:
         "--seed", type=int, default=0, help="base evaluation seed (episode seeds are >= 1,000,000)"
     )
     p.add_argument("--video", type=int, default=0, help="save this many MP4 rollouts per pair")
-    p.add_argument("--obs", default="state", choices=["state", "rgb"])
+    p.add_argument(
+        "--obs",
+        default="state",
+        choices=["state", "rgb"],
+        help="observations of the envs; must be what the policy was trained on (rgb: a policy "
+        "whose Stage II predictor has a vision encoder)",
+    )
     p.add_argument("--out", default="eval", help="output directory")
     p.add_argument(
         "--method", default=None, help="method name recorded in results.json (for report)"

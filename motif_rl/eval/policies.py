@@ -179,6 +179,64 @@ def policy_metadata(spec: str) -> dict:
     )
 
 
+def trained_observation(spec: str, _depth: int = 0) -> tuple[str, str] | None:
+    """``("rgb" | "state", why)``: the observation a checkpoint's actor was trained to read, from
+    its manifests alone (no model is loaded); None for ``random`` / ``hold``, or when they do not
+    say (a missing predictor checkpoint: the actor loader reports that).
+
+    A MOTIF policy (and its gt-motif oracle) reads images when its Stage II predictor has a
+    vision encoder (``manifest["encoders"]["parts"]["vision"]``); the DP baseline reads state; a
+    residual reads what its base policy reads (its own inputs are in both modes).
+    """
+    from motif_rl.checkpoint import CheckpointError
+
+    if spec in BUILTIN_POLICIES or _depth > 4:
+        return None
+    manifest = _manifest(Path(spec).expanduser().resolve())
+    stage = manifest.get("stage")
+    if stage == RESIDUAL_STAGE:
+        base = manifest.get("base_policy")
+        if not isinstance(base, str) or not (base in BUILTIN_POLICIES or Path(base).is_dir()):
+            return None
+        found = trained_observation(base, _depth + 1)
+        return None if found is None else (found[0], f"its base policy {base}: {found[1]}")
+    if stage == "diffusion_policy":
+        return "state", "the Diffusion Policy baseline reads state observations"
+    predictor = (manifest.get("conditioning") or {}).get("predictor_checkpoint")
+    if not isinstance(predictor, str) or not Path(predictor).is_dir():
+        return None
+    try:
+        parts = (_manifest(Path(predictor)).get("encoders") or {}).get("parts") or {}
+    except (PolicyError, CheckpointError):
+        return None
+    vision = parts.get("vision")
+    if vision:
+        cameras = ", ".join(vision.get("cameras") or []) or "its cameras"
+        return "rgb", (
+            f"its Stage II predictor {predictor} encodes {cameras} with "
+            f"vision={vision.get('kind', '?')}"
+        )
+    return "state", f"its Stage II predictor {predictor} has no vision encoder"
+
+
+def check_observation(spec: str, obs: str) -> None:
+    """Refuse an ``--obs`` other than the one the policy was trained with, saying what to run."""
+    trained = trained_observation(spec)
+    if trained is None or trained[0] == obs:
+        return
+    want, why = trained
+    if want == "rgb":
+        raise PolicyError(
+            f"--policy {spec} reads camera images ({why}), but --obs {obs} gives it none: "
+            f"evaluate it with RGB observations, motif-rl eval --policy {spec} --obs rgb ..."
+        )
+    raise PolicyError(
+        f"--policy {spec} was trained on state observations ({why}); --obs {obs} would render "
+        "cameras it never reads (same results, several times slower): drop --obs rgb, or "
+        "evaluate a policy whose predictor has predictor.encoders.vision=cnn|dinov2"
+    )
+
+
 def load_policy(spec: str, robot: str, env):
     """A TorchRL actor for ``robot`` acting in ``env`` (used for its action spec)."""
     if spec == "random":

@@ -56,8 +56,11 @@ def test_missing_images_name_the_fix():
     ctx = build_context_encoder(
         EncoderConfig(state=False, vision="cnn", image_size=16, language="none", context_dim=8)
     )
-    with pytest.raises(KeyError, match="vision=none"):
+    with pytest.raises(KeyError, match="vision=none") as info:
         make_context_module(ctx)(_batch(rgb=False))
+    msg = str(info.value)
+    assert "motif-rl demos render DATASET --out DATASET-rgb" in msg  # training: what to run
+    assert "add --obs rgb" in msg  # evaluating
 
 
 def test_checkpoint_state_leaves_out_frozen_backbones_and_round_trips():
