@@ -156,8 +156,10 @@ def check_cameras(dataset: DemoDataset, cameras: list[str], folder) -> None:
     if missing:
         raise ValueError(
             f"predictor.encoders.vision needs camera images {missing}, but the demonstrations "
-            f"in {folder} have {list(dataset.rgb_keys) or 'no images'}: record demos with RGB "
-            "cameras, or set predictor.encoders.vision=none and predictor.encoders.state=true "
+            f"in {folder} have {list(dataset.rgb_keys) or 'no images'}: render them "
+            f"(`motif-rl demos render {folder} --out {folder}-rgb`, then "
+            f"data.dataset_dir={folder}-rgb; `motif-rl run --recipe` renders what its split uses "
+            "by itself), or set predictor.encoders.vision=none and predictor.encoders.state=true "
             "(the state observation)"
         )
 
@@ -183,7 +185,11 @@ def make_sources(
     train = WindowSource(train_ds, data, stage, include_rgb, pair_balance)
     if data.val_fraction == 0:
         return train, train
-    return train, WindowSource(load_split(data, "val", progress=progress), data, stage, include_rgb)
+    val_ds = load_split(data, "val", progress=progress)
+    # normalised with the training split's min/max, as the trained actor normalises: validation
+    # losses are then in the units of the training loss (not in the held-out episodes' own range)
+    val_ds.stats = train_ds.stats
+    return train, WindowSource(val_ds, data, stage, include_rgb)
 
 
 @torch.no_grad()

@@ -232,3 +232,21 @@ def test_train_config_rejects_a_balance_outside_0_1():
 
     with pytest.raises(ValueError, match="pair_balance"):
         TrainConfig(pair_balance=-0.1)
+
+
+def test_validation_windows_use_the_training_splits_normalisation(syn_dir, tmp_path, monkeypatch):
+    from motif_rl.config import DataConfig
+    from motif_rl.data.sources import make_sources
+
+    monkeypatch.setenv("MOTIF_CACHE_DIR", str(tmp_path / "cache"))
+    table = {r: {"PushCube": "full", "PickCube": "few"} for r in ("panda", "xarm6", "widowxai")}
+    data = DataConfig(
+        source="demos", dataset_dir=str(syn_dir), allocation=table, shots=2, val_fraction=0.3
+    )
+    train, val = make_sources(data, "policy", progress=False)
+    assert train.dataset is not val.dataset
+    assert val.dataset.stats.to_json() == train.dataset.stats.to_json()
+    # and the validation windows are cut with them: the same chunk normalises alike
+    gen = torch.Generator().manual_seed(0)
+    batch = val.sample(4, gen)
+    assert batch.get(keys.ACTION_CHUNK).abs().max() <= 1.5  # inside the training range, padded
