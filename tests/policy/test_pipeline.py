@@ -1,8 +1,6 @@
 """Stages I -> II -> III end to end with the real loops and loaders (2 steps each), then the
 actor."""
 
-import os
-
 import pytest
 import torch
 from torchrl.envs.utils import ExplorationType, set_exploration_type
@@ -13,11 +11,8 @@ from motif_rl.policy.actor import load_actor
 from motif_rl.policy.conditioning import load_conditioning
 
 from .test_actor import obs
+from .tiny_stages import tiny_stage_data
 
-ALLOC = (
-    "{panda: {PushCube: few, PickCube: full}, xarm6: {PushCube: full, PickCube: full}, "
-    "widowxai: {PushCube: full, PickCube: few}}"
-)
 TOKENIZER = [
     "tokenizer.model.d_model=16",
     "tokenizer.model.latent_dim=8",
@@ -56,35 +51,13 @@ POLICY = [
 @pytest.fixture(scope="module")
 def pipeline(tmp_path_factory):
     from motif_rl.config import load_recipe
-    from motif_rl.data.synthetic import write_synthetic_dataset
     from motif_rl.train.policy import train_policy
     from motif_rl.train.predictor import train_predictor
     from motif_rl.train.tokenizer import train_tokenizer
 
     torch.set_num_threads(1)
     root = tmp_path_factory.mktemp("pipeline")
-    saved = {k: os.environ.get(k) for k in ("MOTIF_DATA_CACHE", "MOTIF_HOME")}
-    os.environ["MOTIF_DATA_CACHE"], os.environ["MOTIF_HOME"] = (
-        str(root / "cache"),
-        str(root / "home"),
-    )
-    try:
-        syn = write_synthetic_dataset(
-            root / "syn",
-            tasks=["PushCube", "PickCube"],
-            episodes_per_pair=4,
-            min_steps=30,
-            max_steps=40,
-            seed=0,
-        )
-        data = [
-            "data.source=demos",
-            f"data.dataset_dir={syn}",
-            f"data.allocation={ALLOC}",
-            "data.shots=1",
-            "data.full_demos=3",
-            "data.val_fraction=0.25",
-        ]
+    with tiny_stage_data(root) as data:
         out = {}
         for name, seed in (("a", 0), ("b", 1)):  # two tokenizers -> two predictors
             tok = train_tokenizer(
@@ -103,12 +76,6 @@ def pipeline(tmp_path_factory):
             cfg, pcfg, load_conditioning(out["predictor_a"]), root / "policy", progress=False
         )
         yield out
-    finally:
-        for k, v in saved.items():
-            if v is None:
-                os.environ.pop(k, None)
-            else:
-                os.environ[k] = v
 
 
 def test_actor_loads_its_predictor_from_the_manifest(pipeline):
