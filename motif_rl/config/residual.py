@@ -38,6 +38,10 @@ class SACSection:
     buffer_size: int = 100_000
     # Env steps of uniformly random residuals (inside the alpha bound) before the first update.
     learning_starts: int = 1_000
+    # Env steps after learning_starts during which only the critics learn (the actor and the
+    # entropy coefficient keep lr 0): the first actor updates then follow a critic that knows the
+    # base's values instead of a random one. 0 = SB3's joint updates from the start.
+    actor_warmup_steps: int = 0
     # Minibatch size of each gradient step.
     batch_size: int = 256
     # Discount; short manipulation horizons favour < 0.99 (ManiSkill's SAC uses 0.8).
@@ -50,6 +54,10 @@ class SACSection:
     gradient_steps: int = 1
     # Hidden sizes of the actor and critic MLPs.
     net_arch: list[int] = field(default_factory=lambda: [256, 256])
+    # Initial log standard deviation of the Gaussian residual (before tanh): the actor's log-std
+    # layer starts at this constant. -3 (std 0.05) starts exploration close to the base, as Policy
+    # Decorator's near-deterministic start does; 0 = SB3's own start (std 1: SAC from scratch).
+    log_std_init: float = -3.0
     # Initial entropy coefficient, learned towards -A nats ("auto"); a number fixes it.
     ent_coef: str = "auto_0.1"
 
@@ -57,8 +65,11 @@ class SACSection:
         for name in ("buffer_size", "batch_size", "train_freq", "gradient_steps"):
             if getattr(self, name) < 1:
                 raise ValueError(f"sac.{name} must be >= 1, got {getattr(self, name)}")
-        if self.learning_starts < 0:
-            raise ValueError(f"sac.learning_starts must be >= 0, got {self.learning_starts}")
+        if self.learning_starts < 0 or self.actor_warmup_steps < 0:
+            raise ValueError(
+                "sac.learning_starts and sac.actor_warmup_steps must be >= 0, got "
+                f"{self.learning_starts} and {self.actor_warmup_steps}"
+            )
         if not 0 < self.gamma <= 1 or not 0 < self.tau <= 1:
             raise ValueError(
                 f"sac.gamma and sac.tau must be in (0, 1], got {self.gamma}, {self.tau}"
@@ -66,6 +77,10 @@ class SACSection:
         if self.learning_rate <= 0 or not self.net_arch or min(self.net_arch) < 1:
             raise ValueError(
                 "sac.learning_rate must be > 0 and sac.net_arch a non-empty list of positive sizes"
+            )
+        if not -20 <= self.log_std_init <= 2:
+            raise ValueError(
+                f"sac.log_std_init must be in SB3's log-std range [-20, 2], got {self.log_std_init}"
             )
 
 
@@ -117,13 +132,21 @@ class ResidualConfig:
     task: str = "StackCube"
     # Total env steps of training (all workers together).
     steps: int = 100_000
+    # Wall-time budget of training in minutes (summed over resumes; evaluation not counted): the
+    # run stops at whichever of `steps` and this comes first; 0 = no time limit.
+    max_train_minutes: float = 0.0
     # RL algorithm: "sac" (off-policy, the default: sample-efficient on a slow CPU sim) or "ppo".
     algo: str = "sac"
     # Residual scale in the normalised action space [-1, 1]: the residual moves each action dim by
-    # at most alpha.
-    alpha: float = 0.1
+    # at most alpha (with joint_offset_rad > 0: the gripper only).
+    alpha: float = 0.05
     # Per-dimension alpha (one value per action dim, A values); empty = `alpha` for every dim.
     alpha_per_dim: list[float] = field(default_factory=list)
+    # Bound of the residual on each arm joint in radians (> 0: replaces alpha / alpha_per_dim
+    # for the arm joints; the gripper keeps its alpha): the same physical bound on every robot,
+    # where a normalised alpha moves an xArm6 joint (half range 2 pi) twice as far as a Panda
+    # joint. 0 = off. 0.05 lifted xarm6/PullCube 40 -> 68 % (docs/results-residual.md).
+    joint_offset_rad: float = 0.05
     # Zero-initialise the residual's output layer, so training starts exactly at the base policy.
     zero_init: bool = True
     # Progressive exploration (Policy Decorator): the residual is applied with probability min(1,
@@ -132,6 +155,11 @@ class ResidualConfig:
     progressive_steps: int = -1
     # Reward: ManiSkill's "normalized_dense" reward, or "sparse" (1 on success).
     reward: str = "normalized_dense"
+    # Training reward minus residual_penalty * mean(r^2) of the residual r in [-1, 1]^A
+    # (motif_rl.rl.penalty): an action-dependent cost that keeps the residual near 0 unless moving
+    # pays. 0 = off (use 0 for SAC from scratch, --policy hold). Curves and evaluations report
+    # the env's own reward. 0.2 is what turned the residual's drift into a lift (docs/residual.md).
+    residual_penalty: float = 0.2
     # Run every training episode to the time limit (success does not terminate, as ManiSkill's SAC
     # baseline); False: success terminates the episode (terminated=True, no bootstrap).
     ignore_terminations: bool = True
@@ -191,6 +219,18 @@ class ResidualConfig:
             )
         if self.steps < 1:
             raise ValueError(f"steps must be >= 1, got {self.steps}")
+        if self.residual_penalty < 0:
+            raise ValueError(
+                f"residual_penalty must be >= 0 (0 = off), got {self.residual_penalty}"
+            )
+        if self.joint_offset_rad < 0:
+            raise ValueError(
+                f"joint_offset_rad must be >= 0 (0 = off), got {self.joint_offset_rad}"
+            )
+        if self.max_train_minutes < 0:
+            raise ValueError(
+                f"max_train_minutes must be >= 0 (0 = no time limit), got {self.max_train_minutes}"
+            )
         if self.workers < 1 or self.eval_workers < 1 or self.torch_threads < 1:
             raise ValueError("workers, eval_workers and torch_threads must be >= 1")
         if self.num_envs < 1 or self.eval_num_envs < 1:
@@ -246,6 +286,18 @@ class ResidualConfig:
                 f"are {action_dim}-D"
             )
         return list(self.alpha_per_dim)
+
+    # Fields a resume may change: how long, how often it saves, how it is evaluated and shown.
+    RESUMABLE_FIELDS = (
+        "steps",
+        "max_train_minutes",
+        "checkpoint_every",
+        "eval_episodes",
+        "eval_workers",
+        "eval_num_envs",
+        "progress_bar",
+        "torch_threads",
+    )
 
     def pair_identity(self) -> dict:
         """What a resumed run must share with the run it resumes (num_envs: GPU vs CPU physics,

@@ -2,6 +2,7 @@
 
 - zero init: the layer that produces the mean residual (SAC ``actor.mu``, PPO ``action_net``)
   starts at zero, so the deterministic residual is 0 and the run starts at the base policy;
+- a small initial exploration noise: SAC's log-std head starts at ``sac.log_std_init`` (-3);
 - progressive exploration (Policy Decorator, Yuan et al. 2024): while collecting, the residual
   is applied with probability ``min(1, t / H)`` and replaced by 0 otherwise. It is done in
   SAC's ``_sample_action`` so the replay buffer stores the residual that was really executed.
@@ -19,10 +20,22 @@ from motif_rl.config.residual import ResidualConfig
 class ProgressiveSAC(SAC):
     """SB3 SAC whose exploration residual is mixed in with probability min(1, num_timesteps / H)."""
 
-    def __init__(self, *args, progressive_steps: int = 0, **kwargs):
+    def __init__(self, *args, progressive_steps: int = 0, actor_warmup_steps: int = 0, **kwargs):
         self.progressive_steps = int(progressive_steps)
+        self.actor_warmup_steps = int(actor_warmup_steps)
         super().__init__(*args, **kwargs)
         self._mix_rng = np.random.default_rng(self.seed)
+
+    def _update_learning_rate(self, optimizers) -> None:
+        """SB3's schedule, except that the actor and the entropy coefficient stand still (lr 0)
+        until ``learning_starts + actor_warmup_steps``: the critics learn the base's values
+        first, so the first actor updates follow a trained critic, not a random one."""
+        super()._update_learning_rate(optimizers)
+        if self.num_timesteps < self.learning_starts + self.actor_warmup_steps:
+            for opt in (self.actor.optimizer, self.ent_coef_optimizer):
+                if opt is not None:
+                    for group in opt.param_groups:
+                        group["lr"] = 0.0
 
     def mix_probability(self) -> float:
         if self.progressive_steps <= 0:
@@ -64,6 +77,7 @@ def make_model(cfg: ResidualConfig, env, tensorboard_log: str | None = None):
             "MlpPolicy",
             env,
             progressive_steps=cfg.progressive_horizon,
+            actor_warmup_steps=s.actor_warmup_steps,
             learning_rate=s.learning_rate,
             buffer_size=s.buffer_size,
             learning_starts=s.learning_starts,
@@ -98,7 +112,17 @@ def make_model(cfg: ResidualConfig, env, tensorboard_log: str | None = None):
         )
     if cfg.zero_init:
         zero_init_residual(model)
+    if cfg.algo == "sac":
+        init_log_std(model, cfg.sac.log_std_init)
     return model
+
+
+def init_log_std(model, value: float) -> None:
+    """Start SAC's state-dependent log-std head at the constant ``value`` (weights 0, bias
+    ``value``): the exploration noise of the first updates, before the entropy term moves it."""
+    with torch.no_grad():
+        model.actor.log_std.weight.zero_()
+        model.actor.log_std.bias.fill_(value)
 
 
 def load_model(cfg: ResidualConfig, path: str, env):

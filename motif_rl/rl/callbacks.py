@@ -10,7 +10,14 @@ from stable_baselines3.common.callbacks import BaseCallback
 
 from motif_rl.io import atomic_write_text
 
-CURVE_FIELDS = ("env_steps", "episode_return", "episode_length", "success_once", "success_at_end")
+CURVE_FIELDS = (
+    "env_steps",
+    "episode_return",
+    "episode_length",
+    "success_once",
+    "success_at_end",
+    "train_seconds",
+)
 
 
 def read_curve(path: str | Path) -> list[dict]:
@@ -26,6 +33,8 @@ def read_curve(path: str | Path) -> list[dict]:
                 "episode_length": int(r["episode_length"]),
                 "success_once": int(r["success_once"]),
                 "success_at_end": int(r["success_at_end"]),
+                # curves written before the column existed have none
+                "train_seconds": float(r.get("train_seconds") or "nan"),
             }
             for r in csv.DictReader(fh)
         ]
@@ -43,11 +52,13 @@ def write_curve(path: str | Path, rows: list[dict]) -> None:
 
 class CurveCallback(BaseCallback):
     """One row per finished training episode: env steps so far, return, length, success (from
-    the Monitor / VecMonitor episode info and the residual env's infos)."""
+    the Monitor / VecMonitor episode info and the residual env's infos) and the run's training
+    wall time then (``clock()``, seconds summed over resumes)."""
 
-    def __init__(self, rows: list[dict] | None = None):
+    def __init__(self, rows: list[dict] | None = None, clock=None):
         super().__init__()
         self.rows: list[dict] = list(rows or [])
+        self.clock = clock
 
     def _on_step(self) -> bool:
         for info, done in zip(self.locals["infos"], self.locals["dones"]):
@@ -59,6 +70,7 @@ class CurveCallback(BaseCallback):
                         "episode_length": int(info["episode"]["l"]),
                         "success_once": int(bool(info.get("is_success", False))),
                         "success_at_end": int(bool(info.get("success", False))),
+                        "train_seconds": float(self.clock()) if self.clock else float("nan"),
                     }
                 )
         return True
@@ -80,3 +92,57 @@ class PeriodicCheckpoint(BaseCallback):
             self.save(self.model)
             self._next = (self.num_timesteps // self.every + 1) * self.every
         return True
+
+
+class TimeBudget(BaseCallback):
+    """Stop training once ``seconds()`` (the run's training wall time, summed over resumes)
+    reaches ``budget_s``; ``budget_s <= 0`` never stops."""
+
+    def __init__(self, budget_s: float, seconds):
+        super().__init__()
+        self.budget_s, self.seconds = budget_s, seconds
+        self.stopped = False
+
+    def budget_spent(self) -> bool:
+        return self.budget_s > 0 and self.seconds() >= self.budget_s
+
+    def _on_step(self) -> bool:
+        if self.budget_spent():
+            self.stopped = True
+            return False
+        return True
+
+
+class SuccessProgress(BaseCallback):
+    """A progress bar over env steps showing the running success rate and return of the last
+    ``window`` training episodes (read from ``curve``'s rows). SB3's own bar shows neither."""
+
+    def __init__(self, total: int, curve: CurveCallback, window: int = 20):
+        super().__init__()
+        self.total, self.curve, self.window = total, curve, window
+        self.bar = None
+        self._shown = -1
+
+    def _on_training_start(self) -> None:
+        from motif_rl.progress import progress_bar
+
+        self.bar = progress_bar(
+            total=self.total, initial=int(self.num_timesteps), desc="residual", unit="step"
+        )
+
+    def _on_step(self) -> bool:
+        self.bar.update(int(self.num_timesteps) - self.bar.n)
+        rows = self.curve.rows
+        if rows and len(rows) != self._shown:
+            last = rows[-self.window :]
+            self.bar.set_postfix(
+                success=f"{100.0 * sum(r['success_once'] for r in last) / len(last):.0f}%",
+                ret=f"{sum(r['episode_return'] for r in last) / len(last):.1f}",
+                episodes=len(rows),
+            )
+            self._shown = len(rows)
+        return True
+
+    def _on_training_end(self) -> None:
+        if self.bar is not None:
+            self.bar.close()

@@ -33,16 +33,35 @@ from motif_rl.residual.base import BaseActor
 from motif_rl.residual.spaces import ObservationLayout, ResidualAction
 
 
-def make_residual_action(env, alpha: list[float] | float) -> ResidualAction:
-    """ResidualAction from a TorchRL env's action bounds (B, A) and alpha (a number or A
-    numbers)."""
+@dataclass(frozen=True)
+class JointOffsetBound:
+    """The residual's bound in radians for the arm joints (the gripper, the last dim, keeps
+    ``alpha``): alpha_i = joint_offset_rad / half-range_i. A bound in the normalised space moves a
+    joint by alpha x its half range, which differs between robots (xArm6 joints span 4 pi,
+    Panda's 1.5-2.9 rad) and between the joints of one robot."""
+
+    alpha: tuple[float, ...]  # (A,) the normalised alpha (its last entry: the gripper's)
+    joint_offset_rad: float
+
+    def resolve(self, low: torch.Tensor, high: torch.Tensor) -> torch.Tensor:
+        alpha = torch.as_tensor(self.alpha, dtype=torch.float32).clone()
+        half = (high - low).float() / 2
+        alpha[:-1] = self.joint_offset_rad / half[:-1]
+        return alpha
+
+
+def make_residual_action(env, alpha: list[float] | float | JointOffsetBound) -> ResidualAction:
+    """ResidualAction from a TorchRL env's action bounds (B, A) and alpha (a number, A numbers,
+    or a :class:`JointOffsetBound`)."""
     spec = env.action_spec
     low, high = (
-        spec.space.low.reshape(-1, spec.shape[-1])[0],
-        spec.space.high.reshape(-1, spec.shape[-1])[0],
+        spec.space.low.reshape(-1, spec.shape[-1])[0].float().cpu(),
+        spec.space.high.reshape(-1, spec.shape[-1])[0].float().cpu(),
     )
+    if isinstance(alpha, JointOffsetBound):
+        alpha = alpha.resolve(low, high)
     alpha = torch.as_tensor(alpha, dtype=torch.float32).expand(spec.shape[-1]).clone()
-    return ResidualAction(low.float().cpu(), high.float().cpu(), alpha)
+    return ResidualAction(low, high, alpha)
 
 
 def observation_layout(env, base: BaseActor) -> ObservationLayout:

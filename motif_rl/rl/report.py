@@ -57,7 +57,10 @@ def plot_learning_curve(
     import matplotlib.pyplot as plt
 
     steps = [r["env_steps"] for r in rows]
-    fig, (ax_s, ax_r) = plt.subplots(1, 2, figsize=(10, 3.8))
+    minutes = [r.get("train_seconds", float("nan")) / 60 for r in rows]
+    timed = all(m == m for m in minutes)  # no NaN: every row has its wall time
+    fig, axes = plt.subplots(1, 3 if timed else 2, figsize=(15 if timed else 10, 3.8))
+    ax_s, ax_r = axes[0], axes[1]
     ax_s.plot(
         steps,
         [100 * v for v in rolling_mean([r["success_once"] for r in rows], window)],
@@ -79,6 +82,20 @@ def plot_learning_curve(
     )
     ax_r.set(xlabel="env steps", ylabel="episode return", title="return")
     ax_r.legend(fontsize=8)
+    if timed:
+        ax_t = axes[2]
+        ax_t.plot(
+            minutes,
+            [100 * v for v in rolling_mean([r["success_once"] for r in rows], window)],
+            label=f"training episodes (mean of {window})",
+        )
+        ax_t.set(
+            xlabel="training wall time (min)",
+            ylabel="success_once (%)",
+            ylim=(-2, 102),
+            title="success vs wall time",
+        )
+        ax_t.legend(fontsize=8)
     fig.suptitle(title)
     fig.tight_layout()
     with atomic_output(path, suffix=".png") as tmp:

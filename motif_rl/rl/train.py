@@ -90,6 +90,14 @@ def prepare_run_dir(
                 f"cannot resume {paths.root} with a different pair/base/algorithm/num_envs "
                 f"({diffs}); resume with the run's own settings or choose another --out"
             )
+        changed = settings_changed(saved, cfg)
+        if changed:
+            raise ResumeError(
+                f"cannot resume {paths.root} with changed settings ({'; '.join(changed)}): a "
+                "resumed run must learn with the settings it started with. Resume without those "
+                f"overrides (only {', '.join(ResidualConfig.RESUMABLE_FIELDS)} may change), or "
+                "start a new run with another --out"
+            )
     elif resume:
         raise ResumeError(
             f"nothing to resume in {paths.root} (no {RUN_FILE}); "
@@ -102,16 +110,62 @@ def prepare_run_dir(
     return paths, sb3_ckpt
 
 
-def check_base_policy(policy: str, robot: str) -> None:
-    """Load the base actor once here, so a checkpoint that cannot act for ``robot`` fails before
-    any work."""
-    from motif_rl.eval.policies import load_policy
+def settings_changed(saved: ResidualConfig, asked: ResidualConfig) -> list[str]:
+    """The learning settings (``key: run -> asked``) that differ between a run and its resume,
+    leaving out the pair identity (checked separately) and ``RESUMABLE_FIELDS``."""
+    skip = {*ResidualConfig.RESUMABLE_FIELDS, *asked.pair_identity()}
+    have, want = _flat(to_dict(saved)), _flat(to_dict(asked))
+    return [
+        f"{k}: {have.get(k)!r} -> {want.get(k)!r}"
+        for k in sorted(set(have) | set(want))
+        if k.split(".")[0] not in skip and have.get(k) != want.get(k)
+    ]
+
+
+def _flat(d: dict, prefix: str = "") -> dict:
+    out = {}
+    for k, v in d.items():
+        if isinstance(v, dict):
+            out.update(_flat(v, f"{prefix}{k}."))
+        else:
+            out[prefix + k] = v
+    return out
+
+
+def check_base_policy(policy: str, robot: str, task: str) -> None:
+    """Load the base actor once here, so a checkpoint that cannot act for ``robot`` (or was
+    never trained on ``task`` for it) fails before any work."""
+    from motif_rl.eval.policies import load_policy, policy_allocation
 
     load_policy(policy, robot, None)
+    allocation = policy_allocation(policy)
+    if allocation is not None and task not in (allocation.get(robot) or {}):
+        trained = ", ".join(f"{r}/{t}" for r, ts in allocation.items() for t in ts) or "none"
+        raise ValueError(
+            f"the base policy {policy} was not trained on {robot}/{task} (its allocation: "
+            f"{trained}); pass --robot/--task of a pair it was trained on, or a base trained "
+            f"on {robot}/{task}"
+        )
+
+
+def warn_if_never_succeeds(before: dict | None, cfg: ResidualConfig) -> None:
+    """Residual RL improves on successes the base already has: say so when it has none."""
+    pair = (before or {}).get("pairs", {}).get(f"{cfg.robot}/{cfg.task}")
+    if pair is None or pair.get("successes_once", 1) > 0 or cfg.policy == "hold":
+        return
+    print(
+        f"[residual] warning: the base policy solves 0/{pair['episodes']} evaluation episodes of "
+        f"{cfg.robot}/{cfg.task}. A bounded residual learns from the successes its exploration "
+        "around the base finds; with none it is SAC from a handicapped start (docs/"
+        "results-residual.md measured 0 -> 0 %). Try a pair where the base succeeds sometimes, "
+        "a larger bound (e.g. joint_offset_rad=0.15) so the residual can leave the base's path, "
+        "or --policy hold (SAC from scratch: residual_penalty=0 sac.log_std_init=0).",
+        flush=True,
+    )
 
 
 def _make_residual_env(
-    robot: str, task: str, policy: str, alpha: list[float], reward: str, ignore_terminations: bool
+    robot: str, task: str, policy: str, alpha, reward: str, ignore_terminations: bool
 ):
     """One training env (top-level so SubprocVecEnv can pickle it): ResidualEnv + SB3's Monitor."""
     import torch
@@ -135,12 +189,16 @@ def make_vec_env(cfg: ResidualConfig):
     from motif_rl.embodiment import get_embodiment
 
     alpha = cfg.alpha_vector(get_embodiment(cfg.robot).action_dim)
+    if cfg.joint_offset_rad > 0:
+        from motif_rl.rl.mdp import JointOffsetBound
+
+        alpha = JointOffsetBound(tuple(alpha), cfg.joint_offset_rad)
     if cfg.num_envs > 1:
         from stable_baselines3.common.vec_env import VecMonitor
 
         from motif_rl.rl.vec_env import BatchedResidualVecEnv
 
-        return VecMonitor(
+        venv = VecMonitor(
             BatchedResidualVecEnv(
                 cfg.robot,
                 cfg.task,
@@ -151,6 +209,7 @@ def make_vec_env(cfg: ResidualConfig):
                 ignore_terminations=cfg.ignore_terminations,
             )
         )
+        return with_penalty(venv, cfg)
     fns = [
         partial(
             _make_residual_env,
@@ -163,7 +222,17 @@ def make_vec_env(cfg: ResidualConfig):
         )
         for _ in range(cfg.workers)
     ]
-    return SubprocVecEnv(fns, start_method="spawn") if cfg.workers > 1 else DummyVecEnv(fns)
+    venv = SubprocVecEnv(fns, start_method="spawn") if cfg.workers > 1 else DummyVecEnv(fns)
+    return with_penalty(venv, cfg)
+
+
+def with_penalty(venv, cfg: ResidualConfig):
+    """``venv`` with the residual's magnitude cost on the training reward, if switched on."""
+    if cfg.residual_penalty <= 0:
+        return venv
+    from motif_rl.rl.penalty import ResidualPenalty
+
+    return ResidualPenalty(venv, cfg.residual_penalty)
 
 
 def evaluate(cfg: ResidualConfig, policy: str, out: Path, method: str) -> dict:
@@ -268,14 +337,21 @@ def train_residual(cfg: ResidualConfig, out: str | Path, *, resume: bool = False
 
     from motif_rl.eval.policies import policy_allocation
     from motif_rl.rl.algorithms import load_model, make_model
-    from motif_rl.rl.callbacks import CurveCallback, PeriodicCheckpoint, read_curve
+    from motif_rl.rl.callbacks import (
+        CurveCallback,
+        PeriodicCheckpoint,
+        SuccessProgress,
+        TimeBudget,
+        read_curve,
+    )
     from motif_rl.rl.report import write_report
 
     torch.set_num_threads(cfg.torch_threads)
     base = base_policy_spec(cfg.policy)
-    check_base_policy(base, cfg.robot)
+    check_base_policy(base, cfg.robot, cfg.task)
     paths, sb3_ckpt = prepare_run_dir(cfg, out, resume)
     before = evaluate(cfg, base, paths.root / "eval_before", "base") if cfg.eval_episodes else None
+    warn_if_never_succeeds(before, cfg)
 
     env = make_vec_env(cfg)
     try:
@@ -303,17 +379,28 @@ def train_residual(cfg: ResidualConfig, out: str | Path, *, resume: bool = False
         }
         curve = CurveCallback(rows)
         saver = _Saver(cfg, paths, layout, action_map, manifest, curve, seconds)
+        curve.clock = saver.train_seconds
         remaining = cfg.steps - int(model.num_timesteps)
-        if remaining > 0:
+        budget = TimeBudget(60.0 * cfg.max_train_minutes, saver.train_seconds)
+        callbacks = [curve, PeriodicCheckpoint(cfg.checkpoint_every, saver), budget]
+        if cfg.progress_bar:
+            callbacks.append(SuccessProgress(cfg.steps, curve))
+        if remaining > 0 and not budget.budget_spent():
             model.learn(
                 total_timesteps=remaining,
-                callback=[curve, PeriodicCheckpoint(cfg.checkpoint_every, saver)],
-                progress_bar=cfg.progress_bar,
+                callback=callbacks,
+                progress_bar=False,
                 reset_num_timesteps=sb3_ckpt is None,
                 tb_log_name="residual",
             )
         final = saver(model)
         train_seconds = saver.train_seconds()
+        if budget.stopped:
+            print(
+                f"[residual] stopped at {int(model.num_timesteps)} env steps: the "
+                f"max_train_minutes={cfg.max_train_minutes:g} budget is spent",
+                flush=True,
+            )
     finally:
         env.close()
     after = (

@@ -8,7 +8,7 @@ def test_defaults_are_valid_and_sac_explores_progressively():
     cfg = ResidualConfig()
     assert cfg.algo == "sac" and cfg.progressive_horizon == 5_000
     assert ResidualConfig(algo="ppo").progressive_horizon == 0
-    assert cfg.alpha_vector(7) == [0.1] * 7
+    assert cfg.alpha_vector(7) == [0.05] * 7
 
 
 @pytest.mark.parametrize("alpha", [0.0, -0.5])
