@@ -1,8 +1,6 @@
 """The residual on a real (tiny, 2-step) MOTIF Stage III actor: chunk phase, exact zero residual,
 collector."""
 
-import os
-
 import numpy as np
 import pytest
 import torch
@@ -11,82 +9,24 @@ from torchrl.envs import InitTracker, TransformedEnv
 from torchrl.envs.utils import ExplorationType
 
 from motif_rl import keys
+from tests.policy.test_pipeline import POLICY, PREDICTOR, TOKENIZER  # tiny sizes of every stage
+from tests.policy.tiny_stages import tiny_stage_data
 
 pytestmark = pytest.mark.sim
 
 ROBOT, TASK = "widowxai", "PushCube"
-# Tiny sizes of every stage (as tests/policy/test_pipeline.py), so the pipeline trains in seconds.
-ALLOC = (
-    "{panda: {PushCube: few, PickCube: full}, xarm6: {PushCube: full, PickCube: full}, "
-    "widowxai: {PushCube: full, PickCube: few}}"
-)
-TOKENIZER = [
-    "tokenizer.model.d_model=16",
-    "tokenizer.model.latent_dim=8",
-    "tokenizer.model.encoder_layers=1",
-    "tokenizer.model.decoder_layers=1",
-    "tokenizer.model.num_heads=2",
-    "tokenizer.model.codebook_size=16",
-    "tokenizer.model.discriminator_hidden=16",
-    "tokenizer.train.batch_size=8",
-    "tokenizer.train.max_steps=2",
-]
-PREDICTOR = [
-    "predictor.model.dim=16",
-    "predictor.model.depth=1",
-    "predictor.model.heads=2",
-    "predictor.model.dim_head=8",
-    "predictor.encoders.context_dim=16",
-    "predictor.encoders.state_hidden=16",
-    "predictor.encoders.fixed_dim=8",
-    "predictor.train.batch_size=8",
-    "predictor.train.max_steps=2",
-    "predictor.eval_windows=16",
-]
-POLICY = [
-    "policy.model.hidden_size=16",
-    "policy.model.num_layers=1",
-    "policy.model.num_heads=2",
-    "policy.model.projector_hidden=16",
-    "policy.model.time_frequency_dim=16",
-    "policy.train.batch_size=8",
-    "policy.train.max_steps=2",
-    "policy.train.val_batches=1",
-]
 
 
 @pytest.fixture(scope="module")
 def motif_policy(tmp_path_factory):
     from motif_rl.config import load_recipe
-    from motif_rl.data.synthetic import write_synthetic_dataset
     from motif_rl.policy.conditioning import load_conditioning
     from motif_rl.train.policy import train_policy
     from motif_rl.train.predictor import train_predictor
     from motif_rl.train.tokenizer import train_tokenizer
 
     root = tmp_path_factory.mktemp("motif")
-    saved = {k: os.environ.get(k) for k in ("MOTIF_DATA_CACHE", "MOTIF_HOME")}
-    os.environ["MOTIF_DATA_CACHE"], os.environ["MOTIF_HOME"] = (
-        str(root / "cache"),
-        str(root / "home"),
-    )
-    try:
-        syn = write_synthetic_dataset(
-            root / "syn",
-            tasks=["PushCube", "PickCube"],
-            episodes_per_pair=4,
-            min_steps=30,
-            max_steps=40,
-            seed=0,
-        )
-        data = [
-            "data.source=demos",
-            f"data.dataset_dir={syn}",
-            f"data.allocation={ALLOC}",
-            "data.shots=1",
-            "data.full_demos=3",
-            "data.val_fraction=0.25",
-        ]
+    with tiny_stage_data(root) as data:
         tok = train_tokenizer(load_recipe("cpu", data + TOKENIZER), root / "tok", progress=False)
         cfg = load_recipe("cpu", data + TOKENIZER + PREDICTOR)
         pcfg = cfg.predictor
@@ -94,12 +34,6 @@ def motif_policy(tmp_path_factory):
         cfg = load_recipe("cpu", data + TOKENIZER + POLICY)
         pcfg = cfg.policy
         yield str(train_policy(cfg, pcfg, load_conditioning(pred), root / "policy", progress=False))
-    finally:
-        for k, v in saved.items():
-            if v is None:
-                os.environ.pop(k, None)
-            else:
-                os.environ[k] = v
 
 
 def _collect(env_seed, actor, frames=20):
