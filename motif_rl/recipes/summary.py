@@ -63,9 +63,9 @@ def _trained(steps: dict) -> list[str]:
         if not step:
             continue
         how = "reused" if step.get("reused") else _duration(step.get("seconds"))
-        out.append(f"{name:<11}{step.get('output', '?')}  {how}".rstrip())
+        out.append(f"{name:<12}{step.get('output', '?')}  {how}".rstrip())
     extra = [n for n, s in steps.items() if n not in TRAINED and n not in ("demos", "eval")]
-    out += [f"{n:<11}{steps[n].get('output', '?')}" for n in extra if steps[n]]
+    out += [f"{n:<12}{steps[n].get('output', '?')}" for n in extra if steps[n]]
     return out
 
 
