@@ -234,22 +234,26 @@ def load_checkpoint(path: str | Path, with_train_state: bool = False) -> Checkpo
     )
 
 
-def config_differences(saved: Any, expected: Any, prefix: str = "") -> list[str]:
-    """Human-readable ``key: saved -> expected`` lines where two config dicts differ."""
+def config_differences(
+    saved: Any, expected: Any, prefix: str = "", labels: tuple[str, str] = ("in checkpoint", "here")
+) -> list[str]:
+    """Human-readable ``key: saved <labels[0]>, expected <labels[1]>`` lines where two config
+    dicts differ."""
+    was, now = labels
     if isinstance(saved, dict) and isinstance(expected, dict):
         out = []
         for key in sorted(set(saved) | set(expected), key=str):
             where = f"{prefix}.{key}" if prefix else str(key)
             if key not in saved:
-                out.append(f"{where}: missing in checkpoint, expected {expected[key]!r}")
+                out.append(f"{where}: missing {was}, expected {expected[key]!r}")
             elif key not in expected:
-                out.append(f"{where}: {saved[key]!r} in checkpoint, unknown here")
+                out.append(f"{where}: {saved[key]!r} {was}, unknown {now}")
             else:
-                out += config_differences(saved[key], expected[key], where)
+                out += config_differences(saved[key], expected[key], where, labels)
         return out
     if isinstance(saved, (list, tuple)) and isinstance(expected, (list, tuple)):
         saved, expected = list(saved), list(expected)
-    return [] if saved == expected else [f"{prefix}: {saved!r} in checkpoint, {expected!r} here"]
+    return [] if saved == expected else [f"{prefix}: {saved!r} {was}, {expected!r} {now}"]
 
 
 def check_config_matches(

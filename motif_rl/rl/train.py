@@ -111,25 +111,14 @@ def prepare_run_dir(
 
 
 def settings_changed(saved: ResidualConfig, asked: ResidualConfig) -> list[str]:
-    """The learning settings (``key: run -> asked``) that differ between a run and its resume,
-    leaving out the pair identity (checked separately) and ``RESUMABLE_FIELDS``."""
+    """The learning settings (``key: <run's> in the run, <asked> asked``) that differ between a
+    run and its resume, leaving out the pair identity (checked separately) and
+    ``RESUMABLE_FIELDS``."""
+    from motif_rl.checkpoint import config_differences
+
     skip = {*ResidualConfig.RESUMABLE_FIELDS, *asked.pair_identity()}
-    have, want = _flat(to_dict(saved)), _flat(to_dict(asked))
-    return [
-        f"{k}: {have.get(k)!r} -> {want.get(k)!r}"
-        for k in sorted(set(have) | set(want))
-        if k.split(".")[0] not in skip and have.get(k) != want.get(k)
-    ]
-
-
-def _flat(d: dict, prefix: str = "") -> dict:
-    out = {}
-    for k, v in d.items():
-        if isinstance(v, dict):
-            out.update(_flat(v, f"{prefix}{k}."))
-        else:
-            out[prefix + k] = v
-    return out
+    diffs = config_differences(to_dict(saved), to_dict(asked), labels=("in the run", "asked"))
+    return [d for d in diffs if d.split(":")[0].split(".")[0] not in skip]
 
 
 def check_base_policy(policy: str, robot: str, task: str) -> None:

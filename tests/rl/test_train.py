@@ -58,7 +58,8 @@ def test_resume_refuses_changed_learning_settings_and_names_them(tmp_path):
     before = (tmp_path / "residual_run.json").read_text()
     changed = ResidualConfig(robot="widowxai", task="PushCube", alpha=0.3)
     changed.sac.gamma = 0.8
-    with pytest.raises(ResumeError, match=r"alpha: 0.05 -> 0.3; sac.gamma: 0.9 -> 0.8"):
+    expected = r"alpha: 0.05 in the run, 0.3 asked; sac.gamma: 0.9 in the run, 0.8 asked"
+    with pytest.raises(ResumeError, match=expected):
         prepare_run_dir(changed, tmp_path, resume=True)
     assert (tmp_path / "residual_run.json").read_text() == before  # nothing overwritten
     # what a resume may change: its length, its time budget, its evaluation
