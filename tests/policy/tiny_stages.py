@@ -11,17 +11,30 @@ ALLOC = (
 
 
 @contextlib.contextmanager
-def tiny_stage_data(root):
-    """Yield the ``data.*`` overrides of a 3 robots x 2 tasks x 4 episodes synthetic dataset
-    under ``root``, with MOTIF_DATA_CACHE / MOTIF_HOME pointing inside ``root`` meanwhile."""
-    from motif_rl.data.synthetic import write_synthetic_dataset
-
+def private_motif_dirs(root):
+    """MOTIF_DATA_CACHE / MOTIF_HOME point inside ``root`` meanwhile (restored afterwards)."""
     saved = {k: os.environ.get(k) for k in ("MOTIF_DATA_CACHE", "MOTIF_HOME")}
     os.environ["MOTIF_DATA_CACHE"], os.environ["MOTIF_HOME"] = (
         str(root / "cache"),
         str(root / "home"),
     )
     try:
+        yield
+    finally:
+        for k, v in saved.items():
+            if v is None:
+                os.environ.pop(k, None)
+            else:
+                os.environ[k] = v
+
+
+@contextlib.contextmanager
+def tiny_stage_data(root):
+    """Yield the ``data.*`` overrides of a 3 robots x 2 tasks x 4 episodes synthetic dataset
+    under ``root``, with MOTIF_DATA_CACHE / MOTIF_HOME pointing inside ``root`` meanwhile."""
+    from motif_rl.data.synthetic import write_synthetic_dataset
+
+    with private_motif_dirs(root):
         syn = write_synthetic_dataset(
             root / "syn",
             tasks=["PushCube", "PickCube"],
@@ -38,9 +51,3 @@ def tiny_stage_data(root):
             "data.full_demos=3",
             "data.val_fraction=0.25",
         ]
-    finally:
-        for k, v in saved.items():
-            if v is None:
-                os.environ.pop(k, None)
-            else:
-                os.environ[k] = v

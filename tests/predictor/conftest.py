@@ -1,14 +1,10 @@
 """A small synthetic dataset (with 16x16 RGB) and a tiny Stage I checkpoint trained for 2 steps."""
 
-import os
-
 import pytest
 import torch
 
-ALLOC = (
-    "{panda: {PushCube: few, PickCube: full}, xarm6: {PushCube: full, PickCube: full}, "
-    "widowxai: {PushCube: full, PickCube: few}}"
-)
+from tests.policy.tiny_stages import ALLOC, private_motif_dirs
+
 TINY_TOKENIZER = [
     "tokenizer.model.d_model=16",
     "tokenizer.model.latent_dim=8",
@@ -43,12 +39,7 @@ def stage2_env(tmp_path_factory):
 
     torch.set_num_threads(1)
     root = tmp_path_factory.mktemp("stage2")
-    saved = {k: os.environ.get(k) for k in ("MOTIF_DATA_CACHE", "MOTIF_HOME")}
-    os.environ["MOTIF_DATA_CACHE"], os.environ["MOTIF_HOME"] = (
-        str(root / "cache"),
-        str(root / "home"),
-    )
-    try:
+    with private_motif_dirs(root):
         syn = write_synthetic_dataset(
             root / "syn",
             tasks=["PushCube", "PickCube"],
@@ -75,9 +66,3 @@ def stage2_env(tmp_path_factory):
             "tokenizer": tok,
             "overrides": data + TINY_TOKENIZER + TINY_PREDICTOR,
         }
-    finally:
-        for k, v in saved.items():
-            if v is None:
-                os.environ.pop(k, None)
-            else:
-                os.environ[k] = v
