@@ -22,6 +22,12 @@ so canonical windows of different robots share one TCP convention.
 
 With ``relative=False`` (the paper's "w/o KTC" ablation) the output is the absolute pose:
 ``[p_i / s, rot6d(R_i)]`` in the base frame (alignment still applies).
+
+Optional gripper channel (``KTCTransform(gripper_channel=True)``, set by
+``tokenizer.model.gripper_channel``): a 10th value per step, the commanded gripper action of
+that row mapped per robot to [-1, 1] (+1 = the spec's ``gripper_open``, -1 =
+``gripper_closed``; :func:`gripper_state`). It is absolute, not relative to the first step
+(a window held closed and one held open must differ); the 9 pose values are unchanged.
 """
 
 from __future__ import annotations
@@ -36,7 +42,7 @@ from torchrl.envs.transforms import Transform
 from motif_rl import keys
 from motif_rl.geometry import normalize_quat, quat_to_matrix
 
-CANONICAL_DIM = 9  # [position (3), rot6d (6)]
+CANONICAL_DIM = 9  # [position (3), rot6d (6)]; the optional gripper channel makes it 10
 
 
 # -- rotations ---------------------------------------------------------------------
@@ -279,16 +285,37 @@ def embodiment_tables(
     return scales, align
 
 
+def gripper_state(
+    command: torch.Tensor, open_value: torch.Tensor | float, closed_value: torch.Tensor | float
+) -> torch.Tensor:
+    """Gripper commands (...) -> [-1, 1]: +1 at ``open_value``, -1 at ``closed_value``, linear
+    in between, clamped (robots' command units differ: Panda -1..1, xArm6 0.81 closed..0 open)."""
+    return (2 * (command - closed_value) / (open_value - closed_value) - 1).clamp(-1.0, 1.0)
+
+
+def gripper_tables(robots: list[str] | None = None) -> tuple[torch.Tensor, torch.Tensor]:
+    """Per-robot gripper constants indexed by ``robot_id``: the action index of the gripper
+    command (R,) (the last entry of the robot's action) and its (open, closed) values (R, 2)."""
+    from motif_rl.embodiment import get_embodiment, list_embodiments
+
+    specs = [get_embodiment(r) for r in robots or list_embodiments()]
+    index = torch.tensor([s.action_dim - 1 for s in specs], dtype=torch.long)
+    values = torch.tensor([[s.gripper_open, s.gripper_closed] for s in specs], dtype=torch.float32)
+    return index, values
+
+
 class KTCTransform(Transform):
     """TensorDict transform: raw TCP windows -> :data:`~motif_rl.keys.POSE_WINDOW`.
 
-    Reads ``in_key`` (B, H, 7) and :data:`~motif_rl.keys.ROBOT_ID` (B,), writes
-    ``out_key`` (B, H, 9). Works as a replay-buffer transform
+    Reads ``in_key`` (B, H, 7) and :data:`~motif_rl.keys.ROBOT_ID` (B,) (+ the raw actions
+    :data:`~motif_rl.keys.ACTION` (B, H, A) with the gripper channel), writes ``out_key``
+    (B, H, 9), or (B, H, 10) with the gripper channel. Works as a replay-buffer transform
     (``rb.append_transform(KTCTransform())``) or called directly on a batch.
 
     Args:
         enabled: False = the "w/o KTC" ablation (absolute pose / scale).
         align_approach_axis: rotate each robot's TCP frame so its approach axis is z.
+        gripper_channel: append :func:`gripper_state` of each step's commanded gripper action.
         in_key: key of the raw window; out_key: key of the canonical window.
     """
 
@@ -297,27 +324,48 @@ class KTCTransform(Transform):
         *,
         enabled: bool = True,
         align_approach_axis: bool = True,
+        gripper_channel: bool = False,
         in_key: str = keys.TCP_POSE,
         out_key: str = keys.POSE_WINDOW,
     ):
-        super().__init__(in_keys=[in_key, keys.ROBOT_ID], out_keys=[out_key])
-        self.enabled = enabled
+        in_keys = [in_key, keys.ROBOT_ID] + ([keys.ACTION] if gripper_channel else [])
+        super().__init__(in_keys=in_keys, out_keys=[out_key])
+        self.enabled, self.gripper_channel = enabled, gripper_channel
         scales, align = embodiment_tables(align_approach_axis=align_approach_axis)
         self.register_buffer("scales", scales)
         self.register_buffer("alignments", align)
+        if gripper_channel:
+            index, values = gripper_tables()
+            self.register_buffer("gripper_index", index, persistent=False)
+            self.register_buffer("gripper_values", values, persistent=False)
 
-    def canonicalize(self, poses: torch.Tensor, robot_id: torch.Tensor) -> torch.Tensor:
-        """(B, H, 7) poses + (B,) robot ids -> (B, H, 9)."""
+    def canonicalize(
+        self, poses: torch.Tensor, robot_id: torch.Tensor, actions: torch.Tensor | None = None
+    ) -> torch.Tensor:
+        """(B, H, 7) poses + (B,) robot ids -> (B, H, 9); with the gripper channel also the raw
+        actions (B, H, A) of the same rows (each robot's own layout, zero-padded past its
+        dims) -> (B, H, 10)."""
         robot_id = robot_id.long()
-        return canonicalize_window(
+        out = canonicalize_window(
             poses, self.scales[robot_id], alignment=self.alignments[robot_id], relative=self.enabled
         )
+        if not self.gripper_channel:
+            return out
+        if actions is None or actions.shape[:-1] != poses.shape[:-1]:
+            raise ValueError(
+                "tokenizer.model.gripper_channel=true needs the commanded actions of the window's "
+                f"rows, shape {tuple(poses.shape[:-1])} + (A,), got "
+                f"{None if actions is None else tuple(actions.shape)}"
+            )
+        index = self.gripper_index[robot_id].reshape(-1, 1, 1).expand(*actions.shape[:-1], 1)
+        command = actions.gather(-1, index).squeeze(-1)  # (B, H)
+        values = self.gripper_values[robot_id][:, None, :]  # (B, 1, 2)
+        state = gripper_state(command.to(out.dtype), values[..., 0], values[..., 1])
+        return torch.cat((out, state[..., None]), -1)
 
     def forward(self, tensordict: TensorDictBase) -> TensorDictBase:
-        in_key, id_key = self.in_keys
-        tensordict.set(
-            self.out_keys[0], self.canonicalize(tensordict.get(in_key), tensordict.get(id_key))
-        )
+        raw = [tensordict.get(k) for k in self.in_keys]
+        tensordict.set(self.out_keys[0], self.canonicalize(*raw))
         return tensordict
 
     _call = forward

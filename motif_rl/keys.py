@@ -34,7 +34,9 @@ PROGRESS = "progress"  # () float: normalised time t / T within the demonstratio
 EPISODE_ID = "episode_id"  # () int64: episode index inside its dataset
 
 # Training samples (motif_rl.data builds them; Stage I/II/III read them)
-POSE_WINDOW = "pose_window"  # (H_s, 9) float: KTC-canonical TCP window [pos / scale (3), rot6d (6)]
+# (H_s, 9) float: KTC-canonical TCP window [pos / scale (3), rot6d (6)]; (H_s, 10) with
+# tokenizer.model.gripper_channel: + gripper state in [-1, 1] (+1 open)
+POSE_WINDOW = "pose_window"
 WINDOW_PROGRESS = "window_progress"  # (H_s,) float: progress t/T of each window step
 WINDOW_MASK = (
     "window_mask"  # (H_s,) bool: True for real steps, False for padding past the episode end
@@ -52,7 +54,7 @@ MOTIF_Z_E = "motif_z_e"
 MOTIF_Z_Q = "motif_z_q"  # (M, d_e) float: quantised tokens z_q (the chosen codebook vectors)
 MOTIF_CODES = "motif_codes"  # (M,) int64: codebook index of each token
 POSE_WINDOW_RECON = (
-    "pose_window_recon"  # (H_s, 9) float: decoder reconstruction of POSE_WINDOW (canonical units)
+    "pose_window_recon"  # (H_s, 9|10) float: decoder reconstruction of POSE_WINDOW (same layout)
 )
 EMBODIMENT_LOGITS = (
     "embodiment_logits"  # (M, R) float: embodiment discriminator logits per token (R robots)

@@ -31,6 +31,10 @@ class TokenizerModelConfig:
 
     # d_s: per-step pose features (3 canonical position + 6D rotation)
     pose_dim: int = 9
+    # append the gripper state in [-1, 1] (+1 open, -1 closed; from the commanded gripper
+    # action) to every window step: steps have pose_dim + 1 values (the released code's 8-D
+    # pose + gripper state). Off = the paper's pose-only windows; on is not yet measured
+    gripper_channel: bool = False
     # width of the encoder/decoder Transformers
     d_model: int = 256
     # d_e: width of a motif token and of a codebook vector
@@ -67,6 +71,11 @@ class TokenizerModelConfig:
     # training steps between dead-code re-initialisations (0 = never)
     reinit_every: int = 50
 
+    @property
+    def step_dim(self) -> int:
+        """Values per window step the tokenizer reads and reconstructs: pose_dim (+ 1 gripper)."""
+        return self.pose_dim + int(self.gripper_channel)
+
     def __post_init__(self):
         for name in (
             "pose_dim",
@@ -83,6 +92,10 @@ class TokenizerModelConfig:
                 getattr(self, name) >= 1,
                 f"tokenizer.model.{name} must be >= 1, got {getattr(self, name)}",
             )
+        _check(
+            isinstance(self.gripper_channel, bool),
+            f"tokenizer.model.gripper_channel must be true or false, got {self.gripper_channel!r}",
+        )
         _check(
             self.num_embodiments >= 0,
             "tokenizer.model.num_embodiments must be >= 0 (0 = derived from the data's robots), "

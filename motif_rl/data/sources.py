@@ -7,7 +7,7 @@ repeats and a resumed run continues exactly::
     data config --load_split("train" | "val")--> DemoDataset --WindowSource(stage)--> sample(B, gen)
 
     stage        sampler (motif_rl.data.windows)   batch                           windows/epoch
-    tokenizer    StageIWindows                     pose window (B, H_s, 9) + ids   rows
+    tokenizer    StageIWindows                     pose window (B, H_s, 9|10) + ids rows
     predictor    StageIIWindows                    observation at t + pose window  rows - episodes
     policy       StageIIIWindows                   + action chunk (B, H_a, A_max)  rows - episodes
 
@@ -38,7 +38,8 @@ class WindowSource:
 
     stage: "tokenizer" (Stage I), "predictor" (Stage II) or "policy" (Stage III and the DP
     baseline); include_rgb: Stage II also returns the camera images; pair_balance: P(pair) ~
-    n_p^pair_balance (``train.pair_balance``; 1 = every episode equally likely).
+    n_p^pair_balance (``train.pair_balance``; 1 = every episode equally likely);
+    gripper_channel: pose windows carry the gripper state (``tokenizer.model.gripper_channel``).
     """
 
     def __init__(
@@ -48,13 +49,14 @@ class WindowSource:
         stage: str,
         include_rgb: bool = False,
         pair_balance: float = 1.0,
+        gripper_channel: bool = False,
     ):
         if stage not in STAGES:
             raise ValueError(
                 f"unknown stage {stage!r}; window sources exist for {', '.join(STAGES)}"
             )
         self.dataset, self.data, self.stage, self.include_rgb = dataset, data, stage, include_rgb
-        self.pair_balance = pair_balance
+        self.pair_balance, self.gripper_channel = pair_balance, gripper_channel
         self._samplers: dict[int, StageIWindows] = {}
         # an epoch covers every start row; Stages II/III skip each episode's final row
         self.num_windows = len(dataset) - (0 if stage == "tokenizer" else dataset.num_episodes)
@@ -69,6 +71,7 @@ class WindowSource:
                 ktc=d.ktc,
                 replacement=True,
                 pair_balance=self.pair_balance,
+                gripper_channel=self.gripper_channel,
             )
         if self.stage == "predictor":
             return StageIIWindows(
@@ -78,6 +81,7 @@ class WindowSource:
                 ktc=d.ktc,
                 include_rgb=self.include_rgb,
                 pair_balance=self.pair_balance,
+                gripper_channel=self.gripper_channel,
             )
         return StageIIIWindows(
             self.dataset,
@@ -86,6 +90,7 @@ class WindowSource:
             action_horizon=d.action_horizon,
             ktc=d.ktc,
             pair_balance=self.pair_balance,
+            gripper_channel=self.gripper_channel,
         )
 
     def sample(self, batch_size: int, generator: torch.Generator) -> TensorDictBase:
@@ -170,6 +175,7 @@ def make_sources(
     cameras: list[str] | None = None,
     progress: bool = True,
     pair_balance: float = 1.0,
+    gripper_channel: bool = False,
 ) -> tuple[WindowSource, WindowSource]:
     """(train, validation) sources of ``stage`` for ``data``.
 
@@ -177,19 +183,21 @@ def make_sources(
     training windows only (validation stays uniform over episodes). Validation windows
     come from the episodes after each pair's kept ones (``data.val_fraction``); with
     val_fraction=0 the training source is reused (its numbers then say nothing about held-out data).
+    gripper_channel: both sources' pose windows carry the gripper state (the recipe's
+    ``tokenizer.model.gripper_channel``).
     """
     include_rgb = bool(cameras)
     train_ds = load_split(data, "train", progress=progress)
     if include_rgb:
         check_cameras(train_ds, cameras, dataset_folder(data))
-    train = WindowSource(train_ds, data, stage, include_rgb, pair_balance)
+    train = WindowSource(train_ds, data, stage, include_rgb, pair_balance, gripper_channel)
     if data.val_fraction == 0:
         return train, train
     val_ds = load_split(data, "val", progress=progress)
     # normalised with the training split's min/max, as the trained actor normalises: validation
     # losses are then in the units of the training loss (not in the held-out episodes' own range)
     val_ds.stats = train_ds.stats
-    return train, WindowSource(val_ds, data, stage, include_rgb)
+    return train, WindowSource(val_ds, data, stage, include_rgb, gripper_channel=gripper_channel)
 
 
 @torch.no_grad()

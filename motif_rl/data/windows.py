@@ -29,6 +29,10 @@ keeps its slicing and padding exactly (its prioritized variant needs a C++ sum t
 wheel lacks: ``SumSegmentTreeFp32 is not available``).
 
 One epoch (``len(sampler)`` batches) = as many windows as there are start rows.
+
+``gripper_channel`` (``tokenizer.model.gripper_channel``): POSE_WINDOW steps get a 10th value,
+the gripper state of the row's commanded action (:func:`motif_rl.canonical.gripper_state`);
+padded steps repeat the last row's command like its pose.
 """
 
 from __future__ import annotations
@@ -96,6 +100,7 @@ class _WindowSampler:
         replacement: bool,
         seed: int | None,
         pair_balance: float = 1.0,
+        gripper_channel: bool = False,
     ):
         if batch_size < 1:
             raise ValueError(f"batch_size must be >= 1, got {batch_size}")
@@ -105,7 +110,9 @@ class _WindowSampler:
         self.buffer = dataset.make_buffer(
             slice_len=slice_len, num_slices=batch_size, replacement=replacement, seed=seed
         )
-        self.ktc = KTCTransform(enabled=ktc, align_approach_axis=align_approach_axis)
+        self.ktc = KTCTransform(
+            enabled=ktc, align_approach_axis=align_approach_axis, gripper_channel=gripper_channel
+        )
         d = dataset.data
         self._col = {k: d.get(k) for k in d.keys()}  # memmapped columns, looked up once
         self._done = self._col[keys.DONE].reshape(-1)
@@ -146,8 +153,9 @@ class _WindowSampler:
         self, idx: torch.Tensor, mask: torch.Tensor, robot_id: torch.Tensor, h: int
     ) -> dict:
         poses = self._col[keys.TCP_POSE][idx[:, :h]]  # (B, H_s, 7)
+        actions = self._col[keys.ACTION][idx[:, :h]] if self.ktc.gripper_channel else None
         return {
-            keys.POSE_WINDOW: self.ktc.canonicalize(poses, robot_id),  # (B, H_s, 9)
+            keys.POSE_WINDOW: self.ktc.canonicalize(poses, robot_id, actions),  # (B, H_s, 9|10)
             keys.WINDOW_PROGRESS: self._col[keys.PROGRESS][idx[:, :h]],  # (B, H_s)
             keys.WINDOW_MASK: mask[:, :h],  # (B, H_s)
         }
@@ -183,7 +191,7 @@ class _WindowSampler:
 class StageIWindows(_WindowSampler):
     """Stage I batches: KTC'd TCP windows.
 
-    Yields TensorDict (B,): POSE_WINDOW (B, H_s, 9), WINDOW_PROGRESS (B, H_s), WINDOW_MASK
+    Yields TensorDict (B,): POSE_WINDOW (B, H_s, 9|10), WINDOW_PROGRESS (B, H_s), WINDOW_MASK
     (B, H_s), ROBOT_ID / TASK_ID / INSTRUCTION_ID / EPISODE_ID (B,), PROGRESS (B,) at the start.
 
     Args:
@@ -197,6 +205,7 @@ class StageIWindows(_WindowSampler):
             ``span`` option, so windows of episodes longer than the window never cross their end).
         seed: seed of the sampler's own generator (None = torch's global RNG).
         pair_balance: P(pair) ~ n_p^pair_balance (1 = uniform over episodes; see the module doc).
+        gripper_channel: append the gripper state to every step (see the module doc).
     """
 
     def __init__(
@@ -210,6 +219,7 @@ class StageIWindows(_WindowSampler):
         replacement: bool = True,
         seed: int | None = None,
         pair_balance: float = 1.0,
+        gripper_channel: bool = False,
     ):
         super().__init__(
             dataset,
@@ -220,6 +230,7 @@ class StageIWindows(_WindowSampler):
             replacement=replacement,
             seed=seed,
             pair_balance=pair_balance,
+            gripper_channel=gripper_channel,
         )
         self.window = window
 
@@ -240,7 +251,8 @@ class StageIIIWindows(_WindowSampler):
         PROPRIO (B, P_max) normalised, zero-padded; PROPRIO_DIM_MASK (B, P_max);
         ACTION_CHUNK (B, H_a, A_max) normalised actions t..t+H_a-1, zero-padded dims;
             ACTION_CHUNK_MASK (B, H_a); ACTION_DIM_MASK (B, A_max)   [if include_actions];
-        POSE_WINDOW (B, H_s, 9), WINDOW_PROGRESS (B, H_s), WINDOW_MASK (B, H_s): the window from t;
+        POSE_WINDOW (B, H_s, 9|10), WINDOW_PROGRESS (B, H_s), WINDOW_MASK (B, H_s): the window
+            from t;
         ROBOT_ID / TASK_ID / INSTRUCTION_ID / EPISODE_ID (B,), PROGRESS (B,) at t.
 
     Normalisation uses ``dataset.stats`` (per-robot min/max to [-1, 1]); invert actions with
@@ -263,6 +275,7 @@ class StageIIIWindows(_WindowSampler):
         replacement: bool = True,
         seed: int | None = None,
         pair_balance: float = 1.0,
+        gripper_channel: bool = False,
     ):
         if action_horizon < 1:
             raise ValueError(f"action_horizon (H_a) must be >= 1, got {action_horizon}")
@@ -275,6 +288,7 @@ class StageIIIWindows(_WindowSampler):
             replacement=replacement,
             seed=seed,
             pair_balance=pair_balance,
+            gripper_channel=gripper_channel,
         )
         self.window, self.action_horizon = window, action_horizon
         self.include_actions, self.include_rgb = include_actions, include_rgb

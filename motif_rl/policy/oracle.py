@@ -10,6 +10,8 @@ future, so ``motif_rl.policy.make_actor`` refuses it. This module gives it an ho
     every step t:                     window rows start..start+H_s-1 with start = min(t, T-1),
                                       padded past T with q_T (WINDOW_MASK False), progress r/T,
                                       canonicalised by KTC exactly like a training window
+                                      (+ the expert's gripper commands when the tokenizer has
+                                      tokenizer.model.gripper_channel)
     at each re-plan:                  Stage I encoder -> codebook -> z_q -> flow policy
 
     step t     0 1 2 ... 8 ...          the policy acts in its own rollout; the motifs come from
@@ -43,48 +45,74 @@ WINDOW_KEYS = (keys.POSE_WINDOW, keys.WINDOW_PROGRESS, keys.WINDOW_MASK)
 
 @dataclass
 class ReferenceTrajectory:
-    """The expert's TCP poses of one episode: poses (T+1, 7), progress (T+1,) = t / T."""
+    """The expert's TCP poses of one episode: poses (T+1, 7), progress (T+1,) = t / T, and its
+    actions (T+1, A) (row T repeats a_{T-1}, as in the demos) or None when not recorded."""
 
     poses: torch.Tensor
     progress: torch.Tensor
     success: bool
     reason: str = ""
+    actions: torch.Tensor | None = None
 
     @classmethod
     def from_poses(
-        cls, poses: torch.Tensor, success: bool, reason: str = ""
+        cls,
+        poses: torch.Tensor,
+        success: bool,
+        reason: str = "",
+        actions: torch.Tensor | None = None,
     ) -> ReferenceTrajectory:
+        """``actions``: the T actions a_0 .. a_{T-1} taken between the T+1 poses (optional)."""
         T = max(poses.shape[0] - 1, 1)
-        return cls(poses, torch.arange(poses.shape[0], dtype=torch.float32) / T, success, reason)
+        if actions is not None and len(actions):
+            actions = torch.cat((actions, actions[-1:]), 0)
+        progress = torch.arange(poses.shape[0], dtype=torch.float32) / T
+        return cls(poses, progress, success, reason, actions)
+
+    def _rows(self, t: int, length: int) -> tuple[torch.Tensor, torch.Tensor]:
+        T = self.poses.shape[0] - 1
+        idx = min(t, max(T - 1, 0)) + torch.arange(length)
+        return idx.clamp(max=T), idx <= T
 
     def window(self, t: int, length: int) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
         """Raw window at rollout step ``t``: poses (H, 7), progress (H,), mask (H,) - the layout of
         ``motif_rl.data.windows`` (rows past the end repeat the last one and are masked out).
         After the expert's end the window stays at its last motion (start T-1: a training window
         never starts on the final row)."""
-        T = self.poses.shape[0] - 1
-        start = min(t, max(T - 1, 0))
-        idx = start + torch.arange(length)
-        rows = idx.clamp(max=T)
-        return self.poses[rows], self.progress[rows], idx <= T
+        rows, mask = self._rows(t, length)
+        return self.poses[rows], self.progress[rows], mask
+
+    def window_actions(self, t: int, length: int) -> torch.Tensor:
+        """Actions (H, A) of the rows of :meth:`window` (for the gripper channel)."""
+        if self.actions is None or self.actions.shape[0] != self.poses.shape[0]:
+            raise ValueError(
+                "this reference trajectory has no actions (one per pose row), but the tokenizer "
+                "has tokenizer.model.gripper_channel=true: its windows need the expert's "
+                "gripper commands"
+            )
+        return self.actions[self._rows(t, length)[0]]
 
 
 def _recorder_class():
     import gymnasium as gym
 
     class TcpRecorder(gym.Wrapper):
-        """Keeps ``obs["extra"]["motif_tcp_pose"]`` of every reset and step (the demos' TCP key)."""
+        """Keeps ``obs["extra"]["motif_tcp_pose"]`` of every reset and step (the demos' TCP key)
+        and every action."""
 
         poses: list
+        actions: list
 
         def reset(self, **kwargs):
             obs, info = self.env.reset(**kwargs)
             self.poses = [obs["extra"]["motif_tcp_pose"][0].detach().cpu().float().clone()]
+            self.actions = []
             return obs, info
 
         def step(self, action):
             out = self.env.step(action)
             self.poses.append(out[0]["extra"]["motif_tcp_pose"][0].detach().cpu().float().clone())
+            self.actions.append(torch.as_tensor(action).detach().cpu().float().reshape(-1))
             return out
 
     return TcpRecorder
@@ -116,8 +144,9 @@ class ExpertReference:
                     f"({result.reason}); its attempt is the reference",
                     flush=True,
                 )
+            actions = torch.stack(env.actions) if env.actions else None
             self._cache[(task, seed)] = ReferenceTrajectory.from_poses(
-                torch.stack(env.poses), result.success, result.reason
+                torch.stack(env.poses), result.success, result.reason, actions
             )
         return self._cache[(task, seed)]
 
@@ -128,15 +157,19 @@ class ExpertReference:
 
 
 class OracleReferenceWindow(TensorDictModuleBase):
-    """Writes POSE_WINDOW (B, H_s, 9), WINDOW_PROGRESS (B, H_s), WINDOW_MASK (B, H_s) of the
-    reference at the current step. Counts steps itself: call it once per env step (a rollout or
-    collector does); ``is_init`` (or a new episode seed) restarts the count at 0."""
+    """Writes POSE_WINDOW (B, H_s, 9), or (B, H_s, 10) with ``gripper_channel``,
+    WINDOW_PROGRESS (B, H_s), WINDOW_MASK (B, H_s) of the reference at the current step. Counts
+    steps itself: call it once per env step (a rollout or collector does); ``is_init`` (or a new
+    episode seed) restarts the count at 0."""
 
-    def __init__(self, robot: str, window: int, ktc: bool, reference=None):
+    def __init__(
+        self, robot: str, window: int, ktc: bool, reference=None, gripper_channel: bool = False
+    ):
         super().__init__()
         from motif_rl.canonical import KTCTransform
 
-        self.window, self.ktc = window, KTCTransform(enabled=ktc)
+        self.window = window
+        self.ktc = KTCTransform(enabled=ktc, gripper_channel=gripper_channel)
         self.reference = reference or ExpertReference(robot)
         self.in_keys = [keys.EPISODE_SEED, keys.TASK_ID, keys.ROBOT_ID, keys.IS_INIT]
         self.out_keys = list(WINDOW_KEYS)
@@ -155,7 +188,7 @@ class OracleReferenceWindow(TensorDictModuleBase):
         )
         if len(self._state) != len(seeds):
             self._state = [[None, 0, None] for _ in seeds]
-        poses, progress, mask = [], [], []
+        poses, progress, mask, actions = [], [], [], []
         for i, (seed, task_id, first) in enumerate(zip(seeds, tasks, init)):
             row = self._state[i]
             if first or row[2] is None or row[0] != seed:
@@ -166,8 +199,12 @@ class OracleReferenceWindow(TensorDictModuleBase):
             poses.append(p)
             progress.append(g)
             mask.append(m)
+            if self.ktc.gripper_channel:
+                actions.append(row[2].window_actions(row[1], self.window))
         robot_id = td.get(keys.ROBOT_ID).reshape(-1)
-        window = self.ktc.canonicalize(torch.stack(poses), robot_id.cpu())  # (B, H_s, 9)
+        window = self.ktc.canonicalize(  # (B, H_s, 9 | 10)
+            torch.stack(poses), robot_id.cpu(), torch.stack(actions) if actions else None
+        )
         dev = td.device if td.device is not None else robot_id.device
         td.set(keys.POSE_WINDOW, window.reshape(*shape, self.window, -1).to(dev))
         td.set(keys.WINDOW_PROGRESS, torch.stack(progress).reshape(*shape, self.window).to(dev))
@@ -299,6 +336,12 @@ def load_oracle_actor(
         )
     )
     data = ckpt.config["data"]
-    window = OracleReferenceWindow(robot, int(data["window_size"]), bool(data["ktc"]), reference)
+    window = OracleReferenceWindow(
+        robot,
+        int(data["window_size"]),
+        bool(data["ktc"]),
+        reference,
+        gripper_channel=conditioning.tokenizer.cfg.gripper_channel,
+    )
     conditioning.to(device)
     return OracleActor(window, chunked).to(device)

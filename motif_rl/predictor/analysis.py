@@ -72,9 +72,14 @@ def analysis_config(
     return data, pcfg
 
 
-def held_out_source(data: DataConfig, cameras: list[str] | None, progress: bool = False):
+def held_out_source(
+    data: DataConfig,
+    cameras: list[str] | None,
+    progress: bool = False,
+    gripper_channel: bool = False,
+):
     """(Stage II window source of the held-out episodes, split label); the training split when
-    ``data.val_fraction`` is 0 (labelled so)."""
+    ``data.val_fraction`` is 0 (labelled so). ``gripper_channel``: the tokenizer's."""
     from motif_rl.data.sources import WindowSource, check_cameras, dataset_folder, load_split
 
     subset = "val" if data.val_fraction > 0 else "train"
@@ -82,7 +87,10 @@ def held_out_source(data: DataConfig, cameras: list[str] | None, progress: bool 
     if cameras:
         check_cameras(dataset, cameras, dataset_folder(data))
     label = "val" if subset == "val" else "train (data.val_fraction=0: no held-out episodes)"
-    return WindowSource(dataset, data, "predictor", include_rgb=bool(cameras)), label
+    source = WindowSource(
+        dataset, data, "predictor", include_rgb=bool(cameras), gripper_channel=gripper_channel
+    )
+    return source, label
 
 
 def analyze_predictor(
@@ -118,7 +126,7 @@ def analyze_predictor(
         path, vision_weights=pcfg.encoders.vision_weights
     )
     cameras = pcfg.encoders.cameras if pcfg.encoders.vision != "none" else None
-    source, split = held_out_source(data, cameras, progress)
+    source, split = held_out_source(data, cameras, progress, tokenizer.cfg.gripper_channel)
     loss_module = MotifPredictorLoss(context, predictor, tokenizer)
 
     metrics = evaluate_predictor(

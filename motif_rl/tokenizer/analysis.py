@@ -280,7 +280,7 @@ def analyze_tokenizer(
     split = "given source"
     if source is None:
         data = from_dict(DataConfig, ckpt.config["data"], prefix="data.")
-        _, source = make_sources(data, "tokenizer")
+        _, source = make_sources(data, "tokenizer", gripper_channel=tokenizer.cfg.gripper_channel)
         split = (
             "val" if data.val_fraction > 0 else "train (data.val_fraction=0: no held-out episodes)"
         )

@@ -1,14 +1,16 @@
-"""Stage I VQ-VAE: pose window (B, H_s, 9) -> M motif tokens -> codebook -> reconstruction.
+"""Stage I VQ-VAE: pose window (B, H_s, D) -> M motif tokens -> codebook -> reconstruction.
+
+D = ``cfg.step_dim``: 9 KTC pose values, 10 with ``tokenizer.model.gripper_channel``.
 
 Encoder::
 
-    x (B, H_s, 9) --Linear--> (B, H_s, d) + PE(progress) --local attn x L--> (B, H_s, d)
+    x (B, H_s, D) --Linear--> (B, H_s, d) + PE(progress) --local attn x L--> (B, H_s, d)
         --Conv1d(k=5, s=2)--GELU--Conv1d(k=3, s=1)--> z_e (B, M, d_e)        H_s=32 -> M=16
 
 Decoder (mirror)::
 
     z_q (B, M, d_e) --ConvT1d(k=3, s=1)--GELU--ConvT1d(k=5, s=2)--> (B, H_s, d) + PE(progress)
-        --local attn x L--> --Linear--> x_hat (B, H_s, 9)
+        --local attn x L--> --Linear--> x_hat (B, H_s, D)
 
 Inputs are standardised with per-dimension statistics held as buffers (``pose_mean``,
 ``pose_std``; set from training windows with :meth:`MotifTokenizer.set_normalization`),
@@ -34,12 +36,12 @@ def _conv_lengths(window_size: int, kernels: list[int], strides: list[int]) -> l
 
 
 class MotifEncoder(nn.Module):
-    """(B, H_s, pose_dim) standardised poses + (B, H_s) progress + (B, H_s) mask
+    """(B, H_s, step_dim) standardised poses + (B, H_s) progress + (B, H_s) mask
     -> z_e (B, M, d_e)."""
 
     def __init__(self, cfg: TokenizerModelConfig, window_size: int):
         super().__init__()
-        self.input_proj = nn.Linear(cfg.pose_dim, cfg.d_model)
+        self.input_proj = nn.Linear(cfg.step_dim, cfg.d_model)
         self.pad_embedding = nn.Parameter(torch.zeros(cfg.d_model))
         self.position = ProgressPositionalEncoding(cfg.d_model, max_len=window_size)
         self.transformer = LocalAttentionTransformer(
@@ -67,7 +69,7 @@ class MotifEncoder(nn.Module):
 
 
 class MotifDecoder(nn.Module):
-    """z_q (B, M, d_e) + (B, H_s) progress -> standardised reconstruction (B, H_s, pose_dim)."""
+    """z_q (B, M, d_e) + (B, H_s) progress -> standardised reconstruction (B, H_s, step_dim)."""
 
     def __init__(self, cfg: TokenizerModelConfig, window_size: int):
         super().__init__()
@@ -100,20 +102,21 @@ class MotifDecoder(nn.Module):
             cfg.dropout,
             cfg.ff_mult,
         )
-        self.output_proj = nn.Linear(cfg.d_model, cfg.pose_dim)
+        self.output_proj = nn.Linear(cfg.d_model, cfg.step_dim)
 
     def forward(self, z_q: torch.Tensor, progress: torch.Tensor) -> torch.Tensor:
         h = self.upsample(z_q.transpose(1, 2)).transpose(1, 2)  # (B, H_s, d)
         h = self.transformer(h + self.position(progress))
-        return self.output_proj(h)  # (B, H_s, pose_dim)
+        return self.output_proj(h)  # (B, H_s, step_dim)
 
 
 class MotifTokenizer(nn.Module):
     """The Stage I VQ-VAE. ``forward(pose_window, progress, mask) -> (z_e, z_q, codes, recon)``.
 
-    Shapes: pose_window (B, H_s, 9) canonical units, progress (B, H_s) in [0, 1], mask (B, H_s)
-    bool -> z_e (B, M, d_e), z_q (B, M, d_e) codebook vectors (gradient to the codebook),
-    codes (B, M) int64, recon (B, H_s, 9) canonical units (decoded from straight-through z_q).
+    Shapes: pose_window (B, H_s, D) canonical units (D = cfg.step_dim: 9, or 10 with the gripper
+    channel), progress (B, H_s) in [0, 1], mask (B, H_s) bool -> z_e (B, M, d_e), z_q (B, M, d_e)
+    codebook vectors (gradient to the codebook), codes (B, M) int64, recon (B, H_s, D) canonical
+    units (decoded from straight-through z_q).
     """
 
     def __init__(self, cfg: TokenizerModelConfig, window_size: int):
@@ -134,15 +137,15 @@ class MotifTokenizer(nn.Module):
             reinit_every=cfg.reinit_every,
         )
         self.decoder = MotifDecoder(cfg, window_size)
-        self.register_buffer("pose_mean", torch.zeros(cfg.pose_dim))
-        self.register_buffer("pose_std", torch.ones(cfg.pose_dim))
+        self.register_buffer("pose_mean", torch.zeros(cfg.step_dim))
+        self.register_buffer("pose_std", torch.ones(cfg.step_dim))
 
     # -- normalisation ---------------------------------------------------------------------------
     @torch.no_grad()
     def set_normalization(
         self, mean: torch.Tensor, std: torch.Tensor, min_std: float = 1e-3
     ) -> None:
-        """Store per-dimension statistics (pose_dim,) of the training windows."""
+        """Store per-dimension statistics (step_dim,) of the training windows."""
         self.pose_mean.copy_(mean)
         self.pose_std.copy_(std.clamp_min(min_std))
 
@@ -156,13 +159,22 @@ class MotifTokenizer(nn.Module):
     def check_inputs(
         self, pose_window: torch.Tensor, progress: torch.Tensor, mask: torch.Tensor | None
     ) -> torch.Tensor:
-        H, D = self.window_size, self.cfg.pose_dim
+        H, D, grip = self.window_size, self.cfg.step_dim, self.cfg.gripper_channel
+        width = pose_window.shape[2] if pose_window.dim() == 3 else None
+        if width != D and width in (self.cfg.pose_dim, self.cfg.pose_dim + 1):
+            raise ValueError(  # the windows and the tokenizer disagree on the gripper channel
+                f"pose_window has {width} values per step, this tokenizer takes {D}: it was "
+                f"trained with tokenizer.model.gripper_channel={str(grip).lower()}; cut the "
+                f"windows with tokenizer.model.gripper_channel={str(grip).lower()} or use a "
+                "tokenizer trained with the other setting"
+            )
         if pose_window.dim() != 3 or pose_window.shape[1:] != (H, D):
             raise ValueError(
                 f"pose_window has shape {tuple(pose_window.shape)} but this tokenizer expects "
-                f"(B, {H}, {D}) (H_s={H} steps x {D} = 3 canonical position + 6D rotation): "
-                f"cut windows with data.window_size={H} "
-                "and the 9-D KTC pose, or train a tokenizer for your window shape"
+                f"(B, {H}, {D}) (H_s={H} steps x {D} = 3 canonical position + 6D rotation"
+                f"{' + gripper' if grip else ''}): cut windows with data.window_size={H} and "
+                f"tokenizer.model.gripper_channel={str(grip).lower()}, or train a tokenizer for "
+                "your window shape"
             )
         if progress.shape != pose_window.shape[:2]:
             raise ValueError(
@@ -187,7 +199,7 @@ class MotifTokenizer(nn.Module):
         return self.encoder(self.normalize(pose_window), progress, mask)
 
     def decode(self, z_q: torch.Tensor, progress: torch.Tensor) -> torch.Tensor:
-        """Tokens (B, M, d_e) -> reconstruction (B, H_s, 9) in canonical units."""
+        """Tokens (B, M, d_e) -> reconstruction (B, H_s, step_dim) in canonical units."""
         return self.denormalize(self.decoder(z_q, progress))
 
     def forward(

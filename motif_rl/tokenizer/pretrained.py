@@ -31,7 +31,8 @@ def load_tokenizer(
     """
     ckpt = load_checkpoint(path)
     try:
-        saved_model = ckpt.config["tokenizer"]["model"]
+        # checkpoints from before the gripper channel existed have none
+        saved_model = {"gripper_channel": False, **ckpt.config["tokenizer"]["model"]}
         saved_window = ckpt.config["data"]["window_size"]
     except (KeyError, TypeError):
         raise CheckpointError(

@@ -72,7 +72,12 @@ def train_policy(
     if sources is None:
         sources = run.dist_ctx.main_first(
             lambda: make_sources(
-                cfg.data, "policy", None, progress and run.is_main, tcfg.pair_balance
+                cfg.data,
+                "policy",
+                None,
+                progress and run.is_main,
+                tcfg.pair_balance,
+                cfg.tokenizer.model.gripper_channel,
             )
         )
     train_src, val_src = sources

@@ -59,6 +59,12 @@ def load_frozen_tokenizer(path: str | Path, cfg: RecipeConfig, pcfg: PredictorSt
             ("d_e", m.latent_dim, want.latent_dim, "tokenizer.model.latent_dim"),
             ("M", m.num_tokens, want.num_tokens, "tokenizer.model.num_tokens"),
             ("M", m.num_tokens, pcfg.model.num_latents, "predictor.model.num_latents"),
+            (
+                "gripper channel",
+                m.gripper_channel,
+                want.gripper_channel,
+                "tokenizer.model.gripper_channel",
+            ),
         )
         if have != exp
     ]
@@ -136,7 +142,12 @@ def train_predictor(
         cameras = enc.cameras if enc.vision != "none" else None
         sources = dist_ctx.main_first(
             lambda: make_sources(
-                cfg.data, "predictor", cameras, progress and run.is_main, tcfg.pair_balance
+                cfg.data,
+                "predictor",
+                cameras,
+                progress and run.is_main,
+                tcfg.pair_balance,
+                cfg.tokenizer.model.gripper_channel,
             )
         )
     train_src, val_src = sources

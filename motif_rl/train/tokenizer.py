@@ -85,7 +85,12 @@ def train_tokenizer(
     if sources is None:
         sources = run.dist_ctx.main_first(
             lambda: make_sources(
-                cfg.data, "tokenizer", None, progress and run.is_main, tcfg.pair_balance
+                cfg.data,
+                "tokenizer",
+                None,
+                progress and run.is_main,
+                tcfg.pair_balance,
+                stage.model.gripper_channel,
             )
         )
     train_src, val_src = sources
