@@ -163,6 +163,11 @@ def main() -> None:
         help="seed of the window draw and of the shared initial noise",
     )
     ap.add_argument(
+        "--by-robot",
+        action="store_true",
+        help="also print the table for each robot's windows",
+    )
+    ap.add_argument(
         "overrides",
         nargs="*",
         metavar="key=value",
@@ -205,6 +210,16 @@ def main() -> None:
     for name, pred in rows.items():
         m = masked_mse_by_group(pred, batch, group)
         print(f"{m['all']:8.4f} {m['full']:8.4f} {m['few']:8.4f}  {name}")
+    if args.by_robot:
+        from motif_rl.embodiment import robot_table
+
+        robot_id = batch[keys.ROBOT_ID].reshape(-1).long()
+        for r in sorted(set(robot_id.tolist())):
+            sel = robot_id == r
+            print(f"\n{robot_table()[r]}: {int(sel.sum())} windows")
+            for name, pred in rows.items():
+                m = masked_mse_by_group(pred[sel], batch[sel], group[sel])
+                print(f"{m['all']:8.4f} {m['full']:8.4f} {m['few']:8.4f}  {name}")
 
 
 if __name__ == "__main__":
