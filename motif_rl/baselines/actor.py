@@ -223,7 +223,26 @@ def dp_from_checkpoint(
     use_ema = weights == "ema" or (weights == "auto" and has_ema and dcfg.ema)
     prefix = "dp_ema.averaged" if use_ema else "dp"
     load_state_checked(policy, ckpt.submodule_state(prefix), prefix, ckpt.path)
+    if isinstance(policy, UNetDiffusionPolicy):
+        warn_narrow_state_stats(policy, ckpt)
     return policy.eval(), dcfg
+
+
+def warn_narrow_state_stats(policy: UNetDiffusionPolicy, ckpt) -> None:
+    """Say when a checkpoint scales TCP-pose / task-state components by more than
+    ``unet_policy.state_half_range_floor`` allows (trained before the floor): its condition
+    explodes once the scene leaves the demos' range (a pushed cube that yaws)."""
+    table = ckpt.robot_table
+    for robot in ckpt.manifest["shapes"]["robots"]:
+        narrow = policy.narrow_state_components(table.index(robot))
+        if narrow:
+            print(
+                f"[baseline_dp] warning: {ckpt.path} normalises {robot}'s "
+                f"{', '.join(narrow)} over a half-range below the floor (it was trained before "
+                "motif_rl.baselines.unet_policy.state_half_range_floor): expect closed-loop "
+                "failures once these leave the demos' range; retrain it",
+                flush=True,
+            )
 
 
 def load_dp_actor(

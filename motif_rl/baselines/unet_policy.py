@@ -17,7 +17,17 @@ and ``real-stanford/diffusion_policy`` ``policy/diffusion_unet_lowdim_policy.py`
 (``obs_as_global_cond``). Observations and actions are in [-1, 1] per dim (min-max over the
 training split: the references' ``LinearNormalizer`` ``limits`` mode; ManiSkill's actions are
 already in [-1, 1]). The TCP pose / task-state normaliser lives in this module's buffers
-(``obs_norm``), set once from the training split by :meth:`set_observation_stats`.
+(``obs_norm``), set once from the training split by :meth:`set_observation_stats`, with every
+half-range widened to at least :data:`MIN_POSITION_HALF_RANGE` (positions) /
+:data:`MIN_QUATERNION_HALF_RANGE` (quaternion components) around its centre.
+
+Why the floor: components that hardly move in clean demos - a pushed cube's z, tilt and yaw, a
+downward TCP's qx - span 1e-6 .. 1e-3 there, so plain min-max scales them by up to 1e6. The
+demos' own held-out episodes stay in range (offline chunk errors look fine), but in closed loop
+the first off-centre push yaws the cube by tens of degrees and the condition reaches 1e4
+(panda/PushCube, demo actions replayed with 0.02 rad joint noise: cube qw at 2e4, qz 130, z 75
+normalised units). The references never amplify so: ManiSkill feeds its state raw; DP's
+``LinearNormalizer`` only skips ranges below 1e-4.
 """
 
 from __future__ import annotations
@@ -30,7 +40,23 @@ from torch import nn
 from motif_rl.baselines.schedulers import ddpm_scheduler, denoise, inference_scheduler
 from motif_rl.baselines.unet1d import ConditionalUnet1D
 from motif_rl.config.diffusion_policy import DiffusionPolicyConfig
-from motif_rl.data.normalization import EmbodimentNormalizer
+from motif_rl.data.normalization import MIN_RANGE, EmbodimentNormalizer
+
+MIN_POSITION_HALF_RANGE = 0.02  # m: the narrowest position half-range obs_norm may scale to +-1
+MIN_QUATERNION_HALF_RANGE = 0.1  # the same for a quaternion component (~ a 12 deg rotation)
+STATE_COMPONENTS = ("x", "y", "z", "qw", "qx", "qy", "qz")  # one pose of the flat state
+
+
+def state_half_range_floor(num_entities: int) -> torch.Tensor:
+    """(7 + 7E,) the smallest half-range of each [TCP pose, E task-state poses] component."""
+    pose = torch.tensor([MIN_POSITION_HALF_RANGE] * 3 + [MIN_QUATERNION_HALF_RANGE] * 4)
+    return pose.repeat(1 + num_entities)
+
+
+def state_component_names(num_entities: int) -> list[str]:
+    """Names of the flat state's components: "tcp.x" .. "tcp.qz", "entity0.x" .. ."""
+    poses = ["tcp"] + [f"entity{e}" for e in range(num_entities)]
+    return [f"{p}.{c}" for p in poses for c in STATE_COMPONENTS]
 
 
 @dataclass
@@ -80,14 +106,32 @@ class UNetDiffusionPolicy(nn.Module):
 
     @torch.no_grad()
     def set_observation_stats(self, normalizer: EmbodimentNormalizer) -> None:
-        """Copy the training split's TCP-pose / task-state min/max (R, 7 + 7E) into ``obs_norm``."""
+        """Set ``obs_norm`` from the training split's TCP-pose / task-state min/max (R, 7 + 7E),
+        each half-range widened to at least :func:`state_half_range_floor` around its centre."""
         if normalizer.low.shape != self.obs_norm.low.shape:
             raise ValueError(
                 f"observation stats are {tuple(normalizer.low.shape)}, this network expects "
                 f"{tuple(self.obs_norm.low.shape)} (robots x [TCP pose, task state])"
             )
-        self.obs_norm.low.copy_(normalizer.low)
-        self.obs_norm.high.copy_(normalizer.high)
+        low, high = (
+            t.float().to(self.obs_norm.low.device) for t in (normalizer.low, normalizer.high)
+        )
+        center = (low + high) / 2
+        floor = state_half_range_floor(self.shapes.num_entities).to(low.device)
+        half = torch.maximum((high - low) / 2, floor)
+        self.obs_norm.low.copy_(center - half)
+        self.obs_norm.high.copy_(center + half)
+
+    def narrow_state_components(self, robot_id: int) -> list[str]:
+        """The state components ``obs_norm`` scales by more than the floor allows for robot
+        ``robot_id`` (only a checkpoint trained before the floor has any)."""
+        low, high = self.obs_norm.low[robot_id], self.obs_norm.high[robot_id]
+        half = ((high - low) / 2).cpu()
+        floor = state_half_range_floor(self.shapes.num_entities)
+        # below MIN_RANGE / 2 the normaliser leaves a component unscaled (identity)
+        narrow = (half < floor * 0.999) & (half >= MIN_RANGE / 2)
+        names = state_component_names(self.shapes.num_entities)
+        return [names[i] for i in narrow.nonzero().flatten().tolist()]
 
     def global_cond(
         self,
