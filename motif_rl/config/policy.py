@@ -20,6 +20,7 @@ from motif_rl.config.validate import check as _check
 
 MOTIF_MODES = ("predicted", "none", "ground_truth")
 CONTEXT_MODES = ("stage2", "state", "both")
+ROTATION_FORMATS = ("quat", "rot6d")
 INTEGRATORS = ("euler", "rk4")
 
 
@@ -49,6 +50,10 @@ class PolicyModelConfig:
     context: str = "stage2"
     # hidden width of the policy's own task-state encoder (context = state | both)
     state_hidden: int = 128
+    # how that encoder reads each pose's orientation: "quat" (the quaternion flipped to qw >= 0:
+    # jumps where qw crosses 0, e.g. a downward Panda TCP, qw ~ 0) or "rot6d" (the first two
+    # matrix columns, Zhou et al. 2019: continuous)
+    state_rotation: str = "quat"
 
     def __post_init__(self):
         for name in (
@@ -76,6 +81,11 @@ class PolicyModelConfig:
         _check(
             self.context in CONTEXT_MODES,
             f"policy.model.context must be one of {CONTEXT_MODES}, got {self.context!r}",
+        )
+        _check(
+            self.state_rotation in ROTATION_FORMATS,
+            f"policy.model.state_rotation must be one of {ROTATION_FORMATS}, got "
+            f"{self.state_rotation!r}",
         )
 
 

@@ -81,7 +81,7 @@ class MotifFlowPolicy(nn.Module):
                     "(PolicyShapes.task_entities >= 1)"
                 )
             self.observation = ObservationTokens(
-                shapes.context_dim, cfg.state_hidden, shapes.task_entities
+                shapes.context_dim, cfg.state_hidden, shapes.task_entities, cfg.state_rotation
             )
         self.time_embedding = FlowTimeEmbedding(D, num_buckets, cfg.time_frequency_dim)
         self.type_embedding = nn.Parameter(torch.zeros(3, D))

@@ -2,7 +2,8 @@
 
     TASK_STATE (B, E, 7), TASK_STATE_MASK (B, E), TCP_POSE (B, 7)   base frame, metres
       -> positions standardised with the training split's mean / std (set once before training)
-      -> TaskStateEncoder (MLP per entity + slot embedding, the TCP pose as one more token)
+      -> TaskStateEncoder (MLP per entity + slot embedding, the TCP pose as one more token;
+         orientations as sign-canonical quaternions or rot6d: policy.model.state_rotation)
       -> tokens (B, E + 1, D_c), mask (B, E + 1)
 
     context = "state": the DiT cross-attends to these tokens only;
@@ -24,9 +25,11 @@ from motif_rl.encoders.state import TaskStateEncoder
 class ObservationTokens(nn.Module):
     """``forward(task_state, task_state_mask, tcp_pose) -> (tokens (B, E+1, D), mask (B, E+1))``."""
 
-    def __init__(self, out_dim: int, hidden_dim: int, num_entities: int):
+    def __init__(self, out_dim: int, hidden_dim: int, num_entities: int, rotation: str = "quat"):
         super().__init__()
-        self.encoder = TaskStateEncoder(out_dim, hidden_dim, num_entities, include_tcp=True)
+        self.encoder = TaskStateEncoder(
+            out_dim, hidden_dim, num_entities, include_tcp=True, rotation=rotation
+        )
         self.register_buffer("position_mean", torch.zeros(3))
         self.register_buffer("position_std", torch.ones(3))
 

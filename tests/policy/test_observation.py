@@ -75,3 +75,22 @@ def test_default_stage2_context_has_no_own_encoder(tmp_path, synthetic_sources):
 def test_bad_context_mode_is_named():
     with pytest.raises(ConfigError, match="policy.model.context must be one of"):
         load_recipe("cpu", ["policy.model.context=pixels"])
+
+
+def test_rot6d_state_rotation_trains_saves_and_deploys(tmp_path, synthetic_sources):
+    final = _train(
+        tmp_path,
+        synthetic_sources,
+        "state",
+        "policy.model.state_rotation=rot6d",
+        "policy.model.state_hidden=8",
+    )
+    ck = load_checkpoint(final)
+    assert ck.config["policy"]["model"]["state_rotation"] == "rot6d"
+    assert ck.model_state["policy.observation.encoder.mlp.0.weight"].shape[1] == 9  # 3 + 6
+    actor = load_actor(final, "panda", conditioning=tiny_conditioning())
+    with set_exploration_type(ExplorationType.DETERMINISTIC):
+        chunk = actor(obs())[keys.POLICY_ACTION_CHUNK]
+    assert torch.isfinite(chunk).all()
+    with pytest.raises(ConfigError, match="policy.model.state_rotation must be one of"):
+        load_recipe("cpu", ["policy.model.state_rotation=euler"])
