@@ -156,15 +156,14 @@ class MotifTaskMixin:
         return obs
 
 
-class StackCubeRewardMixin:
-    """StackCube's dense reward with the gripper-opening term made embodiment-agnostic.
+class GripperOpennessMixin:
+    """The opening of the last two (finger) joints as a fraction of their range.
 
-    Upstream's "ungrasp" term divides the last two joints' positions by twice the last
-    joint's upper limit ("hard-coded with panda"). On the xArm6 that limit is 0 (its inner
-    finger joints range over [-0.876, 0], open at 0), so the reward became -inf / nan
-    whenever cube A sat on cube B while grasped. Here openness = (q - low) / (high - low) of
-    those joints, which equals upstream's term on the Panda (low = 0) and is open = 1 on all
-    three robots. Everything else is upstream's reward (called, not copied).
+    Upstream's "ungrasp" terms divide those joints' positions by twice the last joint's upper
+    limit ("hard-coded with panda"). On the xArm6 that limit is 0 (its inner finger joints
+    range over [-0.876, 0], open at 0), so the reward became -inf / nan. Openness
+    (q - low) / (high - low) equals upstream's term on the Panda (low = 0) and is open = 1 on
+    all three robots.
     """
 
     def _gripper_openness(self) -> torch.Tensor:
@@ -172,6 +171,12 @@ class StackCubeRewardMixin:
         limits = self.agent.robot.get_qlimits()[0, -2:].to(self.device)  # (2, [low, high])
         q = self.agent.robot.get_qpos()[:, -2:]
         return ((q - limits[:, 0]) / (limits[:, 1] - limits[:, 0])).mean(dim=1)
+
+
+class StackCubeRewardMixin(GripperOpennessMixin):
+    """StackCube's dense reward with the ungrasp term of :class:`GripperOpennessMixin`: it was
+    -inf / nan on the xArm6 whenever cube A sat on cube B while grasped. Everything else is
+    upstream's reward (called, not copied)."""
 
     def compute_dense_reward(self, obs, action, info: dict):
         # Upstream's reward, with only the rows its ungrasp term reaches recomputed (cube A on
@@ -187,8 +192,32 @@ class StackCubeRewardMixin:
         return reward
 
 
+class PlaceSphereRewardMixin(GripperOpennessMixin):
+    """PlaceSphere's dense reward with the ungrasp term of :class:`GripperOpennessMixin`: it
+    was -inf on the xArm6 whenever the sphere sat on the bin while grasped (an evaluation of
+    xarm6/PlaceSphere crashed on it). Everything else is upstream's reward (called, not
+    copied)."""
+
+    def compute_dense_reward(self, obs, action, info: dict):
+        # Upstream's reward, with only the rows its ungrasp term reaches recomputed (sphere on
+        # the bin, not yet a success: success rows stay at upstream's 13).
+        reward = super().compute_dense_reward(obs, action, info)
+        rows = info["is_obj_on_bin"] & ~info["success"]
+        ungrasp_reward = self._gripper_openness()
+        ungrasp_reward[~info["is_obj_grasped"]] = 16.0  # upstream's bonus once released
+        v = torch.linalg.norm(self.obj.linear_velocity, axis=1)
+        av = torch.linalg.norm(self.obj.angular_velocity, axis=1)
+        static_reward = 1 - torch.tanh(v * 10 + av)
+        robot_static_reward = self.agent.is_static(0.2).float()
+        reward[rows] = (6 + (ungrasp_reward + static_reward + robot_static_reward) / 3.0)[rows]
+        return reward
+
+
 # Upstream tasks whose reward needs an embodiment-agnostic fix, and the mixin that fixes it.
-REWARD_FIXES = {"StackCube-v1": StackCubeRewardMixin}
+REWARD_FIXES = {
+    "StackCube-v1": StackCubeRewardMixin,
+    "PlaceSphere-v1": PlaceSphereRewardMixin,
+}
 
 
 @cache

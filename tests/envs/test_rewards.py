@@ -40,3 +40,46 @@ def test_stack_cube_openness_matches_upstream_on_panda():
         torch.testing.assert_close(u._gripper_openness(), upstream)
     finally:
         env.close()
+
+
+@pytest.mark.parametrize("robot", ["panda", "xarm6", "widowxai"])
+def test_place_sphere_reward_is_finite_when_the_sphere_sits_on_the_bin_grasped(robot):
+    # Upstream divides by the last joint's upper limit, 0 on the xArm6: an xarm6/PlaceSphere
+    # evaluation crashed on the -inf return.
+    env = make_maniskill_env(robot, "PlaceSphere")
+    try:
+        env.reset(seed=0)
+        u = env.unwrapped
+        info = u.evaluate()
+        info["is_obj_grasped"][:] = True
+        info["is_obj_on_bin"][:] = True
+        info["success"][:] = False
+        reward = u.compute_dense_reward(None, None, info)
+        assert torch.isfinite(reward).all(), reward
+        # 6 + (openness + static + robot static) / 3 with all three terms in [0, 1]
+        assert ((reward >= 6.0) & (reward <= 7.0)).all(), reward
+        info["is_obj_grasped"][:] = False  # released: upstream's ungrasp bonus of 16
+        released = u.compute_dense_reward(None, None, info)
+        assert (released > reward).all() and (released <= 6 + 18 / 3).all(), released
+    finally:
+        env.close()
+
+
+def test_place_sphere_reward_matches_upstream_on_panda():
+    from mani_skill.envs.tasks.tabletop.place_sphere import PlaceSphereEnv
+
+    env = make_maniskill_env("panda", "PlaceSphere")
+    try:
+        env.reset(seed=1)
+        u = env.unwrapped
+        info = u.evaluate()
+        for on_bin, grasped in ((False, False), (True, False), (True, True)):
+            info["is_obj_on_bin"][:] = on_bin
+            info["is_obj_grasped"][:] = grasped
+            info["success"][:] = False
+            torch.testing.assert_close(
+                u.compute_dense_reward(None, None, info),
+                PlaceSphereEnv.compute_dense_reward(u, None, None, info),
+            )
+    finally:
+        env.close()
