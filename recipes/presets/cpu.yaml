@@ -39,7 +39,10 @@ policy:
   # pair_balance 0.5: (robot, task) pairs drawn ~ sqrt(their episodes), so a Few pair is not 1 %
   # of the windows: quickstart Transfer 33.3 -> 56.7 % on the same seeds, Global 41.7 -> 51.7 %
   # (docs/results.md, ablation ladder).
-  train: {batch_size: 64, epochs: 4, lr: 1.0e-3, num_threads: 1, pair_balance: 0.5}
+  # epochs 8 (was 4): K = 5 on the same data and seeds, Global 26.0 -> 46.2 % (p = 2e-29),
+  # Full pairs 25.3 -> 51.0 %, Transfer 27.3 -> 36.7 % (p = 0.0002); ~41 min of Stage III on
+  # one idle core (docs/results.md, ablation ladder). The paper trains 60.
+  train: {batch_size: 64, epochs: 8, lr: 1.0e-3, num_threads: 1, pair_balance: 0.5}
 baseline_dp:
   # The reference state-based Diffusion Policy (arch unet: 1-D temporal U-Net with FiLM on 2
   # observations, 16 predicted / 8 executed actions, DDPM 100 squared-cosine steps, EMA;
