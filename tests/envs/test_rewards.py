@@ -1,5 +1,7 @@
 """Upstream rewards made embodiment-agnostic (motif_rl.envs.variants.REWARD_FIXES)."""
 
+import contextlib
+
 import pytest
 import torch
 
@@ -8,13 +10,21 @@ from motif_rl.envs import make_maniskill_env
 pytestmark = pytest.mark.sim
 
 
+@contextlib.contextmanager
+def reset_env(robot: str, task: str, seed: int):
+    """The unwrapped ManiSkill env of one pair after ``reset(seed)``; closed afterwards."""
+    env = make_maniskill_env(robot, task)
+    try:
+        env.reset(seed=seed)
+        yield env.unwrapped
+    finally:
+        env.close()
+
+
 @pytest.mark.parametrize("robot", ["panda", "xarm6", "widowxai"])
 def test_stack_cube_reward_is_finite_when_cube_a_sits_on_b_grasped(robot):
     # Upstream divides by the last joint's upper limit, 0 on the xArm6: -inf / nan there.
-    env = make_maniskill_env(robot, "StackCube")
-    try:
-        env.reset(seed=0)
-        u = env.unwrapped
+    with reset_env(robot, "StackCube", 0) as u:
         info = u.evaluate()
         info["is_cubeA_grasped"][:] = True
         info["is_cubeA_on_cubeB"][:] = True
@@ -25,31 +35,21 @@ def test_stack_cube_reward_is_finite_when_cube_a_sits_on_b_grasped(robot):
         assert ((reward >= 6.0) & (reward <= 7.0)).all(), reward
         openness = u._gripper_openness()
         assert ((openness > 0.5) & (openness <= 1.0 + 1e-6)).all(), openness
-    finally:
-        env.close()
 
 
 def test_stack_cube_openness_matches_upstream_on_panda():
-    env = make_maniskill_env("panda", "StackCube")
-    try:
-        env.reset(seed=1)
-        u = env.unwrapped
+    with reset_env("panda", "StackCube", 1) as u:
         upstream = torch.sum(u.agent.robot.get_qpos()[:, -2:], axis=1) / (
             u.agent.robot.get_qlimits()[0, -1, 1] * 2
         )
         torch.testing.assert_close(u._gripper_openness(), upstream)
-    finally:
-        env.close()
 
 
 @pytest.mark.parametrize("robot", ["panda", "xarm6", "widowxai"])
 def test_place_sphere_reward_is_finite_when_the_sphere_sits_on_the_bin_grasped(robot):
     # Upstream divides by the last joint's upper limit, 0 on the xArm6: an xarm6/PlaceSphere
     # evaluation crashed on the -inf return.
-    env = make_maniskill_env(robot, "PlaceSphere")
-    try:
-        env.reset(seed=0)
-        u = env.unwrapped
+    with reset_env(robot, "PlaceSphere", 0) as u:
         info = u.evaluate()
         info["is_obj_grasped"][:] = True
         info["is_obj_on_bin"][:] = True
@@ -61,17 +61,12 @@ def test_place_sphere_reward_is_finite_when_the_sphere_sits_on_the_bin_grasped(r
         info["is_obj_grasped"][:] = False  # released: upstream's ungrasp bonus of 16
         released = u.compute_dense_reward(None, None, info)
         assert (released > reward).all() and (released <= 6 + 18 / 3).all(), released
-    finally:
-        env.close()
 
 
 def test_place_sphere_reward_matches_upstream_on_panda():
     from mani_skill.envs.tasks.tabletop.place_sphere import PlaceSphereEnv
 
-    env = make_maniskill_env("panda", "PlaceSphere")
-    try:
-        env.reset(seed=1)
-        u = env.unwrapped
+    with reset_env("panda", "PlaceSphere", 1) as u:
         info = u.evaluate()
         for on_bin, grasped in ((False, False), (True, False), (True, True)):
             info["is_obj_on_bin"][:] = on_bin
@@ -81,5 +76,3 @@ def test_place_sphere_reward_matches_upstream_on_panda():
                 u.compute_dense_reward(None, None, info),
                 PlaceSphereEnv.compute_dense_reward(u, None, None, info),
             )
-    finally:
-        env.close()

@@ -9,8 +9,7 @@ from motif_rl.embodiment import get_embodiment
 
 from .test_actor import obs
 from .test_oracle_gripper import _trajectory
-from .test_pipeline import POLICY, PREDICTOR, TOKENIZER
-from .tiny_stages import tiny_stage_data
+from .tiny_stages import POLICY, PREDICTOR, TOKENIZER, tiny_stage_data
 
 
 def test_gripper_channel_through_every_stage_and_the_oracle(tmp_path):

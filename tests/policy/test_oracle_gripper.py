@@ -7,12 +7,12 @@ from tensordict import TensorDict
 
 from motif_rl import keys
 from motif_rl.canonical import gripper_state
-from motif_rl.config import TokenizerModelConfig
 from motif_rl.embodiment import get_embodiment, robot_index
 from motif_rl.envs.spec import list_tasks
 from motif_rl.policy.oracle import OracleReferenceWindow, ReferenceTrajectory
 from motif_rl.tokenizer.model import MotifTokenizer
 from motif_rl.tokenizer.modules import make_codebook_module, make_encoder_module
+from tests.tokenizer.conftest import tiny_model_config
 
 SPEC = get_embodiment("xarm6")  # gripper commands 0 (open) .. 0.81 (closed): not already +-1
 
@@ -57,19 +57,7 @@ def test_oracle_windows_carry_the_gripper_and_feed_a_gripper_tokenizer():
     grip = OracleReferenceWindow(
         "xarm6", window=32, ktc=True, reference=lambda t, s: ref, gripper_channel=True
     )
-    tokenizer = MotifTokenizer(
-        TokenizerModelConfig(
-            d_model=16,
-            latent_dim=8,
-            encoder_layers=1,
-            decoder_layers=1,
-            num_heads=2,
-            codebook_size=16,
-            dropout=0.0,
-            gripper_channel=True,
-        ),
-        32,
-    ).eval()
+    tokenizer = MotifTokenizer(tiny_model_config(gripper_channel=True), 32).eval()
     encode, lookup = make_encoder_module(tokenizer), make_codebook_module(tokenizer)
     for t in range(12):
         a, b = _step(plain, 1, t == 0), _step(grip, 1, t == 0)

@@ -11,41 +11,7 @@ from motif_rl.policy.actor import load_actor
 from motif_rl.policy.conditioning import load_conditioning
 
 from .test_actor import obs
-from .tiny_stages import tiny_stage_data
-
-TOKENIZER = [
-    "tokenizer.model.d_model=16",
-    "tokenizer.model.latent_dim=8",
-    "tokenizer.model.encoder_layers=1",
-    "tokenizer.model.decoder_layers=1",
-    "tokenizer.model.num_heads=2",
-    "tokenizer.model.codebook_size=16",
-    "tokenizer.model.discriminator_hidden=16",
-    "tokenizer.train.batch_size=8",
-    "tokenizer.train.max_steps=2",
-]
-PREDICTOR = [
-    "predictor.model.dim=16",
-    "predictor.model.depth=1",
-    "predictor.model.heads=2",
-    "predictor.model.dim_head=8",
-    "predictor.encoders.context_dim=16",
-    "predictor.encoders.state_hidden=16",
-    "predictor.encoders.fixed_dim=8",
-    "predictor.train.batch_size=8",
-    "predictor.train.max_steps=2",
-    "predictor.eval_windows=16",
-]
-POLICY = [
-    "policy.model.hidden_size=16",
-    "policy.model.num_layers=1",
-    "policy.model.num_heads=2",
-    "policy.model.projector_hidden=16",
-    "policy.model.time_frequency_dim=16",
-    "policy.train.batch_size=8",
-    "policy.train.max_steps=2",
-    "policy.train.val_batches=1",
-]
+from .tiny_stages import POLICY, PREDICTOR, TOKENIZER, tiny_stage_data
 
 
 @pytest.fixture(scope="module")

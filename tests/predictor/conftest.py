@@ -3,19 +3,8 @@
 import pytest
 import torch
 
-from tests.policy.tiny_stages import ALLOC, private_motif_dirs
+from tests.policy.tiny_stages import ALLOC, TOKENIZER, private_motif_dirs
 
-TINY_TOKENIZER = [
-    "tokenizer.model.d_model=16",
-    "tokenizer.model.latent_dim=8",
-    "tokenizer.model.encoder_layers=1",
-    "tokenizer.model.decoder_layers=1",
-    "tokenizer.model.num_heads=2",
-    "tokenizer.model.codebook_size=16",
-    "tokenizer.model.discriminator_hidden=16",
-    "tokenizer.train.batch_size=8",
-    "tokenizer.train.max_steps=2",
-]
 TINY_PREDICTOR = [
     "predictor.model.dim=16",
     "predictor.model.depth=1",
@@ -58,11 +47,11 @@ def stage2_env(tmp_path_factory):
             "data.val_fraction=0.25",
         ]
         tok = train_tokenizer(
-            load_recipe("cpu", data + TINY_TOKENIZER), root / "tokenizer", progress=False
+            load_recipe("cpu", data + TOKENIZER), root / "tokenizer", progress=False
         )
         yield {
             "root": root,
             "data": data,
             "tokenizer": tok,
-            "overrides": data + TINY_TOKENIZER + TINY_PREDICTOR,
+            "overrides": data + TOKENIZER + TINY_PREDICTOR,
         }

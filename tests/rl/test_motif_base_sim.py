@@ -9,8 +9,12 @@ from torchrl.envs import InitTracker, TransformedEnv
 from torchrl.envs.utils import ExplorationType
 
 from motif_rl import keys
-from tests.policy.test_pipeline import POLICY, PREDICTOR, TOKENIZER  # tiny sizes of every stage
-from tests.policy.tiny_stages import tiny_stage_data
+from tests.policy.tiny_stages import (  # tiny sizes of every stage
+    POLICY,
+    PREDICTOR,
+    TOKENIZER,
+    tiny_stage_data,
+)
 
 pytestmark = pytest.mark.sim
 

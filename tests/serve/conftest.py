@@ -3,8 +3,7 @@
 import pytest
 import torch
 
-from tests.policy.test_pipeline import POLICY, PREDICTOR, TOKENIZER
-from tests.policy.tiny_stages import tiny_stage_data
+from tests.policy.tiny_stages import POLICY, PREDICTOR, TOKENIZER, tiny_stage_data
 
 
 @pytest.fixture(scope="session")

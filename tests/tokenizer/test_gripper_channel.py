@@ -10,21 +10,9 @@ from motif_rl.checkpoint import CheckpointError
 from motif_rl.config import ConfigError, TokenizerLossConfig, load_recipe
 from motif_rl.tokenizer.loss import MotifTokenizerLoss
 from motif_rl.tokenizer.model import MotifTokenizer
-from tests.policy.tiny_stages import tiny_stage_data
+from tests.policy.tiny_stages import TOKENIZER, tiny_stage_data
 
 from .conftest import tiny_model_config, window_batch
-
-TINY = [
-    "tokenizer.model.d_model=16",
-    "tokenizer.model.latent_dim=8",
-    "tokenizer.model.encoder_layers=1",
-    "tokenizer.model.decoder_layers=1",
-    "tokenizer.model.num_heads=2",
-    "tokenizer.model.codebook_size=16",
-    "tokenizer.model.discriminator_hidden=16",
-    "tokenizer.train.batch_size=8",
-    "tokenizer.train.max_steps=2",
-]
 
 
 def gripper_batch(B=6, seed=0) -> TensorDict:
@@ -93,7 +81,7 @@ def test_trained_checkpoint_records_the_channel_and_stage_two_checks_it(tmp_path
 
     torch.set_num_threads(1)
     with tiny_stage_data(tmp_path) as data:
-        cfg = load_recipe("cpu", data + TINY + ["tokenizer.model.gripper_channel=true"])
+        cfg = load_recipe("cpu", data + TOKENIZER + ["tokenizer.model.gripper_channel=true"])
         ckpt = train_tokenizer(cfg, tmp_path / "tok", progress=False)
         tok, _, ck = load_tokenizer(ckpt, expected=cfg.tokenizer.model, window_size=32)
         assert ck.config["tokenizer"]["model"]["gripper_channel"] is True
@@ -101,7 +89,7 @@ def test_trained_checkpoint_records_the_channel_and_stage_two_checks_it(tmp_path
         # `motif-rl analyze tokenizer`: windows cut as the checkpoint says, metrics per value
         report = analyze_tokenizer(ckpt, tmp_path / "ana", num_windows=64)
         assert len(report["reconstruction"]["mse_per_dim"]) == 10
-        plain = load_recipe("cpu", data + TINY)
+        plain = load_recipe("cpu", data + TOKENIZER)
         with pytest.raises(
             CheckpointError, match=r"tokenizer.model.gripper_channel: True in checkpoint, False"
         ):
