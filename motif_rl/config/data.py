@@ -38,6 +38,10 @@ class DataConfig:
     shots: int = 5
     # a "full" pair keeps its first this-many demonstrations
     full_demos: int = 50
+    # steps the generated demos record after the expert's first success, its last targets held
+    # (`demos generate --hold-steps`; run.generate_demos); 0 = demos end at the success. A
+    # dataset_dir made with another value is refused: give a new data.dataset_dir
+    hold_steps: int = 0
     # H_s: steps in a Stage I pose window
     window_size: int = 32
     # H_a: steps in an action chunk (Stages II/III)
@@ -64,6 +68,7 @@ class DataConfig:
         )
         _check(self.shots >= 1, f"data.shots (K) must be >= 1, got {self.shots}")
         _check(self.full_demos >= 1, f"data.full_demos must be >= 1, got {self.full_demos}")
+        _check(self.hold_steps >= 0, f"data.hold_steps must be >= 0, got {self.hold_steps}")
         _check(
             self.window_size >= 2, f"data.window_size (H_s) must be >= 2, got {self.window_size}"
         )

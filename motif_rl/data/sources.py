@@ -141,7 +141,24 @@ def dataset_folder(data: DataConfig) -> Path:
             f"data.dataset_dir={str(folder)!r} does not exist: generate demonstrations "
             "(`motif-rl demos generate`) or use data.source=synthetic"
         )
+    if data.source == "demos":
+        check_dataset_hold_steps(folder, data.hold_steps)
     return folder
+
+
+def check_dataset_hold_steps(folder: Path, hold_steps: int) -> None:
+    """Fail when the dataset's manifest records another ``hold_steps`` than the config, so a
+    stage's recorded config says what its demos are (no manifest: nothing to compare)."""
+    manifest = Path(folder) / "manifest.json"
+    if not manifest.is_file():
+        return
+    recorded = int(json.loads(manifest.read_text()).get("hold_steps", 0))
+    if recorded != hold_steps:
+        raise RuntimeError(
+            f"data.dataset_dir={str(folder)!r} was generated with --hold-steps {recorded}, the "
+            f"config says data.hold_steps={hold_steps}: set data.hold_steps={recorded} to train "
+            "on it, or point data.dataset_dir at demos made with that setting"
+        )
 
 
 def load_split(data: DataConfig, subset: str, progress: bool = True) -> DemoDataset:

@@ -25,6 +25,7 @@ def cmd_generate(args) -> int:
             seed=args.seed,
             workers=args.workers,
             max_attempts=args.max_attempts,
+            hold_steps=args.hold_steps,
         )
     except (KeyError, ValueError) as err:
         print(f"error: {err.args[0] if isinstance(err, KeyError) else err}", file=sys.stderr)
@@ -101,6 +102,14 @@ def register(subparsers) -> None:
         type=int,
         default=None,
         help="attempts per pair before giving up (default 3*num+10)",
+    )
+    g.add_argument(
+        "--hold-steps",
+        type=int,
+        default=0,
+        metavar="N",
+        help="record N more steps after the first success, holding the expert's last targets "
+        "(default 0: end at the success)",
     )
     g.set_defaults(func=cmd_generate)
 

@@ -36,6 +36,7 @@ from motif_rl.demos.record import (
     MIN_FREE_BYTES,
     PairGenerationError,
     check_free_space,
+    check_hold_steps,
     record_pair,
 )
 from motif_rl.io import folder_lock, output_folder
@@ -62,6 +63,10 @@ class GenerateConfig:
     max_attempts: int | None = None
     # Rewrite a pair's files after this many new successes (resume granularity).
     commit_every: int = 10
+    # Steps recorded after each episode's first success with the expert's last targets held
+    # (arm joints and gripper), so demos show the solved state kept; 0 = end at the success.
+    # One value per dataset: extending files made with another one is refused.
+    hold_steps: int = 0
     # Draw one progress bar per pair (off: no bars, e.g. `motif-rl run --no-progress`).
     progress: bool = True
     # The command line that made the dataset (for the manifest).
@@ -83,6 +88,8 @@ class GenerateConfig:
             raise ValueError(f"--workers must be >= 1, got {self.workers}")
         if self.commit_every < 1:
             raise ValueError("commit_every must be >= 1")
+        if self.hold_steps < 0:
+            raise ValueError(f"--hold-steps must be >= 0, got {self.hold_steps}")
 
 
 def _exit_with_parent(parent: int, poll_s: float = 1.0) -> None:
@@ -122,7 +129,15 @@ def _run_pair(cfg: GenerateConfig, robot: str, task: str, update=None) -> tuple[
 
     try:
         record_pair(
-            cfg.out, robot, task, cfg.num, cfg.seed, cfg.max_attempts, cfg.commit_every, report
+            cfg.out,
+            robot,
+            task,
+            cfg.num,
+            cfg.seed,
+            cfg.max_attempts,
+            cfg.commit_every,
+            report,
+            hold_steps=cfg.hold_steps,
         )
     except (PairGenerationError, DataFormatError) as err:
         return robot, task, str(err)
@@ -147,11 +162,17 @@ def generate(cfg: GenerateConfig) -> dict[tuple[str, str], str]:
 
     Returns ``{(robot, task): error}`` for the pairs that fell short. Raises
     :class:`~motif_rl.io.OutputPathError` for an ``out`` that is a file and
-    :class:`PairGenerationError` when its disk is (nearly) full.
+    :class:`PairGenerationError` when its disk is (nearly) full or its manifest records
+    another ``hold_steps`` (nothing is written then).
     """
     out = output_folder(cfg.out)
     check_free_space(out, MIN_FREE_BYTES, "demos generate")
     with folder_lock(out / ".lock", f"demo generation in {out}", prefix="[demos]"):
+        manifest = out / MANIFEST
+        if manifest.exists():
+            check_hold_steps(
+                int(read_json(manifest).get("hold_steps", 0)), cfg.hold_steps, f"dataset {out}"
+            )
         return _generate(cfg)
 
 
@@ -268,6 +289,7 @@ def write_manifest(cfg: GenerateConfig) -> dict:
         "tasks": tasks,
         "num_per_pair": max(cfg.num, int(old.get("num_per_pair", 0))),
         "base_seed": cfg.seed,
+        "hold_steps": cfg.hold_steps,
         "seed_rule": (
             "attempt i of a pair uses seed base_seed + i (motif_rl.seeds.demo_seed); "
             "evaluation seeds are >= 1000000"

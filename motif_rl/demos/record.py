@@ -55,32 +55,51 @@ class PairState:
     seconds: float = 0.0
     # Failure reasons and how often they happened.
     failures: dict | None = None
+    # Steps recorded after each episode's first success, holding its targets (--hold-steps).
+    hold_steps: int = 0
 
 
-def committed_state(root: Path, robot: str, task: str, base_seed: int) -> PairState:
-    """State of the pair's files; a fresh state if there are none or they are inconsistent."""
+def check_hold_steps(recorded: int, asked: int, what: str) -> None:
+    """PairGenerationError when files made with ``recorded`` hold steps would be extended with
+    ``asked``: one dataset holds one setting (files without one count as 0)."""
+    if recorded != asked:
+        raise PairGenerationError(
+            f"{what} was generated with --hold-steps {recorded}, this run uses --hold-steps "
+            f"{asked}; generate into a new --out directory (recipes: a new data.dataset_dir)"
+        )
+
+
+def committed_state(
+    root: Path, robot: str, task: str, base_seed: int, hold_steps: int = 0
+) -> PairState:
+    """State of the pair's files; a fresh state if there are none or they are inconsistent.
+    :class:`PairGenerationError` (files untouched) if they were made with another seed or
+    ``hold_steps``."""
     h5_path, json_path = pair_paths(root, robot, task)
+    fresh = PairState(base_seed=base_seed, failures={}, hold_steps=hold_steps)
     if not json_path.exists():
-        return PairState(base_seed=base_seed, failures={})
+        return fresh
     try:
         validate_pair(root, robot, task, full=False)
     except DataFormatError as err:
         print(f"[demos] {robot}/{task}: discarding inconsistent files ({err})", flush=True)
         for p in (h5_path, json_path):
             p.unlink(missing_ok=True)
-        return PairState(base_seed=base_seed, failures={})
+        return fresh
     gen = read_json(json_path)["motif"]["generation"]
     if int(gen["base_seed"]) != base_seed:
         raise PairGenerationError(
             f"{json_path} was generated with --seed {gen['base_seed']}, this run uses --seed "
             f"{base_seed}; use the same seed to extend it, or a new --out directory"
         )
+    check_hold_steps(int(gen.get("hold_steps", 0)), hold_steps, str(json_path))
     return PairState(
         episodes=len(read_json(json_path)["episodes"]),
         attempts=int(gen["attempts"]),
         base_seed=base_seed,
         seconds=float(gen.get("seconds", 0.0)),
         failures=dict(gen.get("failures", {})),
+        hold_steps=hold_steps,
     )
 
 
@@ -153,6 +172,7 @@ def _commit(
             "successes": len(episodes),
             "seconds": round(state.seconds, 2),
             "failures": state.failures,
+            "hold_steps": state.hold_steps,
         },
     }
     write_json(json_path, meta)
@@ -168,6 +188,7 @@ def record_pair(
     commit_every: int = 10,
     on_progress: ProgressFn | None = None,
     min_steps: int = 10,
+    hold_steps: int = 0,
 ) -> PairState:
     """Generate demos of ``robot``/``task`` until ``root`` holds ``num`` (resumes existing files).
 
@@ -176,14 +197,18 @@ def record_pair(
     :class:`PairGenerationError` after committing what succeeded. Episodes that succeed in
     fewer than ``min_steps`` steps (a layout already solved at reset, e.g. a PickCube goal
     inside the cube) count as failed attempts: they would be empty demonstrations.
+    ``hold_steps``: steps recorded after each first success with the expert's last targets
+    held (``run_expert``); resuming files made with another value is refused.
     """
     from mani_skill.utils.wrappers.record import RecordEpisode
 
     from motif_rl.envs import make_maniskill_env
     from motif_rl.experts import run_expert
 
+    if hold_steps < 0:
+        raise ValueError(f"hold_steps must be >= 0, got {hold_steps}")
     root = Path(root)
-    state = committed_state(root, robot, task, base_seed)
+    state = committed_state(root, robot, task, base_seed, hold_steps)
     max_attempts = 3 * num + 10 if max_attempts is None else max_attempts
     if on_progress:
         on_progress(state.episodes, state.attempts)
@@ -216,8 +241,10 @@ def record_pair(
             else:
                 check_free_space(root, MIN_FREE_BYTES, f"pair {robot}/{task}")
             t0 = time.perf_counter()
-            result = run_expert(env, seed=demo_seed(base_seed, state.attempts))
-            if result.success and result.steps < min_steps:  # solved at reset: nothing to imitate
+            result = run_expert(
+                env, seed=demo_seed(base_seed, state.attempts), hold_steps=hold_steps
+            )
+            if result.success and result.steps - result.held < min_steps:  # solved at reset
                 result.success, result.reason = (
                     False,
                     f"trivial episode (success within {min_steps} steps)",

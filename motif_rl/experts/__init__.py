@@ -42,6 +42,8 @@ class ExpertResult:
     steps: int
     # Why it failed ("" on success).
     reason: str = ""
+    # Of ``steps``, those recorded after the first success holding its targets (hold_steps).
+    held: int = 0
 
 
 def get_expert(task: str) -> Callable[[EmbodimentPlanner], None]:
@@ -50,8 +52,16 @@ def get_expert(task: str) -> Callable[[EmbodimentPlanner], None]:
     return EXPERTS[task]
 
 
-def run_expert(env, seed: int, task: str | None = None) -> ExpertResult:
-    """Reset ``env`` with ``seed`` and run its task's expert until success or failure."""
+def run_expert(env, seed: int, task: str | None = None, hold_steps: int = 0) -> ExpertResult:
+    """Reset ``env`` with ``seed`` and run its task's expert until success or failure.
+
+    ``hold_steps`` > 0: after the first success, step that many more times with the last
+    commanded targets (arm joints and gripper unchanged; fewer if the episode truncates), so
+    the episode shows the solved state held. It then succeeds only if its last step is a
+    success ("success lost while holding" otherwise). ``steps`` counts every step taken.
+    """
+    if hold_steps < 0:
+        raise ValueError(f"hold_steps must be >= 0, got {hold_steps}")
     base = env.unwrapped
     task = task or base.pair_spec.task
     expert = get_expert(task)
@@ -62,7 +72,16 @@ def run_expert(env, seed: int, task: str | None = None) -> ExpertResult:
         with contextlib.redirect_stdout(io.StringIO()):
             expert(planner)
     except EpisodeSucceeded:
-        return ExpertResult(True, planner.elapsed_steps)
+        held = planner.hold_after_success(hold_steps)
+        if held and not bool(planner.last_info["success"]):
+            return ExpertResult(
+                False,
+                planner.elapsed_steps,
+                f"success lost while holding [after {held} of {hold_steps} hold steps: "
+                f"{end_state_reason(base, planner.last_info)}]",
+                held,
+            )
+        return ExpertResult(True, planner.elapsed_steps, held=held)
     except ExpertFailure as err:
         return ExpertResult(False, planner.elapsed_steps, str(err))
     success = bool(planner.last_info.get("success", False))

@@ -10,7 +10,8 @@ so experts only speak about world directions: *approach along -z, close along y*
 Experts call :meth:`move_to`, :meth:`open_gripper`, :meth:`close_gripper`; the
 planner steps the env with joint-position actions ``[arm qpos (J_arm), gripper (1)]``,
 stops the episode at the first success (:class:`EpisodeSucceeded`) and fails it on
-truncation or when no plan exists (:class:`ExpertFailure`).
+truncation or when no plan exists (:class:`ExpertFailure`); :meth:`hold_after_success` can
+then record the solved state held for a few more steps.
 """
 
 from __future__ import annotations
@@ -130,15 +131,21 @@ class EmbodimentPlanner(TwoFingerGripperMotionPlanningSolver):
         return sapien.Pose(T)
 
     # -- stepping ------------------------------------------------------------------
-    def _step(self, arm_qpos: np.ndarray):
+    def _send(self, arm_qpos: np.ndarray) -> tuple[bool, dict]:
+        """One env step towards ``arm_qpos`` (J_arm,) with the current gripper command;
+        returns (truncated, info)."""
         self.arm_target = np.asarray(arm_qpos, dtype=np.float64)
         action = np.hstack([self.arm_target, self.gripper_state]).astype(np.float32)
         _, _, _, truncated, info = self.env.step(action)
         self.elapsed_steps += 1
         self.last_info = info
+        return bool(truncated), info
+
+    def _step(self, arm_qpos: np.ndarray):
+        truncated, info = self._send(arm_qpos)
         if self.stop_on_success and bool(info["success"]):
             raise EpisodeSucceeded
-        if bool(truncated):
+        if truncated:
             raise ExpertFailure(f"episode truncated after {self.elapsed_steps} steps")
         return info
 
@@ -162,6 +169,19 @@ class EmbodimentPlanner(TwoFingerGripperMotionPlanningSolver):
         """Keep the current targets for ``steps`` steps (let the scene settle)."""
         for _ in range(steps):
             self._step(self.arm_target)
+
+    def hold_after_success(self, steps: int) -> int:
+        """After :class:`EpisodeSucceeded`: keep the last commanded targets (arm joints and
+        gripper, so the same action) for ``steps`` more steps without stopping at success, so
+        the demo shows the solved state held. Stops early, without failing, when the episode
+        truncates. Returns the steps taken."""
+        if steps < 0:
+            raise ValueError(f"hold steps must be >= 0, got {steps}")
+        for k in range(steps):
+            truncated, _ = self._send(self.arm_target)
+            if truncated:
+                return k + 1
+        return steps
 
     # -- planning ------------------------------------------------------------------
     def tilted(self, pose: sapien.Pose, tilt: float) -> sapien.Pose:

@@ -198,7 +198,7 @@ class RecipeRun:
         with folder_lock(lock, f"demo generation in {root}"):
             for robots, tasks in demo_jobs(pairs):  # the allocated pairs, nothing else
                 if all(
-                    _demos_present(root, robot, task, num, r.demo_seed)
+                    _demos_present(root, robot, task, num, r.demo_seed, d.hold_steps)
                     for robot in robots
                     for task in tasks
                 ):
@@ -210,6 +210,7 @@ class RecipeRun:
                     num=num,
                     seed=r.demo_seed,
                     workers=r.demo_workers,
+                    hold_steps=d.hold_steps,
                     progress=self.progress,
                 )
                 failed.update(generate(gen))
@@ -381,9 +382,11 @@ class RecipeRun:
         return json.loads((eval_dir / "results.json").read_text())
 
 
-def _demos_present(root: Path, robot: str, task: str, num: int, seed: int) -> bool:
+def _demos_present(
+    root: Path, robot: str, task: str, num: int, seed: int, hold_steps: int = 0
+) -> bool:
     """Whether ``root`` already holds ``num`` demos of the pair generated with base seed
-    ``seed``."""
+    ``seed`` and ``hold_steps`` (other files go to the generator, which refuses them)."""
     from motif_rl.data.trajectory_file import pair_paths, read_json
 
     h5, js = pair_paths(root, robot, task)
@@ -391,8 +394,11 @@ def _demos_present(root: Path, robot: str, task: str, num: int, seed: int) -> bo
         return False
     try:
         meta = read_json(js)
+        gen = meta["motif"]["generation"]
         return (
-            len(meta["episodes"]) >= num and int(meta["motif"]["generation"]["base_seed"]) == seed
+            len(meta["episodes"]) >= num
+            and int(gen["base_seed"]) == seed
+            and int(gen.get("hold_steps", 0)) == hold_steps
         )
     except (KeyError, ValueError, TypeError):
         return False

@@ -58,7 +58,15 @@ def write_sealed_pair(
 
 
 def fake_record_pair(
-    root, robot, task, num, base_seed=0, max_attempts=None, commit_every=10, on_progress=None
+    root,
+    robot,
+    task,
+    num,
+    base_seed=0,
+    max_attempts=None,
+    commit_every=10,
+    on_progress=None,
+    hold_steps=0,
 ):
     """``record_pair`` without a simulator: seeds continue from the committed episodes read at
     the start; every commit rewrites (episodes committed now) + (new ones), as the real one."""

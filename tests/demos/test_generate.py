@@ -15,7 +15,7 @@ class _Killed(Exception):
     pass
 
 
-def _failing_expert(env, seed):
+def _failing_expert(env, seed, hold_steps=0):
     """An expert that never succeeds (resets, takes one step, gives up)."""
     import motif_rl.experts as experts
 
@@ -114,7 +114,7 @@ def test_generate_cli_rejects_unknown_names(tmp_path, capsys):
 def test_episodes_solved_at_reset_are_not_kept(tmp_path, monkeypatch):
     import motif_rl.experts as experts
 
-    def instant_success(env, seed):
+    def instant_success(env, seed, hold_steps=0):
         env.reset(seed=seed)
         env.step(env.action_space.sample())
         return experts.ExpertResult(True, 1)
