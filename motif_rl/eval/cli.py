@@ -1,4 +1,7 @@
-"""``motif-rl eval --policy CKPT|random ...`` and ``motif-rl report RUN_DIR [RUN_DIR ...]``.
+"""``motif-rl eval --policy CKPT|random ... [KEY=VALUE ...]`` and ``motif-rl report RUN_DIR ...``.
+
+``KEY=VALUE`` words are test-time settings of a MOTIF checkpoint (``policy.actor.n_action_steps``,
+``policy.actor.noise_seed``, ``policy.flow.inference_steps``, ``policy.flow.integrator``).
 
 Imports only argparse and the stdlib at module level; handlers import the rest.
 """
@@ -16,6 +19,7 @@ def cmd_eval(args) -> int:
         check_observation,
         eval_allocation,
         policy_metadata,
+        resolve_test_time,
     )
     from motif_rl.eval.protocol import select_pairs
     from motif_rl.eval.results import ResultsError
@@ -27,6 +31,7 @@ def cmd_eval(args) -> int:
     try:
         allocation, source = eval_allocation(args.policy, args.allocation, args.recipe)
         check_observation(args.policy, args.obs)  # before any process starts: says what to run
+        test_time = resolve_test_time(args.policy, args.overrides or [])  # checked here too
         request = EvalRequest(
             policy=args.policy,
             pairs=select_pairs(args.pairs, allocation, source),
@@ -44,6 +49,7 @@ def cmd_eval(args) -> int:
                 **policy_metadata(args.policy),
                 **({"method": args.method} if args.method else {}),
             },
+            test_time=test_time,
         )
         # Under torchrun the pairs are spread over the ranks; rank 0 writes the reports.
         results = (
@@ -111,7 +117,9 @@ def register(subparsers) -> None:
         "Rerunning the same command resumes: finished pairs are kept, crashed ones retried. "
         "A checkpoint is evaluated on the Few/Full split it was trained with (its manifest); "
         "random/hold on --allocation or --recipe's (default: the paper's Table 2a). "
-        "One evaluation at a time per --out: a second one waits for the first, then resumes.",
+        "One evaluation at a time per --out: a second one waits for the first, then resumes. "
+        "KEY=VALUE words change a MOTIF checkpoint's test-time settings without retraining "
+        "(another evaluation: use another --out).",
     )
     p.add_argument(
         "--policy",
@@ -167,6 +175,15 @@ def register(subparsers) -> None:
     )
     p.add_argument(
         "--overwrite", action="store_true", help="replace another run's results in --out"
+    )
+    p.add_argument(
+        "overrides",
+        nargs="*",
+        metavar="KEY=VALUE",
+        help="test-time settings of a MOTIF policy (or gt-motif oracle) checkpoint: "
+        "policy.actor.n_action_steps (1..H_a), policy.actor.noise_seed, "
+        "policy.flow.inference_steps, policy.flow.integrator (euler|rk4); "
+        "e.g. policy.actor.n_action_steps=4 policy.flow.inference_steps=8",
     )
     p.set_defaults(func=cmd_eval)
 

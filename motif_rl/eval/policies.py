@@ -18,13 +18,18 @@ to the function that turns the checkpoint into a TorchRL actor for one robot:
     residual          a policy refined by residual RL: its base policy (recorded in the
                       checkpoint) through :func:`load_policy`, plus the residual
                       (motif_rl.residual.actor.load_residual_actor)
+
+Test-time settings (``motif-rl eval ... policy.actor.n_action_steps=4``, see
+``motif_rl.policy.rollout_settings``) reach the loaders of :data:`SETTINGS_STAGES` only; for
+every other policy they are refused (:func:`resolve_test_time`, :func:`load_policy`).
 """
 
 from __future__ import annotations
 
 import json
-from collections.abc import Callable
+from collections.abc import Callable, Iterable, Mapping
 from pathlib import Path
+from typing import Any
 
 import torch
 from tensordict.nn import TensorDictModuleBase
@@ -71,6 +76,10 @@ ACTOR_LOADERS: dict[str, Callable[[Path, str], TensorDictModuleBase]] = {
     RESIDUAL_STAGE: load_refined_actor,
     ORACLE_STAGE: load_oracle_actor,
 }
+
+
+# stages whose loaders take the test-time settings (motif_rl.policy.rollout_settings)
+SETTINGS_STAGES = ("policy", ORACLE_STAGE)
 
 
 class PolicyError(ValueError):
@@ -237,8 +246,72 @@ def check_observation(spec: str, obs: str) -> None:
     )
 
 
-def load_policy(spec: str, robot: str, env):
-    """A TorchRL actor for ``robot`` acting in ``env`` (used for its action spec)."""
+def _refuse_settings(spec: str, stage: str | None, settings: Mapping[str, Any]) -> None:
+    """PolicyError unless ``settings`` is empty or the policy's loader takes them."""
+    if not settings or stage in SETTINGS_STAGES:
+        return
+    what = {
+        None: "a built-in policy",
+        "diffusion_policy": "a Diffusion Policy baseline (its chunk settings are baseline_dp.*, "
+        "fixed in its checkpoint)",
+        RESIDUAL_STAGE: "a residual checkpoint (its residual was trained on its base policy's "
+        "rollouts with the base's own settings)",
+    }.get(stage, f"a {stage!r} checkpoint")
+    raise PolicyError(
+        f"test-time settings ({', '.join(settings)}) apply to a MOTIF policy checkpoint (stage "
+        f"policy) or its gt-motif oracle ({ORACLE_STAGE}); --policy {spec} is {what}: drop them"
+    )
+
+
+def resolve_test_time(spec: str, words: Iterable[str]) -> dict[str, Any]:
+    """The test-time settings of ``motif-rl eval``'s ``key=value`` words for ``--policy spec``:
+    ``{"policy.actor.n_action_steps": 4, ...}`` (typed, sorted), checked against the
+    checkpoint's own config and action horizon without loading its weights. ConfigError for a
+    key that is not a test-time setting or a bad value, PolicyError for a policy whose loader
+    does not take them; ``{}`` without words."""
+    from motif_rl.checkpoint import CONFIG_FILE, resolve_checkpoint
+    from motif_rl.config.overrides import from_dict
+    from motif_rl.config.policy import PolicyStageConfig
+    from motif_rl.policy.rollout_settings import (
+        parse_rollout_settings,
+        rollout_kwargs,
+        with_rollout_settings,
+    )
+
+    settings = parse_rollout_settings(words)
+    if not settings:
+        return {}
+    if spec in BUILTIN_POLICIES:
+        _refuse_settings(spec, None, settings)
+    path = Path(spec).expanduser().resolve()
+    manifest = _manifest(path)
+    _refuse_settings(spec, manifest.get("stage"), settings)
+    ckpt = resolve_checkpoint(path)
+    try:
+        config = json.loads((ckpt / CONFIG_FILE).read_text())
+        pcfg = from_dict(PolicyStageConfig, config["policy"], prefix="policy.")
+        horizon = int(manifest["shapes"]["action_horizon"])
+    except (OSError, json.JSONDecodeError, KeyError, TypeError) as err:
+        raise PolicyError(
+            f"{ckpt}: cannot read the policy config and action horizon the test-time settings "
+            f"are checked against ({type(err).__name__}: {err})"
+        ) from None
+    with_rollout_settings(pcfg, horizon, **rollout_kwargs(settings))
+    return settings
+
+
+def load_policy(
+    spec: str, robot: str, env, test_time: Mapping[str, Any] | None = None
+) -> TensorDictModuleBase:
+    """A TorchRL actor for ``robot`` acting in ``env`` (used for its action spec).
+
+    test_time: dotted test-time settings (:func:`resolve_test_time`), passed to the loader as
+    keywords; refused (PolicyError) for a policy whose loader does not take them."""
+    from motif_rl.policy.rollout_settings import rollout_kwargs
+
+    settings = dict(test_time or {})
+    if spec in BUILTIN_POLICIES:
+        _refuse_settings(spec, None, settings)
     if spec == "random":
         from torchrl.envs.utils import RandomPolicy
 
@@ -253,7 +326,8 @@ def load_policy(spec: str, robot: str, env):
             f"{path}: a checkpoint of stage {stage!r} cannot act; evaluate a policy checkpoint "
             f"(stages {', '.join(ACTOR_LOADERS)}) or 'random'"
         )
-    return loader(path, robot)
+    _refuse_settings(spec, stage, settings)
+    return loader(path, robot, **rollout_kwargs(settings))
 
 
 class _HoldJoints(torch.nn.Module):

@@ -35,7 +35,7 @@ from motif_rl.eval.metrics import EpisodeOutcome
 class EvalRequest:
     """One evaluation run."""
 
-    # "random" or a policy checkpoint directory.
+    # "random", "hold" or a policy checkpoint directory.
     policy: str
     # (robot, task) pairs to evaluate, in table order.
     pairs: list[tuple[str, str]]
@@ -64,6 +64,10 @@ class EvalRequest:
     env_factory: str = "motif_rl.envs:make_env"
     # Free-form facts stored in results.json (method name, shots, ...).
     metadata: dict = field(default_factory=dict)
+    # Test-time settings passed to the policy's loader, {dotted key: value} (e.g.
+    # {"policy.actor.n_action_steps": 4}; motif_rl.policy.rollout_settings); {}: the
+    # checkpoint's own. Part of the identity and recorded in results.json's metadata.test_time.
+    test_time: dict = field(default_factory=dict)
 
     def __post_init__(self):
         if self.episodes < 1:
@@ -86,6 +90,14 @@ class EvalRequest:
             raise ValueError(f"--seed must be >= 0, got {self.seed}")
         if not self.pairs:
             raise ValueError("no pairs to evaluate")
+        if not isinstance(self.test_time, dict):
+            raise ValueError(
+                f"test_time must be a {{dotted key: value}} dict, got {self.test_time!r}"
+            )
+        if self.test_time:  # typed and sorted: the identity compares them
+            from motif_rl.policy.rollout_settings import check_rollout_settings
+
+            self.test_time = check_rollout_settings(self.test_time)  # ConfigError: not a setting
 
     def identity(self) -> dict:
         """What must match for a rerun to resume this output dir."""
@@ -94,12 +106,15 @@ class EvalRequest:
         gpu_sim = (
             {"sim_backend": "physx_cuda"} if self.num_envs > 1 else {}
         )  # GPU physics differs from CPU physics
+        # only when given: runs without settings keep the identity they always had (resume)
+        settings = {"test_time": dict(self.test_time)} if self.test_time else {}
         return {
             **describe_policy(self.policy),
             "episodes": self.episodes,
             "seed": self.seed,
             "obs": self.obs,
             **gpu_sim,
+            **settings,
         }
 
 
@@ -155,7 +170,7 @@ def rollout_pair(request: EvalRequest, robot: str, task: str) -> list[EpisodeOut
             episode_seeds=seeds[: request.video],
             render_mode="rgb_array",
         )
-        policy = load_policy(request.policy, robot, env)
+        policy = load_policy(request.policy, robot, env, test_time=request.test_time)
         steps = env.pair_spec.max_episode_steps
         for seed in seeds[: request.video]:
             frames: list = []
@@ -185,7 +200,7 @@ def rollout_pair(request: EvalRequest, robot: str, task: str) -> list[EpisodeOut
             **({"num_envs": n} if n > 1 else {}),
         )
         steps = env.pair_spec.max_episode_steps
-        policy = load_policy(request.policy, robot, env)
+        policy = load_policy(request.policy, robot, env, test_time=request.test_time)
         if n > 1 and isinstance(policy, torch.nn.Module):
             policy = policy.to(env.device)  # act where the GPU sim is
         collector = Collector(
@@ -320,6 +335,7 @@ def write_reports(request: EvalRequest, allocation: dict) -> dict:
         "policy": request.policy,
         "episodes": request.episodes,
         "seed": request.seed,
+        **({"test_time": dict(request.test_time)} if request.test_time else {}),
     }
     results = rebuild_results(out, allocation, metadata)
     write_run_report(out, results)

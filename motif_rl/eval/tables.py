@@ -176,6 +176,10 @@ def run_report_markdown(res: Mapping, title: str = "Evaluation results") -> str:
     ci = res.get("intervals", {})
     out = [f"# {title}", ""]
     facts = ", ".join(f"{k}={v}" for k, v in meta.items() if isinstance(v, (str, int, float, bool)))
+    settings = meta.get("test_time")
+    if isinstance(settings, Mapping) and settings:  # motif-rl eval ... KEY=VALUE
+        given = " ".join(f"{k}={v}" for k, v in settings.items())
+        facts = f"{facts}; test-time settings: {given}" if facts else f"test-time settings: {given}"
     if facts:
         out += [f"Run: {facts}", ""]
     if not res.get("complete", True):

@@ -6,7 +6,8 @@
 - ``loss``: ``FlowPolicyLoss`` -> ``loss_flow``;
 - ``conditioning``: the frozen Stage II context + motif chain (predicted / ground_truth / none);
 - ``modules`` / ``actor``: TensorDict wrappers and ``load_actor(ckpt_dir, robot)``;
-- ``oracle``: the gt-motif upper bound (motifs from an expert-reference trajectory).
+- ``oracle``: the gt-motif upper bound (motifs from an expert-reference trajectory);
+- ``rollout_settings``: the test-time settings a checkpoint may be rolled out with (no retraining).
 
 Its config is ``motif_rl.config.policy``; its training loop ``motif_rl.train.policy``.
 

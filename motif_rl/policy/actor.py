@@ -4,7 +4,7 @@
       PROPRIO --ProprioInput--> POLICY_PROPRIO
       obs --context encoders--> CONTEXT_TOKENS, CONTEXT_MASK --predictor--> MOTIF_PRED
           --Stage I codebook--> MOTIF_Z_Q                      (skipped for motif="none")
-      --flow policy (Euler, 4 steps)--> ACTION_CHUNK (normalised)
+      --flow policy (Euler, 4 steps; policy.flow.*)--> ACTION_CHUNK (normalised)
           --de-normalise--> POLICY_ACTION_CHUNK (H_a, A)
     wrapped by torchrl's MultiStepActorWrapper: one ACTION per env step from the cached chunk,
     a new chunk every ``n_action_steps`` steps and whenever ``is_init`` is set (env reset).
@@ -40,6 +40,7 @@ from motif_rl.policy.flow import FlowMatching
 from motif_rl.policy.model import MotifFlowPolicy, PolicyShapes
 from motif_rl.policy.modules import make_policy_modules
 from motif_rl.policy.projectors import UnknownRobotError
+from motif_rl.policy.rollout_settings import with_rollout_settings
 
 
 def with_init_tracker(env):
@@ -194,6 +195,9 @@ def load_actor(
     conditioning: Conditioning | None = None,
     env=None,
     n_action_steps: int | None = None,
+    inference_steps: int | None = None,
+    integrator: str | None = None,
+    noise_seed: int | None = None,
     device: str | torch.device = "cpu",
 ) -> ChunkedActor:
     """The deployed actor of a Stage III checkpoint for ``robot``.
@@ -201,12 +205,21 @@ def load_actor(
     conditioning: the frozen Stage II/I modules (default: loaded from the predictor checkpoint
         recorded in the policy's manifest); checked against the fingerprints recorded at training.
     env: if given, its action spec must be this robot's action space.
-    n_action_steps: actions executed per chunk (default: the checkpoint's
-        policy.actor.n_action_steps).
+    n_action_steps, inference_steps, integrator, noise_seed: test-time settings
+        (``motif_rl.policy.rollout_settings``; None: the checkpoint's ``policy.actor.*`` /
+        ``policy.flow.*`` value); a bad value is a ConfigError naming the key and its range.
     """
     ckpt = load_checkpoint(ckpt_dir)
     policy, pcfg = policy_from_checkpoint(ckpt)
     shapes = policy.shapes
+    pcfg = with_rollout_settings(
+        pcfg,
+        shapes.action_horizon,
+        n_action_steps=n_action_steps,
+        inference_steps=inference_steps,
+        integrator=integrator,
+        noise_seed=noise_seed,
+    )
     if robot not in shapes.robots:
         raise UnknownRobotError(
             f"the policy {ckpt.path} has no projector for robot {robot!r}; it knows "
@@ -240,7 +253,7 @@ def load_actor(
         stats,
         robot,
         pcfg.motif,
-        n_action_steps or pcfg.actor.n_action_steps,
+        pcfg.actor.n_action_steps,
         pcfg.actor.noise_seed,
     )
     conditioning.to(device)

@@ -266,14 +266,23 @@ def write_oracle_checkpoint(policy_checkpoint: str | Path, out_dir: str | Path) 
 
 
 def load_oracle_actor(
-    ckpt_dir: str | Path, robot: str, *, reference=None, device: str | torch.device = "cpu"
+    ckpt_dir: str | Path,
+    robot: str,
+    *,
+    reference=None,
+    n_action_steps: int | None = None,
+    inference_steps: int | None = None,
+    integrator: str | None = None,
+    noise_seed: int | None = None,
+    device: str | torch.device = "cpu",
 ) -> OracleActor:
     """The oracle actor of a :func:`write_oracle_checkpoint` folder for ``robot``.
 
     Built like ``motif_rl.policy.load_actor`` (same modules, same fingerprint checks), except
     that the conditioning is ``ground_truth`` and its pose windows come from
     :class:`OracleReferenceWindow`. ``reference``: a ``(task, seed) -> ReferenceTrajectory``
-    callable (default: :class:`ExpertReference`).
+    callable (default: :class:`ExpertReference`). ``n_action_steps``, ``inference_steps``,
+    ``integrator``, ``noise_seed``: test-time settings, as for ``load_actor``.
     """
     from tensordict.nn import TensorDictSequential
     from torchrl.modules.tensordict_module.actors import MultiStepActorWrapper
@@ -290,6 +299,7 @@ def load_oracle_actor(
     from motif_rl.policy.flow import FlowMatching
     from motif_rl.policy.modules import make_policy_modules
     from motif_rl.policy.projectors import UnknownRobotError
+    from motif_rl.policy.rollout_settings import with_rollout_settings
 
     manifest = json.loads((resolve_checkpoint(ckpt_dir) / MANIFEST_FILE).read_text())
     if manifest.get("stage") != ORACLE_STAGE:
@@ -305,6 +315,14 @@ def load_oracle_actor(
             "the oracle needs a ground_truth policy"
         )
     shapes = policy.shapes
+    pcfg = with_rollout_settings(
+        pcfg,
+        shapes.action_horizon,
+        n_action_steps=n_action_steps,
+        inference_steps=inference_steps,
+        integrator=integrator,
+        noise_seed=noise_seed,
+    )
     if robot not in shapes.robots:
         raise UnknownRobotError(
             f"the policy {ckpt.path} has no projector for robot {robot!r}; "
