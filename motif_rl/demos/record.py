@@ -57,6 +57,9 @@ class PairState:
     failures: dict | None = None
     # Steps recorded after each episode's first success, holding its targets (--hold-steps).
     hold_steps: int = 0
+    # Stored episodes recorded without the hold: their success did not survive it, so the
+    # same seed was run again ending at the first success (each episode's ``held_steps``).
+    unheld: int = 0
 
 
 def check_hold_steps(recorded: int, asked: int, what: str) -> None:
@@ -100,6 +103,7 @@ def committed_state(
         seconds=float(gen.get("seconds", 0.0)),
         failures=dict(gen.get("failures", {})),
         hold_steps=hold_steps,
+        unheld=int(gen.get("unheld_episodes", 0)),
     )
 
 
@@ -123,8 +127,11 @@ def _commit(
     new_ids: list[int],
     state: PairState,
     requested: int = 0,
+    held: dict[int, int] | None = None,
 ) -> None:
-    """Rewrite the pair's files as old episodes + the recorder's episodes ``new_ids``."""
+    """Rewrite the pair's files as old episodes + the recorder's episodes ``new_ids``
+    (``held``: recorder episode id -> steps held after its first success, stored per episode
+    as ``held_steps`` when the pair holds)."""
     import h5py
 
     from motif_rl.embodiment import get_embodiment
@@ -149,6 +156,8 @@ def _commit(
                 k = len(episodes)
                 copy_checksummed(recorder._h5_file[f"traj_{rid}"], dst, f"traj_{k}")
                 ep = dict(rec_eps[rid], episode_id=k)
+                if state.hold_steps:
+                    ep["held_steps"] = int((held or {}).get(rid, 0))
                 dst[f"traj_{k}"].create_dataset(
                     "progress", data=progress(int(ep["elapsed_steps"])), fletcher32=True
                 )
@@ -173,6 +182,7 @@ def _commit(
             "seconds": round(state.seconds, 2),
             "failures": state.failures,
             "hold_steps": state.hold_steps,
+            "unheld_episodes": state.unheld,
         },
     }
     write_json(json_path, meta)
@@ -203,7 +213,7 @@ def record_pair(
     from mani_skill.utils.wrappers.record import RecordEpisode
 
     from motif_rl.envs import make_maniskill_env
-    from motif_rl.experts import run_expert
+    from motif_rl.experts import LOST_WHILE_HOLDING, run_expert
 
     if hold_steps < 0:
         raise ValueError(f"hold_steps must be >= 0, got {hold_steps}")
@@ -228,22 +238,29 @@ def record_pair(
         source_desc="motif-rl generic two-finger mplib expert (motif_rl.experts)",
     )
     pending: list[int] = []
+    held: dict[int, int] = {}  # recorder episode id -> steps held after its first success
     try:
         while state.episodes + len(pending) < num and state.attempts < max_attempts:
             if pending:  # keep HDF5 off a full disk (it crashes there); commit what succeeded
                 try:
                     check_free_space(root, MIN_FREE_BYTES, f"pair {robot}/{task}")
                 except PairGenerationError:
-                    _commit(root, robot, task, env, pending, state, num)
+                    _commit(root, robot, task, env, pending, state, num, held)
                     state.episodes += len(pending)
                     pending = []
                     raise
             else:
                 check_free_space(root, MIN_FREE_BYTES, f"pair {robot}/{task}")
             t0 = time.perf_counter()
-            result = run_expert(
-                env, seed=demo_seed(base_seed, state.attempts), hold_steps=hold_steps
-            )
+            seed = demo_seed(base_seed, state.attempts)
+            result = run_expert(env, seed=seed, hold_steps=hold_steps)
+            if hold_steps and result.reason.startswith(LOST_WHILE_HOLDING):
+                # the task does not stay solved with the targets held (e.g. a peg that tips
+                # over): keep the layout, recorded as without the hold (the expert repeats
+                # itself exactly up to its first success)
+                env.flush_trajectory(save=False)
+                result = run_expert(env, seed=seed, hold_steps=0)
+                state.unheld += int(result.success)
             if result.success and result.steps - result.held < min_steps:  # solved at reset
                 result.success, result.reason = (
                     False,
@@ -254,17 +271,18 @@ def record_pair(
             state.seconds += time.perf_counter() - t0
             if result.success:
                 pending.append(env._episode_id)
+                held[env._episode_id] = result.held
             else:
                 key = result.reason.split(" [")[0]
                 state.failures[key] = state.failures.get(key, 0) + 1
             if len(pending) >= commit_every:
-                _commit(root, robot, task, env, pending, state, num)
+                _commit(root, robot, task, env, pending, state, num, held)
                 state.episodes += len(pending)
                 pending = []
             if on_progress:
                 on_progress(state.episodes + len(pending), state.attempts)
         if pending:
-            _commit(root, robot, task, env, pending, state, num)
+            _commit(root, robot, task, env, pending, state, num, held)
             state.episodes += len(pending)
     finally:
         env.close()

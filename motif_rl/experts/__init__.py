@@ -22,6 +22,9 @@ from motif_rl.experts import (
 from motif_rl.experts.collision_meshes import ensure_convex_collision_meshes
 from motif_rl.experts.planner import EmbodimentPlanner, EpisodeSucceeded, ExpertFailure
 
+# ExpertResult.reason of an episode whose success did not survive its hold steps.
+LOST_WHILE_HOLDING = "success lost while holding"
+
 EXPERTS: dict[str, Callable[[EmbodimentPlanner], None]] = {
     "PushCube": push_cube.solve,
     "PlaceSphere": place_sphere.solve,
@@ -77,7 +80,7 @@ def run_expert(env, seed: int, task: str | None = None, hold_steps: int = 0) -> 
             return ExpertResult(
                 False,
                 planner.elapsed_steps,
-                f"success lost while holding [after {held} of {hold_steps} hold steps: "
+                f"{LOST_WHILE_HOLDING} [after {held} of {hold_steps} hold steps: "
                 f"{end_state_reason(base, planner.last_info)}]",
                 held,
             )
@@ -137,6 +140,7 @@ def end_state_reason(base_env, info: dict) -> str:
 
 __all__ = [
     "EXPERTS",
+    "LOST_WHILE_HOLDING",
     "EmbodimentPlanner",
     "ExpertFailure",
     "ExpertResult",

@@ -99,3 +99,36 @@ def test_cli_hold_steps_reaches_the_config(tmp_path, monkeypatch, capsys):
     assert main([*argv, "--out", str(tmp_path / "c"), "--hold-steps", "-1"]) == 2
     assert "--hold-steps must be >= 0, got -1" in capsys.readouterr().err
     assert len(seen) == 2
+
+
+def test_a_layout_whose_success_does_not_survive_the_hold_is_kept_without_it(
+    tiny_dataset, tmp_path, monkeypatch
+):
+    import motif_rl.experts as experts
+
+    real = experts.run_expert
+
+    def success_never_survives(env, seed, task=None, hold_steps=0):
+        result = real(env, seed, task, hold_steps=hold_steps)
+        if hold_steps:  # as a peg tipping over while held: the episode ends unsolved
+            result.success, result.reason = False, f"{experts.LOST_WHILE_HOLDING} [test]"
+        return result
+
+    monkeypatch.setattr(experts, "run_expert", success_never_survives)
+    state = record_pair(tmp_path, "panda", "PushCube", num=1, hold_steps=4)
+    assert (state.episodes, state.attempts, state.unheld) == (1, 1, 1)
+    validate_pair(tmp_path, "panda", "PushCube", full=True)
+    meta = read_json(pair_paths(tmp_path, "panda", "PushCube")[1])
+    plain = read_json(pair_paths(tiny_dataset, "panda", "PushCube")[1])["episodes"][0]
+    ep = meta["episodes"][0]
+    assert ep["episode_seed"] == plain["episode_seed"]  # the same layout, not the next seed
+    assert ep["elapsed_steps"] == plain["elapsed_steps"] and ep["held_steps"] == 0
+    assert meta["motif"]["generation"]["unheld_episodes"] == 1
+    assert meta["motif"]["generation"]["failures"] == {}
+
+
+def test_held_episodes_record_their_hold(tmp_path):
+    record_pair(tmp_path, "panda", "PushCube", num=1, hold_steps=3)
+    meta = read_json(pair_paths(tmp_path, "panda", "PushCube")[1])
+    assert meta["episodes"][0]["held_steps"] == 3
+    assert meta["motif"]["generation"]["unheld_episodes"] == 0
