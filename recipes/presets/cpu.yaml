@@ -43,6 +43,11 @@ policy:
   # Full pairs 25.3 -> 51.0 %, Transfer 27.3 -> 36.7 % (p = 0.0002); ~41 min of Stage III on
   # one idle core (docs/results.md, ablation ladder). The paper trains 60.
   train: {batch_size: 64, epochs: 8, lr: 1.0e-3, num_threads: 1, pair_balance: 0.5}
+  # n_action_steps 12 (was 8, the DP default) of the 16 predicted actions before re-planning: the
+  # 8-epoch K = 5 checkpoint re-evaluated on the same seeds, Global 46.2 -> 67.0 % (p = 2e-25),
+  # Transfer 36.7 -> 61.3 % (p = 4e-16); 4 steps: 37.0 % (docs/results.md). A rollout setting:
+  # training does not read it (`motif-rl eval ... policy.actor.n_action_steps=N` changes it).
+  actor: {n_action_steps: 12}
 baseline_dp:
   # The reference state-based Diffusion Policy (arch unet: 1-D temporal U-Net with FiLM on 2
   # observations, 16 predicted / 8 executed actions, DDPM 100 squared-cosine steps, EMA;
