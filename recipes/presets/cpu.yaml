@@ -45,7 +45,8 @@ policy:
   train: {batch_size: 64, epochs: 8, lr: 1.0e-3, num_threads: 1, pair_balance: 0.5}
   # n_action_steps 12 (was 8, the DP default) of the 16 predicted actions before re-planning: the
   # 8-epoch K = 5 checkpoint re-evaluated on the same seeds, Global 46.2 -> 67.0 % (p = 2e-25),
-  # Transfer 36.7 -> 61.3 % (p = 4e-16); 4 steps: 37.0 % (docs/results.md). A rollout setting:
+  # Transfer 36.7 -> 61.3 % (p = 4e-16); 4 steps: 37.0 %; 16 steps: 69.7 %, not significantly
+  # different from 12 (p = 0.17; better for xArm6/WidowX AI, worse for Panda; docs/results.md). A rollout setting:
   # training does not read it (`motif-rl eval ... policy.actor.n_action_steps=N` changes it).
   actor: {n_action_steps: 12}
 baseline_dp:
