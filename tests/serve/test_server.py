@@ -72,9 +72,14 @@ def test_the_served_chunk_is_the_in_process_actors(policy_ckpt, client):
 
 
 def test_info_describes_robot_chunk_and_observation(client, policy_ckpt):
+    from motif_rl.checkpoint import load_checkpoint
+    from motif_rl.config import load_recipe
+
     info = client.info()
+    trained = load_checkpoint(policy_ckpt).config["policy"]["actor"]["n_action_steps"]
+    assert trained == load_recipe("cpu").policy.actor.n_action_steps  # what the fixture trains
     assert info["robot"] == "panda" and info["stage"] == "policy"
-    assert (info["chunk_size"], info["action_dim"], info["n_action_steps"]) == (16, 8, 8)
+    assert (info["chunk_size"], info["action_dim"], info["n_action_steps"]) == (16, 8, trained)
     assert info["observation"][keys.PROPRIO]["shape"] == [18]
     assert info["observation"][keys.TASK_STATE] == {
         "dtype": "float32",
