@@ -185,6 +185,7 @@ def tiny_checkpoints(tmp_path_factory):
 
 
 def test_the_loaders_build_the_actor_with_the_settings(tiny_checkpoints):
+    from motif_rl.checkpoint import load_checkpoint
     from motif_rl.policy.modules import FlowSampler
 
     settings = {**SETTINGS, "policy.flow.integrator": "rk4"}
@@ -194,7 +195,10 @@ def test_the_loaders_build_the_actor_with_the_settings(tiny_checkpoints):
         assert chunked.wrapper.replan_interval == 4
         flow = next(m for m in chunked.modules() if isinstance(m, FlowSampler)).flow
         assert (flow.steps, flow.integrator) == (2, "rk4")
-    assert load_policy(tiny_checkpoints["policy"], "panda", None).wrapper.replan_interval == 8
+    trained = load_checkpoint(tiny_checkpoints["policy"]).config["policy"]["actor"]
+    assert trained["n_action_steps"] != 4  # so the setting above is a change
+    default = load_policy(tiny_checkpoints["policy"], "panda", None)  # the checkpoint's own
+    assert default.wrapper.replan_interval == trained["n_action_steps"]
     assert resolve_test_time(tiny_checkpoints["policy"], WORDS) == SETTINGS  # a real manifest
 
 

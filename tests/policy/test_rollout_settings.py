@@ -89,8 +89,13 @@ def _sampler(actor) -> FlowSampler:
 
 
 def test_load_actor_applies_the_settings(policy_ckpt):  # noqa: F811
+    from motif_rl.checkpoint import load_checkpoint
+
+    trained = load_checkpoint(policy_ckpt).config["policy"]
+    assert trained["actor"]["n_action_steps"] != 4  # so the setting below is a change
     default = load_actor(policy_ckpt, "panda", conditioning=tiny_conditioning())
-    assert default.wrapper.replan_interval == 8 and _sampler(default).flow.steps == 4
+    assert default.wrapper.replan_interval == trained["actor"]["n_action_steps"]
+    assert _sampler(default).flow.steps == trained["flow"]["inference_steps"] == 4
     actor = load_actor(
         policy_ckpt,
         "panda",

@@ -45,8 +45,12 @@ def test_check_of_a_checkpoint_picks_a_task_it_was_trained_on(policy_ckpt, capsy
     assert main(["serve", "--policy", str(policy_ckpt), "--robot", "panda", "--check"]) == 0
     out = capsys.readouterr().out
     print(out)
-    assert "chunks (16, 8), execute 8 per chunk" in out
-    assert "[serve --check] panda/PushCube: success_once=" in out and "19 chunks" in out
+    from motif_rl.checkpoint import load_checkpoint
+
+    n = load_checkpoint(policy_ckpt).config["policy"]["actor"]["n_action_steps"]
+    assert f"chunks (16, 8), execute {n} per chunk" in out
+    chunks = -(-150 // n)  # a PushCube episode is 150 steps: one chunk per n of them
+    assert "[serve --check] panda/PushCube: success_once=" in out and f"{chunks} chunks" in out
 
 
 def test_the_foreground_server_answers_and_stops_cleanly_on_sigterm():
