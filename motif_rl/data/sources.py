@@ -149,10 +149,12 @@ def dataset_folder(data: DataConfig) -> Path:
 def check_dataset_hold_steps(folder: Path, hold_steps: int) -> None:
     """Fail when the dataset's manifest records another ``hold_steps`` than the config, so a
     stage's recorded config says what its demos are (no manifest: nothing to compare)."""
-    manifest = Path(folder) / "manifest.json"
+    from motif_rl.data.trajectory_file import MANIFEST, read_json
+
+    manifest = Path(folder) / MANIFEST
     if not manifest.is_file():
         return
-    recorded = int(json.loads(manifest.read_text()).get("hold_steps", 0))
+    recorded = int(read_json(manifest).get("hold_steps", 0))
     if recorded != hold_steps:
         raise RuntimeError(
             f"data.dataset_dir={str(folder)!r} was generated with --hold-steps {recorded}, the "
