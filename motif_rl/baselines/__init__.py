@@ -7,7 +7,9 @@
 - ``diffusion_policy``: the builder (``baseline_dp.arch``), the loss of both networks, and the
   transformer variant (DDPM 100 steps, DDIM few-step inference);
 - ``actor``: ``load_dp_actor`` gives the same chunk-executing TorchRL actor as
-  ``motif_rl.policy.load_actor`` (plus the observation history for the U-Net).
+  ``motif_rl.policy.load_actor`` (plus the observation history for the U-Net);
+- ``rollout_settings``: the test-time settings it may be rolled out with (``baseline_dp.sampler``,
+  ``ddim_steps``, ``n_action_steps``, ``noise_seed``; no retraining).
 
 Its config is ``motif_rl.config.diffusion_policy``; its training loop
 ``motif_rl.train.diffusion_policy``.

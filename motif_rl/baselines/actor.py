@@ -1,6 +1,8 @@
 """The Diffusion Policy baseline as the same chunk-executing TorchRL actor as MOTIF's.
 
 actor = load_dp_actor(ckpt_dir, "panda")     # the checkpoint's sampler; sampler="ddim" | "ddpm"
+actor = load_dp_actor(ckpt_dir, "panda", sampler="ddim", ddim_steps=16, n_action_steps=4)
+                                             # test-time settings (baselines.rollout_settings)
 
 U-Net (``baseline_dp.arch: unet``), per env step::
 
@@ -38,6 +40,7 @@ from torchrl.modules.tensordict_module.actors import MultiStepActorWrapper
 
 from motif_rl import keys
 from motif_rl.baselines.diffusion_policy import DiffusionPolicy, build_diffusion_policy
+from motif_rl.baselines.rollout_settings import with_rollout_settings
 from motif_rl.baselines.unet_policy import UNetDiffusionPolicy
 from motif_rl.checkpoint import CheckpointError, load_checkpoint, load_state_checked
 from motif_rl.config import DiffusionPolicyConfig
@@ -57,9 +60,16 @@ class DPSampler(nn.Module):
     """Transformer DP: observation -> normalised chunk (B, H_a, A_max) by DDPM or DDIM; fixed
     noise under DETERMINISTIC."""
 
-    def __init__(self, policy: DiffusionPolicy, robot: str, sampler: str, noise_seed: int = 0):
+    def __init__(
+        self,
+        policy: DiffusionPolicy,
+        robot: str,
+        sampler: str,
+        noise_seed: int = 0,
+        ddim_steps: int | None = None,
+    ):
         super().__init__()
-        self.policy, self.sampler = policy, sampler
+        self.policy, self.sampler, self.ddim_steps = policy, sampler, ddim_steps
         gen = torch.Generator().manual_seed(noise_seed)
         self.register_buffer(
             "fixed_noise", torch.randn(policy.action_horizon, policy.action_dim_max, generator=gen)
@@ -87,6 +97,7 @@ class DPSampler(nn.Module):
             task_state_mask,
             noise * self.dim_mask,
             sampler=self.sampler,
+            steps=self.ddim_steps,
             stochastic=not det,
         )
         return out * self.dim_mask
@@ -159,11 +170,19 @@ class DPConditioning(TensorDictModuleBase):
 
 class UNetSampler(nn.Module):
     """``"dp_global_cond"`` (B, G) -> the executed part of a sampled chunk, normalised
-    (B, H - To + 1, A_max)."""
+    (B, H - To + 1, A_max). ddim_steps: DDIM's steps (None: the config's)."""
 
-    def __init__(self, policy: UNetDiffusionPolicy, robot: str, sampler: str, noise_seed: int = 0):
+    def __init__(
+        self,
+        policy: UNetDiffusionPolicy,
+        robot: str,
+        sampler: str,
+        noise_seed: int = 0,
+        ddim_steps: int | None = None,
+    ):
         super().__init__()
         self.policy, self.sampler, self.noise_seed = policy, sampler, noise_seed
+        self.ddim_steps = ddim_steps
         self.register_buffer(
             "dim_mask", torch.arange(policy.action_dim_max) < get_embodiment(robot).action_dim
         )
@@ -178,7 +197,9 @@ class UNetSampler(nn.Module):
             noise = torch.randn(shape, generator=gen).to(cond.device)
         else:
             noise = torch.randn(shape, device=cond.device)
-        chunk = p.sample(cond, noise, self.dim_mask.expand(B, -1), self.sampler, generator=gen)
+        chunk = p.sample(
+            cond, noise, self.dim_mask.expand(B, -1), self.sampler, self.ddim_steps, gen
+        )
         return chunk[:, p.obs_horizon - 1 :] * self.dim_mask
 
 
@@ -198,6 +219,13 @@ class HistoryChunkedActor(ChunkedActor):
         return super().forward(tensordict)
 
 
+def saved_dp_config(config: dict) -> DiffusionPolicyConfig:
+    """The ``baseline_dp`` config of a DP checkpoint's ``config.json`` (as a dict)."""
+    saved = dict(config["baseline_dp"])
+    saved.setdefault("arch", "transformer")  # checkpoints from before the U-Net
+    return from_dict(DiffusionPolicyConfig, saved, prefix="baseline_dp.")
+
+
 def dp_from_checkpoint(
     ckpt, weights: str = "auto"
 ) -> tuple[DiffusionPolicy | UNetDiffusionPolicy, DiffusionPolicyConfig]:
@@ -211,9 +239,7 @@ def dp_from_checkpoint(
             f"{ckpt.path} is a {ckpt.manifest.get('stage')!r} checkpoint, not a Diffusion Policy "
             "baseline checkpoint"
         )
-    saved = dict(ckpt.config["baseline_dp"])
-    saved.setdefault("arch", "transformer")  # checkpoints from before the U-Net
-    dcfg = from_dict(DiffusionPolicyConfig, saved, prefix="baseline_dp.")
+    dcfg = saved_dp_config(ckpt.config)
     policy = build_diffusion_policy(dcfg, ckpt.manifest["shapes"])
     has_ema = any(k.startswith("dp_ema.averaged.") for k in ckpt.model_state)
     if weights not in ("auto", "ema", "raw"):
@@ -252,12 +278,26 @@ def load_dp_actor(
     sampler: str | None = None,
     env=None,
     n_action_steps: int | None = None,
+    ddim_steps: int | None = None,
+    noise_seed: int | None = None,
     device: str | torch.device = "cpu",
 ) -> ChunkedActor:
-    """The DP baseline as the same chunk-executing actor as ``motif_rl.policy.load_actor``."""
+    """The DP baseline as the same chunk-executing actor as ``motif_rl.policy.load_actor``.
+
+    sampler, ddim_steps, n_action_steps, noise_seed: test-time settings
+    (``motif_rl.baselines.rollout_settings``; None: the checkpoint's ``baseline_dp.*`` value); a
+    bad value is a ConfigError naming the key and its range."""
     ckpt = load_checkpoint(ckpt_dir)
     policy, dcfg = dp_from_checkpoint(ckpt)
     shapes = ckpt.manifest["shapes"]
+    dcfg = with_rollout_settings(
+        dcfg,
+        shapes["action_horizon"],
+        sampler=sampler,
+        ddim_steps=ddim_steps,
+        n_action_steps=n_action_steps,
+        noise_seed=noise_seed,
+    )
     if robot not in shapes["robots"]:
         raise UnknownRobotError(
             f"the DP baseline {ckpt.path} was trained without robot {robot!r}; it knows "
@@ -278,12 +318,12 @@ def load_dp_actor(
         in_keys=[keys.ACTION_CHUNK, keys.ROBOT_ID],
         out_keys=[keys.POLICY_ACTION_CHUNK],
     )
-    replan = n_action_steps or dcfg.n_action_steps
+    replan = dcfg.n_action_steps
     if isinstance(policy, UNetDiffusionPolicy):
         seq = TensorDictSequential(
             DPConditioning(policy, robot, proprio_in),
             TensorDictModule(
-                UNetSampler(policy, robot, sampler or dcfg.sampler, dcfg.noise_seed),
+                UNetSampler(policy, robot, dcfg.sampler, dcfg.noise_seed, dcfg.ddim_steps),
                 in_keys=[GLOBAL_COND],
                 out_keys=[keys.ACTION_CHUNK],
             ),
@@ -302,7 +342,7 @@ def load_dp_actor(
             proprio_in, in_keys=[keys.PROPRIO, keys.ROBOT_ID], out_keys=[keys.POLICY_PROPRIO]
         ),
         TensorDictModule(
-            DPSampler(policy, robot, sampler or dcfg.sampler, dcfg.noise_seed),
+            DPSampler(policy, robot, dcfg.sampler, dcfg.noise_seed, dcfg.ddim_steps),
             in_keys=[
                 keys.POLICY_PROPRIO,
                 keys.ROBOT_ID,

@@ -7,6 +7,7 @@ Defaults are the ``residual-rl`` recipe's values. Dotted ``key=value`` overrides
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 
 ALGORITHMS = ("sac", "ppo")
@@ -126,6 +127,14 @@ class ResidualConfig:
 
     # Base policy: a policy checkpoint dir (the frozen MOTIF actor) or "hold" (keeps the arm still).
     policy: str = "hold"
+    # Test-time settings the base policy is rolled out with, as the KEY=VALUE words motif-rl eval
+    # takes for it (a MOTIF policy's: policy.actor.n_action_steps, policy.actor.noise_seed,
+    # policy.flow.inference_steps, policy.flow.integrator), e.g. [policy.actor.n_action_steps=12];
+    # motif-rl residual also takes them as plain policy.* words. Empty = the checkpoint's own
+    # settings. Keys, types and ranges (1 <= n_action_steps <= H_a) are checked against the base
+    # checkpoint before anything runs (motif_rl.rl.base_settings); the refined policy re-loads
+    # its base with the same settings (its manifest's base_test_time).
+    base_test_time: list[str] = field(default_factory=list)
     # Target robot (motif_rl.embodiment name).
     robot: str = "widowxai"
     # Target task (motif_rl.envs.spec.list_tasks name).
@@ -160,6 +169,11 @@ class ResidualConfig:
     # pays. 0 = off (use 0 for SAC from scratch, --policy hold). Curves and evaluations report
     # the env's own reward. 0.2 is what turned the residual's drift into a lift (docs/residual.md).
     residual_penalty: float = 0.2
+    # Training reward plus success_bonus on every step where the task is solved (info["success"];
+    # motif_rl.rl.bonus): ManiSkill's normalised dense reward pays ~0.8 for hovering near the goal
+    # and 1.0 for success, so a bonus makes the success worth more than nearly-success. 0 = off.
+    # Curves and evaluations report the env's own reward.
+    success_bonus: float = 0.0
     # Run every training episode to the time limit (success does not terminate, as ManiSkill's SAC
     # baseline); False: success terminates the episode (terminated=True, no bootstrap).
     ignore_terminations: bool = True
@@ -219,6 +233,10 @@ class ResidualConfig:
             )
         if self.steps < 1:
             raise ValueError(f"steps must be >= 1, got {self.steps}")
+        if not math.isfinite(self.success_bonus) or self.success_bonus < 0:
+            raise ValueError(
+                f"success_bonus must be a finite number >= 0 (0 = off), got {self.success_bonus}"
+            )
         if self.residual_penalty < 0:
             raise ValueError(
                 f"residual_penalty must be >= 0 (0 = off), got {self.residual_penalty}"
@@ -263,6 +281,13 @@ class ResidualConfig:
                 "with PPO the executed action would not be the one its log-probability was "
                 "computed for; use algo=sac or progressive_steps=0"
             )
+        for word in self.base_test_time:
+            key, sep, _ = word.partition("=")
+            if not sep or not key.strip():
+                raise ValueError(
+                    f"base_test_time: {word!r} is not a KEY=VALUE word (e.g. "
+                    "policy.actor.n_action_steps=12)"
+                )
         if self.policy == "random":
             raise ValueError(
                 "a residual needs a deterministic base policy: pass a policy checkpoint or 'hold', "
@@ -300,10 +325,12 @@ class ResidualConfig:
     )
 
     def pair_identity(self) -> dict:
-        """What a resumed run must share with the run it resumes (num_envs: GPU vs CPU physics,
-        and SB3's buffers are per env)."""
+        """What a resumed run must share with the run it resumes (the base's test-time settings:
+        the residual learned that base's actions; num_envs: GPU vs CPU physics, and SB3's
+        buffers are per env)."""
         return {
             "policy": self.policy,
+            "base_test_time": list(self.base_test_time),
             "robot": self.robot,
             "task": self.task,
             "algo": self.algo,

@@ -1,7 +1,10 @@
 """``motif-rl eval --policy CKPT|random ... [KEY=VALUE ...]`` and ``motif-rl report RUN_DIR ...``.
 
-``KEY=VALUE`` words are test-time settings of a MOTIF checkpoint (``policy.actor.n_action_steps``,
-``policy.actor.noise_seed``, ``policy.flow.inference_steps``, ``policy.flow.integrator``).
+``KEY=VALUE`` words are test-time settings of the checkpoint: a MOTIF policy's (or gt-motif
+oracle's) ``policy.actor.n_action_steps``, ``policy.actor.noise_seed``,
+``policy.flow.inference_steps``, ``policy.flow.integrator``; a Diffusion Policy baseline's
+``baseline_dp.sampler``, ``baseline_dp.ddim_steps``, ``baseline_dp.n_action_steps``,
+``baseline_dp.noise_seed``.
 
 Imports only argparse and the stdlib at module level; handlers import the rest.
 """
@@ -118,8 +121,8 @@ def register(subparsers) -> None:
         "A checkpoint is evaluated on the Few/Full split it was trained with (its manifest); "
         "random/hold on --allocation or --recipe's (default: the paper's Table 2a). "
         "One evaluation at a time per --out: a second one waits for the first, then resumes. "
-        "KEY=VALUE words change a MOTIF checkpoint's test-time settings without retraining "
-        "(another evaluation: use another --out).",
+        "KEY=VALUE words change a MOTIF or Diffusion Policy checkpoint's test-time settings "
+        "without retraining (another evaluation: use another --out).",
     )
     p.add_argument(
         "--policy",
@@ -182,8 +185,11 @@ def register(subparsers) -> None:
         metavar="KEY=VALUE",
         help="test-time settings of a MOTIF policy (or gt-motif oracle) checkpoint: "
         "policy.actor.n_action_steps (1..H_a), policy.actor.noise_seed, "
-        "policy.flow.inference_steps, policy.flow.integrator (euler|rk4); "
-        "e.g. policy.actor.n_action_steps=4 policy.flow.inference_steps=8",
+        "policy.flow.inference_steps, policy.flow.integrator (euler|rk4), e.g. "
+        "policy.actor.n_action_steps=4 policy.flow.inference_steps=8; of a Diffusion Policy "
+        "checkpoint: baseline_dp.sampler (ddpm|ddim), baseline_dp.ddim_steps (1..K, with ddim), "
+        "baseline_dp.n_action_steps (U-Net: 1..H-To+1), baseline_dp.noise_seed, e.g. "
+        "baseline_dp.sampler=ddpm",
     )
     p.set_defaults(func=cmd_eval)
 

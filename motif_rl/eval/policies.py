@@ -19,9 +19,12 @@ to the function that turns the checkpoint into a TorchRL actor for one robot:
                       checkpoint) through :func:`load_policy`, plus the residual
                       (motif_rl.residual.actor.load_residual_actor)
 
-Test-time settings (``motif-rl eval ... policy.actor.n_action_steps=4``, see
-``motif_rl.policy.rollout_settings``) reach the loaders of :data:`SETTINGS_STAGES` only; for
-every other policy they are refused (:func:`resolve_test_time`, :func:`load_policy`).
+Test-time settings (``motif-rl eval ... KEY=VALUE``) reach the loaders of the stages in
+:data:`SETTINGS_MODULES`, each checked by its own module: ``policy.*`` keys
+(``motif_rl.policy.rollout_settings``) for a MOTIF policy and its gt-motif oracle,
+``baseline_dp.*`` keys (``motif_rl.baselines.rollout_settings``) for the Diffusion Policy
+baseline. Another family's keys, and any settings for other policies, are refused
+(:func:`resolve_test_time`, :func:`load_policy`; :func:`check_test_time` for an EvalRequest).
 """
 
 from __future__ import annotations
@@ -34,7 +37,10 @@ from typing import Any
 import torch
 from tensordict.nn import TensorDictModuleBase
 
+from motif_rl.baselines import rollout_settings as dp_settings
 from motif_rl.baselines.actor import load_dp_actor
+from motif_rl.config.overrides import ConfigError, parse_overrides
+from motif_rl.policy import rollout_settings as motif_settings
 from motif_rl.policy.actor import load_actor as load_motif_actor
 from motif_rl.policy.oracle import ORACLE_STAGE, load_oracle_actor
 from motif_rl.residual.actor import RESIDUAL_STAGE, load_residual_actor
@@ -45,10 +51,11 @@ def load_refined_actor(ckpt_dir: Path, robot: str) -> TensorDictModuleBase:
     return load_residual_actor(ckpt_dir, robot, load_base=_load_base_policy)
 
 
-def load_dp_actor_checked(ckpt_dir: Path, robot: str) -> TensorDictModuleBase:
+def load_dp_actor_checked(ckpt_dir: Path, robot: str, **settings) -> TensorDictModuleBase:
     """``load_dp_actor`` for a checkpoint in which ``robot`` has the id it has in this process: the
     DP baseline feeds ``robot_id`` as a one-hot, whose columns cannot be re-ordered by name at load
-    time (robots registered after it, in either process, do not matter)."""
+    time (robots registered after it, in either process, do not matter). settings: its test-time
+    keywords (``motif_rl.baselines.rollout_settings``)."""
     from motif_rl.checkpoint import CheckpointError, load_checkpoint
     from motif_rl.embodiment import robot_table
 
@@ -62,11 +69,15 @@ def load_dp_actor_checked(ckpt_dir: Path, robot: str) -> TensorDictModuleBase:
             "its robot one-hot would mix robots; load the same robot plugins in the same order "
             "as at training"
         )
-    return load_dp_actor(ckpt_dir, robot)
+    return load_dp_actor(ckpt_dir, robot, **settings)
 
 
-def _load_base_policy(spec: str, robot: str) -> TensorDictModuleBase:
-    return load_policy(spec, robot, None)  # no env: a base policy needs no action spec
+def _load_base_policy(
+    spec: str, robot: str, test_time: Mapping[str, Any] | None = None
+) -> TensorDictModuleBase:
+    """A residual's base policy, with the test-time settings it was trained with (its manifest's
+    ``base_test_time``); no env: a base policy needs no action spec."""
+    return load_policy(spec, robot, None, test_time)
 
 
 # manifest "stage" -> loader (ckpt_dir, robot) -> TorchRL actor
@@ -78,8 +89,20 @@ ACTOR_LOADERS: dict[str, Callable[[Path, str], TensorDictModuleBase]] = {
 }
 
 
-# stages whose loaders take the test-time settings (motif_rl.policy.rollout_settings)
-SETTINGS_STAGES = ("policy", ORACLE_STAGE)
+# manifest "stage" -> the module of the test-time settings its loader takes (ROLLOUT_KEYS,
+# parse_rollout_settings, check_rollout_settings, rollout_kwargs, with_rollout_settings)
+SETTINGS_MODULES = {
+    "policy": motif_settings,
+    ORACLE_STAGE: motif_settings,
+    "diffusion_policy": dp_settings,
+}
+SETTINGS_STAGES = tuple(SETTINGS_MODULES)
+# the checkpoints that take each family of keys, for error messages
+_FAMILIES = {
+    motif_settings: f"a MOTIF policy checkpoint (stage policy) or its gt-motif oracle "
+    f"({ORACLE_STAGE})",
+    dp_settings: "a Diffusion Policy baseline checkpoint (stage diffusion_policy)",
+}
 
 
 class PolicyError(ValueError):
@@ -246,57 +269,133 @@ def check_observation(spec: str, obs: str) -> None:
     )
 
 
-def _refuse_settings(spec: str, stage: str | None, settings: Mapping[str, Any]) -> None:
-    """PolicyError unless ``settings`` is empty or the policy's loader takes them."""
-    if not settings or stage in SETTINGS_STAGES:
-        return
-    what = {
-        None: "a built-in policy",
-        "diffusion_policy": "a Diffusion Policy baseline (its chunk settings are baseline_dp.*, "
-        "fixed in its checkpoint)",
-        RESIDUAL_STAGE: "a residual checkpoint (its residual was trained on its base policy's "
-        "rollouts with the base's own settings)",
-    }.get(stage, f"a {stage!r} checkpoint")
-    raise PolicyError(
-        f"test-time settings ({', '.join(settings)}) apply to a MOTIF policy checkpoint (stage "
-        f"policy) or its gt-motif oracle ({ORACLE_STAGE}); --policy {spec} is {what}: drop them"
-    )
+def _family(key: str):
+    """The settings module whose keys ``key`` belongs to (by its first part: ``policy.`` /
+    ``baseline_dp.``), or None."""
+    head = key.split(".", 1)[0]
+    for module in _FAMILIES:
+        if next(iter(module.ROLLOUT_KEYS)).split(".", 1)[0] == head:
+            return module
+    return None
 
 
-def resolve_test_time(spec: str, words: Iterable[str]) -> dict[str, Any]:
-    """The test-time settings of ``motif-rl eval``'s ``key=value`` words for ``--policy spec``:
-    ``{"policy.actor.n_action_steps": 4, ...}`` (typed, sorted), checked against the
-    checkpoint's own config and action horizon without loading its weights. ConfigError for a
-    key that is not a test-time setting or a bad value, PolicyError for a policy whose loader
-    does not take them; ``{}`` without words."""
-    from motif_rl.checkpoint import CONFIG_FILE, resolve_checkpoint
-    from motif_rl.config.overrides import from_dict
-    from motif_rl.config.policy import PolicyStageConfig
-    from motif_rl.policy.rollout_settings import (
-        parse_rollout_settings,
-        rollout_kwargs,
-        with_rollout_settings,
-    )
+def _all_keys_text() -> str:
+    return "; ".join(f"{m.allowed_keys_text()} for {what}" for m, what in _FAMILIES.items())
 
-    settings = parse_rollout_settings(words)
+
+def check_test_time(settings: Mapping[str, Any] | None) -> dict[str, Any]:
+    """``EvalRequest.test_time`` typed and sorted by key, by the module of its keys' family;
+    ConfigError for a key of no family, a bad type, or keys of two families (a checkpoint takes
+    one). Which checkpoint takes them, and the ranges, are checked by :func:`resolve_test_time`
+    and the loaders."""
+    settings = dict(settings or {})
     if not settings:
         return {}
-    if spec in BUILTIN_POLICIES:
-        _refuse_settings(spec, None, settings)
-    path = Path(spec).expanduser().resolve()
-    manifest = _manifest(path)
-    _refuse_settings(spec, manifest.get("stage"), settings)
-    ckpt = resolve_checkpoint(path)
+    families = {}
+    for key in settings:
+        module = _family(key)
+        if module is None:
+            raise ConfigError(
+                f"{key} is not a test-time setting (unknown key); allowed keys: {_all_keys_text()}"
+            )
+        families.setdefault(module, []).append(key)
+    if len(families) > 1:
+        raise ConfigError(
+            "test-time settings "
+            + " and ".join(f"{', '.join(k)} (for {_FAMILIES[m]})" for m, k in families.items())
+            + " cannot be mixed: a checkpoint takes one family"
+        )
+    return next(iter(families)).check_rollout_settings(settings)
+
+
+def _settings_module(spec: str, stage: str | None, keys: Iterable[str]):
+    """The settings module of ``--policy spec`` (its manifest ``stage``; None: a built-in) for
+    the given keys: PolicyError for a policy whose loader takes none, ConfigError for a key of
+    another checkpoint's family (naming this checkpoint's allowed keys)."""
+    keys = list(keys)
+    module = SETTINGS_MODULES.get(stage)
+    if module is None:
+        what = {
+            None: "a built-in policy",
+            RESIDUAL_STAGE: "a residual checkpoint (its base acts with the settings it was "
+            "trained with, its manifest's base_test_time: motif-rl residual ... policy.*=...)",
+        }.get(stage, f"a {stage!r} checkpoint")
+        raise PolicyError(
+            f"test-time settings ({', '.join(keys)}) apply to "
+            + ", or to ".join(_FAMILIES.values())
+            + f"; --policy {spec} is {what}: drop them"
+        )
+    for key in keys:
+        other = _family(key)
+        if other is not None and other is not module:
+            raise ConfigError(
+                f"{key} is a test-time setting of {_FAMILIES[other]}, not of --policy {spec} "
+                f"(stage {stage}); allowed keys for it: {module.allowed_keys_text()}"
+            )
+    return module
+
+
+def _check_motif_settings(ckpt: Path, manifest: dict, config: dict, settings: dict) -> None:
+    from motif_rl.config.overrides import from_dict
+    from motif_rl.config.policy import PolicyStageConfig
+
     try:
-        config = json.loads((ckpt / CONFIG_FILE).read_text())
         pcfg = from_dict(PolicyStageConfig, config["policy"], prefix="policy.")
         horizon = int(manifest["shapes"]["action_horizon"])
-    except (OSError, json.JSONDecodeError, KeyError, TypeError) as err:
+    except (KeyError, TypeError) as err:
         raise PolicyError(
             f"{ckpt}: cannot read the policy config and action horizon the test-time settings "
             f"are checked against ({type(err).__name__}: {err})"
         ) from None
-    with_rollout_settings(pcfg, horizon, **rollout_kwargs(settings))
+    motif_settings.with_rollout_settings(pcfg, horizon, **motif_settings.rollout_kwargs(settings))
+
+
+def _check_dp_settings(ckpt: Path, manifest: dict, config: dict, settings: dict) -> None:
+    from motif_rl.baselines.actor import saved_dp_config
+
+    try:
+        dcfg = saved_dp_config(config)
+        horizon = int(manifest["shapes"]["action_horizon"])
+    except (KeyError, TypeError) as err:
+        raise PolicyError(
+            f"{ckpt}: cannot read the baseline_dp config and action horizon the test-time "
+            f"settings are checked against ({type(err).__name__}: {err})"
+        ) from None
+    dp_settings.with_rollout_settings(dcfg, horizon, **dp_settings.rollout_kwargs(settings))
+
+
+# settings module -> its check against a checkpoint's config.json and manifest (no weights)
+_CHECKPOINT_CHECKS = {motif_settings: _check_motif_settings, dp_settings: _check_dp_settings}
+
+
+def resolve_test_time(spec: str, words: Iterable[str]) -> dict[str, Any]:
+    """The test-time settings of ``motif-rl eval``'s ``key=value`` words for ``--policy spec``:
+    ``{"policy.actor.n_action_steps": 4, ...}`` or ``{"baseline_dp.sampler": "ddpm", ...}``
+    (typed, sorted), parsed by the module of the checkpoint's stage and checked against its own
+    config and action horizon without loading its weights. ConfigError for a key that is not a
+    test-time setting of this checkpoint or a bad value, PolicyError for a policy whose loader
+    takes none; ``{}`` without words."""
+    from motif_rl.checkpoint import CONFIG_FILE, resolve_checkpoint
+
+    words = list(words)
+    if not words:
+        return {}
+    keys = [key for key, _ in parse_overrides(words)]  # ConfigError: not key=value
+    if spec in BUILTIN_POLICIES:
+        _settings_module(spec, None, keys)
+    path = Path(spec).expanduser().resolve()
+    manifest = _manifest(path)
+    module = _settings_module(spec, manifest.get("stage"), keys)
+    settings = module.parse_rollout_settings(words)
+    ckpt = resolve_checkpoint(path)
+    try:
+        config = json.loads((ckpt / CONFIG_FILE).read_text())
+    except (OSError, json.JSONDecodeError) as err:
+        raise PolicyError(
+            f"{ckpt}: cannot read the config the test-time settings are checked against "
+            f"({type(err).__name__}: {err})"
+        ) from None
+    _CHECKPOINT_CHECKS[module](ckpt, manifest, config, settings)
     return settings
 
 
@@ -306,12 +405,11 @@ def load_policy(
     """A TorchRL actor for ``robot`` acting in ``env`` (used for its action spec).
 
     test_time: dotted test-time settings (:func:`resolve_test_time`), passed to the loader as
-    keywords; refused (PolicyError) for a policy whose loader does not take them."""
-    from motif_rl.policy.rollout_settings import rollout_kwargs
-
+    keywords; refused (PolicyError) for a policy whose loader does not take them, ConfigError for
+    another checkpoint's keys."""
     settings = dict(test_time or {})
-    if spec in BUILTIN_POLICIES:
-        _refuse_settings(spec, None, settings)
+    if spec in BUILTIN_POLICIES and settings:
+        _settings_module(spec, None, settings)
     if spec == "random":
         from torchrl.envs.utils import RandomPolicy
 
@@ -326,8 +424,10 @@ def load_policy(
             f"{path}: a checkpoint of stage {stage!r} cannot act; evaluate a policy checkpoint "
             f"(stages {', '.join(ACTOR_LOADERS)}) or 'random'"
         )
-    _refuse_settings(spec, stage, settings)
-    return loader(path, robot, **rollout_kwargs(settings))
+    if not settings:
+        return loader(path, robot)
+    module = _settings_module(spec, stage, settings)
+    return loader(path, robot, **module.rollout_kwargs(settings))
 
 
 class _HoldJoints(torch.nn.Module):

@@ -65,8 +65,10 @@ class EvalRequest:
     # Free-form facts stored in results.json (method name, shots, ...).
     metadata: dict = field(default_factory=dict)
     # Test-time settings passed to the policy's loader, {dotted key: value} (e.g.
-    # {"policy.actor.n_action_steps": 4}; motif_rl.policy.rollout_settings); {}: the
-    # checkpoint's own. Part of the identity and recorded in results.json's metadata.test_time.
+    # {"policy.actor.n_action_steps": 4} for a MOTIF checkpoint, motif_rl.policy.rollout_settings;
+    # {"baseline_dp.sampler": "ddpm"} for the DP baseline, motif_rl.baselines.rollout_settings);
+    # {}: the checkpoint's own. Part of the identity and recorded in results.json's
+    # metadata.test_time.
     test_time: dict = field(default_factory=dict)
 
     def __post_init__(self):
@@ -95,9 +97,9 @@ class EvalRequest:
                 f"test_time must be a {{dotted key: value}} dict, got {self.test_time!r}"
             )
         if self.test_time:  # typed and sorted: the identity compares them
-            from motif_rl.policy.rollout_settings import check_rollout_settings
+            from motif_rl.eval.policies import check_test_time
 
-            self.test_time = check_rollout_settings(self.test_time)  # ConfigError: not a setting
+            self.test_time = check_test_time(self.test_time)  # ConfigError: not a setting
 
     def identity(self) -> dict:
         """What must match for a rerun to resume this output dir."""

@@ -9,17 +9,22 @@ Checkpoint (``motif_rl.checkpoint`` layout, no pickle)::
     config.json                residual config, network shape, observation layout, base policy
     model.safetensors          residual.* weights (ResidualMLP)
     normalization.safetensors  action_low, action_high, alpha (A,)
-    manifest.json              stage "residual", robot, task, base policy, algorithm, step
+    manifest.json              stage "residual", robot, task, base policy and the test-time
+                               settings it was trained with (base_test_time), algorithm, step
 
 A chunking base actor (MOTIF) needs ``is_init`` in the TensorDict (torchrl's ``InitTracker``
 on the env), exactly as it does without the residual. The base actor comes from the caller:
-:func:`load_residual_actor` takes the loader of the base policy recorded in the checkpoint.
+:func:`load_residual_actor` takes the loader of the base policy recorded in the checkpoint and
+hands it the base's test-time settings, so the base acts as it did in training (its chunk
+phase is part of the residual's observation).
 """
 
 from __future__ import annotations
 
+import inspect
 from collections.abc import Callable
 from pathlib import Path
+from typing import Any
 
 import torch
 from tensordict import TensorDictBase
@@ -38,8 +43,9 @@ from motif_rl.residual.network import ResidualMLP, ResidualNetConfig
 from motif_rl.residual.spaces import ObservationLayout, ResidualAction
 
 RESIDUAL_STAGE = "residual"
-# (base policy spec, robot) -> the frozen TorchRL base actor
-BaseLoader = Callable[[str, str], TensorDictModuleBase]
+# (base policy spec, robot[, test_time={dotted key: value}]) -> the frozen TorchRL base actor;
+# test_time is passed (as a keyword) only when the residual was trained with base settings
+BaseLoader = Callable[..., TensorDictModuleBase]
 
 
 class ResidualActor(TensorDictModuleBase):
@@ -126,9 +132,11 @@ def load_residual_actor(
 ) -> ResidualActor:
     """The refined TorchRL actor of a residual checkpoint (or run dir) for ``robot``.
 
-    load_base: ``(spec, robot) -> actor``, loads the base policy recorded in the checkpoint
-        (``motif_rl.eval.policies`` passes its own ``load_policy``).
-    base: the base actor itself (then ``load_base`` is not used).
+    load_base: ``(spec, robot, test_time=...) -> actor``, loads the base policy recorded in
+        the checkpoint (``motif_rl.eval.policies`` passes its own ``load_policy``); it gets
+        ``test_time``, the base's test-time settings (manifest ``base_test_time``), only when
+        there are some (a checkpoint without them: the base's own settings).
+    base: the base actor itself, built with those settings (then ``load_base`` is not used).
     """
     if base is None and load_base is None:
         raise TypeError(
@@ -158,5 +166,33 @@ def load_residual_actor(
                 f"the residual {ckpt.path} refines the base policy {spec!r}, which is not there "
                 "any more: restore it (the residual alone is not a policy)"
             )
-        base = load_base(spec, robot)
+        base = _load_base(load_base, spec, robot, base_test_time(ckpt.manifest), ckpt.path)
     return ResidualActor(base, net.eval(), action_map, layout).to(device)
+
+
+def base_test_time(manifest: dict) -> dict[str, Any]:
+    """The test-time settings the residual's base was trained with (``{dotted key: value}``, as
+    the run checked them; the base's loader checks them again); ``{}`` for a checkpoint that
+    records none (written before they existed: the base's own settings)."""
+    settings = manifest.get("base_test_time") or {}
+    if not isinstance(settings, dict):
+        raise CheckpointError(
+            f"manifest base_test_time must be a {{dotted key: value}} mapping, got {settings!r}"
+        )
+    return dict(settings)
+
+
+def _load_base(
+    load_base: BaseLoader, spec: str, robot: str, settings: dict[str, Any], path
+) -> TensorDictModuleBase:
+    if not settings:
+        return load_base(spec, robot)
+    params = inspect.signature(load_base).parameters.values()
+    if not any(p.name == "test_time" or p.kind is p.VAR_KEYWORD for p in params):
+        raise CheckpointError(
+            f"the residual {path} was trained on its base {spec} with the test-time settings "
+            f"{settings}, but the base loader {getattr(load_base, '__qualname__', load_base)} "
+            "takes no test_time keyword: the base would act with its checkpoint's own settings "
+            "(pass a loader (spec, robot, test_time=...))"
+        )
+    return load_base(spec, robot, test_time=settings)

@@ -1,11 +1,16 @@
 """``motif-rl residual --policy CKPT --robot R --task T --steps N [--algo sac|ppo] [--out DIR]
 [--resume] [key=value ...]``.
 
+``policy.*`` words are test-time settings of the base ``--policy``, as in ``motif-rl eval
+--policy CKPT policy.actor.n_action_steps=12``: they go into ``base_test_time``
+(``motif_rl.rl.base_settings``).
+
 Imports only argparse and the stdlib at module level; the handler imports the rest.
 """
 
 from __future__ import annotations
 
+import dataclasses
 import sys
 
 
@@ -14,14 +19,17 @@ def cmd_residual(args) -> int:
     from motif_rl.config.overrides import ConfigError, apply_overrides
     from motif_rl.config.residual import ResidualConfig
     from motif_rl.eval.policies import PolicyError
+    from motif_rl.rl.base_settings import split_base_words
     from motif_rl.rl.train import EvaluationError, ResumeError, train_residual
 
     try:
         cfg = ResidualConfig(policy=args.policy, robot=args.robot, task=args.task, algo=args.algo)
+        overrides, base_words = split_base_words(args.overrides)
         cfg = apply_overrides(
-            cfg,
-            [*(["steps=" + str(args.steps)] if args.steps is not None else []), *args.overrides],
+            cfg, [*(["steps=" + str(args.steps)] if args.steps is not None else []), *overrides]
         )
+        if base_words:
+            cfg = dataclasses.replace(cfg, base_test_time=[*cfg.base_test_time, *base_words])
         from motif_rl.embodiment import get_embodiment
         from motif_rl.envs.spec import list_tasks
 
@@ -61,7 +69,9 @@ def register(subparsers) -> None:
             "Evaluate the base policy, train a bounded residual with SB3 SAC (or PPO), "
             "checkpoint periodically, evaluate the refined policy with motif-rl eval's code and "
             "seeds, and write a before/after report. Overrides are dotted key=value words "
-            "(e.g. alpha=0.2 sac.learning_rate=1e-3 eval_episodes=20)."
+            "(e.g. alpha=0.2 sac.learning_rate=1e-3 eval_episodes=20); policy.* words are "
+            "test-time settings of the base policy, as motif-rl eval's (e.g. "
+            "policy.actor.n_action_steps=12)."
         ),
     )
     p.add_argument(
@@ -82,6 +92,11 @@ def register(subparsers) -> None:
         "--resume", action="store_true", help="continue the run in --out from its latest checkpoint"
     )
     p.add_argument(
-        "overrides", nargs="*", metavar="key=value", help="config overrides (see docs/residual.md)"
+        "overrides",
+        nargs="*",
+        metavar="key=value",
+        help="config overrides (see docs/residual.md); policy.* words set the base policy's "
+        "test-time settings: policy.actor.n_action_steps (1..H_a), policy.actor.noise_seed, "
+        "policy.flow.inference_steps, policy.flow.integrator (euler|rk4)",
     )
     p.set_defaults(func=cmd_residual)

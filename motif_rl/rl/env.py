@@ -29,6 +29,7 @@ class ResidualEnv(gym.Env):
         reward: "normalized_dense" or "sparse".
         ignore_terminations: success does not end the episode (it runs to the time limit).
         actor: an already built TorchRL base actor (tests).
+        base_test_time: the base policy's test-time settings (dotted keys, typed), or None.
     """
 
     metadata = {"render_modes": []}
@@ -43,6 +44,7 @@ class ResidualEnv(gym.Env):
         reward: str = "normalized_dense",
         ignore_terminations: bool = True,
         actor=None,
+        base_test_time=None,
     ):
         super().__init__()
         from motif_rl.envs import make_env
@@ -51,7 +53,9 @@ class ResidualEnv(gym.Env):
         pair_env = make_env(
             robot, task, reward_mode=reward, ignore_terminations=ignore_terminations
         )
-        self.mdp = ResidualMDP(pair_env, robot, policy, actor=actor, alpha=alpha)
+        self.mdp = ResidualMDP(
+            pair_env, robot, policy, actor=actor, alpha=alpha, base_test_time=base_test_time
+        )
         self.pair_env, self.base, self.layout = pair_env, self.mdp.base, self.mdp.layout
         self.residual_action = self.mdp.residual_action
         self.max_episode_steps = self.mdp.max_episode_steps

@@ -19,7 +19,9 @@ episodes are seeded and reset.
 from __future__ import annotations
 
 import copy
+from collections.abc import Mapping
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 import torch
@@ -96,17 +98,33 @@ class ResidualMDP:
             "hold"), ignored if ``actor`` is given.
         actor: an already built TorchRL base actor (tests).
         alpha: residual scale, a number or one per action dim (normalised action space).
+        base_test_time: the base policy's test-time settings (``{"policy.actor.n_action_steps":
+            12}``, ``motif_rl.rl.base_settings``), passed to ``load_policy``; None / {}: the
+            checkpoint's own.
 
     ``residual_action`` lives on the CPU (it goes into checkpoints), ``action_map`` is its copy
     on the env's device. ``td`` is the current TensorDict, ``base_action`` (B, A) the base
     actor's proposal for it, ``last_action`` (B, A) the env actions of the last step.
     """
 
-    def __init__(self, env, robot: str, policy: str = "hold", *, actor=None, alpha=0.1):
+    def __init__(
+        self,
+        env,
+        robot: str,
+        policy: str = "hold",
+        *,
+        actor=None,
+        alpha=0.1,
+        base_test_time: Mapping[str, Any] | None = None,
+    ):
         self.pair_env = env
         self.env = TransformedEnv(env, InitTracker())
         self.device = env.device
-        base = actor if actor is not None else load_policy(policy, robot, self.env)
+        base = (
+            actor
+            if actor is not None
+            else load_policy(policy, robot, self.env, dict(base_test_time or {}))
+        )
         self.base = BaseActor(base.to(self.device) if isinstance(base, torch.nn.Module) else base)
         self.residual_action = make_residual_action(self.env, alpha)
         self.action_map = copy.deepcopy(self.residual_action).to(self.device)

@@ -104,11 +104,18 @@ def plot_learning_curve(
     return path
 
 
+def settings_text(settings: dict | None) -> str:
+    """``" with policy.actor.n_action_steps=12"`` for a base's test-time settings ("" for
+    none)."""
+    return " with " + " ".join(f"{k}={v}" for k, v in settings.items()) if settings else ""
+
+
 def report_markdown(report: dict) -> str:
     lines = [
         f"# Residual RL: {report['pair']}",
         "",
-        f"base policy `{report['base_policy']}`, {report['algo'].upper()}, "
+        f"base policy `{report['base_policy']}`{settings_text(report.get('base_test_time'))}, "
+        f"{report['algo'].upper()}, "
         f"{report['env_steps']} env steps in {report['train_seconds'] / 60:.1f} min; "
         f"refined policy `{report['policy_checkpoint']}`",
         "",
@@ -150,15 +157,18 @@ def write_report(
     policy_checkpoint: str,
 ) -> dict:
     """Write report.json, report.md and learning_curve.png into ``root``; returns the report
-    dict."""
+    dict (``base_test_time``: the settings the base acted with, before and during training)."""
     from motif_rl.eval.protocol import pair_key
+    from motif_rl.rl.base_settings import resolve_base_settings
     from motif_rl.rl.callbacks import write_curve
 
     key = pair_key(cfg.robot, cfg.task)
     b, a = _pair_summary(before, key), _pair_summary(after, key)
+    settings = resolve_base_settings(cfg)
     report = {
         "pair": key,
         "base_policy": cfg.policy,
+        "base_test_time": settings,
         "algo": cfg.algo,
         "env_steps": env_steps,
         "train_seconds": train_seconds,
@@ -177,7 +187,7 @@ def write_report(
         rows,
         b,
         a,
-        f"{key}: residual {cfg.algo.upper()} on {Path(cfg.policy).name}",
+        f"{key}: residual {cfg.algo.upper()} on {Path(cfg.policy).name}{settings_text(settings)}",
     )
     atomic_write_json(root / "report.json", report)
     atomic_write_text(root / "report.md", report_markdown(report))

@@ -1,10 +1,15 @@
 """``train_residual``: evaluate the base policy, train the residual with SB3, evaluate the result.
 
+The base policy acts with the run's test-time settings (``base_test_time``,
+``motif_rl.rl.base_settings``) everywhere: the training envs, the "before" evaluation, and the
+refined policy (its manifest records them, and its loader re-loads the base with them).
+
 Run directory::
 
     <out>/
-      residual_run.json                 the run's ResidualConfig (a resume must name the same pair)
-      eval_before/                      motif-rl eval of the base policy
+      residual_run.json                 the run's ResidualConfig (a resume must name the same pair,
+                                        base and base settings)
+      eval_before/                      motif-rl eval of the base policy (with its settings)
       eval_after/step_XXXXXXXX/         motif-rl eval of the refined policy at its final step
                                         (same seeds)
       checkpoints/step_XXXXXXXX/ LATEST the refined policy: safetensors + JSON, loads without pickle
@@ -71,10 +76,10 @@ def prepare_run_dir(
     """Claim ``out`` for this run, or check it holds the run being resumed; returns (paths, SB3
     checkpoint to resume)."""
     paths = RunPaths(Path(out))
-    wanted = {**cfg.pair_identity(), "policy": base_policy_spec(cfg.policy)}
+    wanted = run_identity(cfg)
     if paths.run_file.is_file():
         saved = from_dict(ResidualConfig, json.loads(paths.run_file.read_text())["config"])
-        have = {**saved.pair_identity(), "policy": base_policy_spec(saved.policy)}
+        have = run_identity(saved)
         if not resume:
             raise ResumeError(
                 f"{paths.root} already holds a residual run ({have['robot']}/{have['task']}, "
@@ -88,7 +93,8 @@ def prepare_run_dir(
             )
             raise ResumeError(
                 f"cannot resume {paths.root} with a different pair/base/algorithm/num_envs "
-                f"({diffs}); resume with the run's own settings or choose another --out"
+                f"({diffs}); resume with the run's own settings (base_test_time: the same "
+                "policy.* words) or choose another --out"
             )
         changed = settings_changed(saved, cfg)
         if changed:
@@ -110,6 +116,18 @@ def prepare_run_dir(
     return paths, sb3_ckpt
 
 
+def run_identity(cfg: ResidualConfig) -> dict:
+    """``cfg.pair_identity()`` as a resume compares it: the base as recorded in the run, its
+    test-time settings typed (``n_action_steps=12`` and ``n_action_steps= 12`` are one)."""
+    from motif_rl.rl.base_settings import resolve_base_settings
+
+    return {
+        **cfg.pair_identity(),
+        "policy": base_policy_spec(cfg.policy),
+        "base_test_time": resolve_base_settings(cfg),
+    }
+
+
 def settings_changed(saved: ResidualConfig, asked: ResidualConfig) -> list[str]:
     """The learning settings (``key: <run's> in the run, <asked> asked``) that differ between a
     run and its resume, leaving out the pair identity (checked separately) and
@@ -121,12 +139,12 @@ def settings_changed(saved: ResidualConfig, asked: ResidualConfig) -> list[str]:
     return [d for d in diffs if d.split(":")[0].split(".")[0] not in skip]
 
 
-def check_base_policy(policy: str, robot: str, task: str) -> None:
-    """Load the base actor once here, so a checkpoint that cannot act for ``robot`` (or was
-    never trained on ``task`` for it) fails before any work."""
+def check_base_policy(policy: str, robot: str, task: str, test_time: dict | None = None) -> None:
+    """Load the base actor once here (with its test-time settings), so a checkpoint that cannot
+    act for ``robot`` (or was never trained on ``task`` for it) fails before any work."""
     from motif_rl.eval.policies import load_policy, policy_allocation
 
-    load_policy(policy, robot, None)
+    load_policy(policy, robot, None, test_time or {})
     allocation = policy_allocation(policy)
     if allocation is not None and task not in (allocation.get(robot) or {}):
         trained = ", ".join(f"{r}/{t}" for r, ts in allocation.items() for t in ts) or "none"
@@ -154,7 +172,13 @@ def warn_if_never_succeeds(before: dict | None, cfg: ResidualConfig) -> None:
 
 
 def _make_residual_env(
-    robot: str, task: str, policy: str, alpha, reward: str, ignore_terminations: bool
+    robot: str,
+    task: str,
+    policy: str,
+    alpha,
+    reward: str,
+    ignore_terminations: bool,
+    base_test_time: dict,
 ):
     """One training env (top-level so SubprocVecEnv can pickle it): ResidualEnv + SB3's Monitor."""
     import torch
@@ -165,18 +189,26 @@ def _make_residual_env(
     torch.set_num_threads(1)
     return Monitor(
         ResidualEnv(
-            robot, task, policy, alpha=alpha, reward=reward, ignore_terminations=ignore_terminations
+            robot,
+            task,
+            policy,
+            alpha=alpha,
+            reward=reward,
+            ignore_terminations=ignore_terminations,
+            base_test_time=base_test_time,
         )
     )
 
 
 def make_vec_env(cfg: ResidualConfig):
     """The training VecEnv: one batched GPU-sim env (num_envs > 1), else a DummyVecEnv (1 worker)
-    or SubprocVecEnv (workers > 1) of ResidualEnvs."""
+    or SubprocVecEnv (workers > 1) of ResidualEnvs; the base acts with ``cfg.base_test_time``."""
     from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv
 
     from motif_rl.embodiment import get_embodiment
+    from motif_rl.rl.base_settings import resolve_base_settings
 
+    settings = resolve_base_settings(cfg)
     alpha = cfg.alpha_vector(get_embodiment(cfg.robot).action_dim)
     if cfg.joint_offset_rad > 0:
         from motif_rl.rl.mdp import JointOffsetBound
@@ -196,9 +228,10 @@ def make_vec_env(cfg: ResidualConfig):
                 alpha=alpha,
                 reward=cfg.reward,
                 ignore_terminations=cfg.ignore_terminations,
+                base_test_time=settings,
             )
         )
-        return with_penalty(venv, cfg)
+        return with_reward_terms(venv, cfg)
     fns = [
         partial(
             _make_residual_env,
@@ -208,15 +241,21 @@ def make_vec_env(cfg: ResidualConfig):
             alpha,
             cfg.reward,
             cfg.ignore_terminations,
+            settings,
         )
         for _ in range(cfg.workers)
     ]
     venv = SubprocVecEnv(fns, start_method="spawn") if cfg.workers > 1 else DummyVecEnv(fns)
-    return with_penalty(venv, cfg)
+    return with_reward_terms(venv, cfg)
 
 
-def with_penalty(venv, cfg: ResidualConfig):
-    """``venv`` with the residual's magnitude cost on the training reward, if switched on."""
+def with_reward_terms(venv, cfg: ResidualConfig):
+    """``venv`` with the training-reward terms that are switched on: the success bonus
+    (``success_bonus``) and the residual's magnitude cost (``residual_penalty``)."""
+    if cfg.success_bonus > 0:
+        from motif_rl.rl.bonus import SuccessBonus
+
+        venv = SuccessBonus(venv, cfg.success_bonus)
     if cfg.residual_penalty <= 0:
         return venv
     from motif_rl.rl.penalty import ResidualPenalty
@@ -224,8 +263,12 @@ def with_penalty(venv, cfg: ResidualConfig):
     return ResidualPenalty(venv, cfg.residual_penalty)
 
 
-def evaluate(cfg: ResidualConfig, policy: str, out: Path, method: str) -> dict:
-    """``motif-rl eval`` of one policy on the run's pair (the same code, seeds and collectors).
+def evaluate(
+    cfg: ResidualConfig, policy: str, out: Path, method: str, test_time: dict | None = None
+) -> dict:
+    """``motif-rl eval`` of one policy on the run's pair (the same code, seeds and collectors);
+    ``test_time``: its test-time settings (the base's ``base_test_time``; none for the refined
+    policy, whose loader re-loads its base with the settings in its manifest).
 
     ``out`` belongs to this run: an earlier evaluation there with other settings (e.g. another
     ``eval_episodes`` before a resume) is replaced; the same one is resumed.
@@ -244,6 +287,7 @@ def evaluate(cfg: ResidualConfig, policy: str, out: Path, method: str) -> dict:
         seed=cfg.eval_seed,
         metadata={"method": method},
         overwrite=True,
+        test_time=dict(test_time or {}),
     )
     try:
         return run_evaluation(request, progress=cfg.progress_bar)
@@ -326,6 +370,7 @@ def train_residual(cfg: ResidualConfig, out: str | Path, *, resume: bool = False
 
     from motif_rl.eval.policies import policy_allocation
     from motif_rl.rl.algorithms import load_model, make_model
+    from motif_rl.rl.base_settings import resolve_base_settings
     from motif_rl.rl.callbacks import (
         CurveCallback,
         PeriodicCheckpoint,
@@ -337,9 +382,14 @@ def train_residual(cfg: ResidualConfig, out: str | Path, *, resume: bool = False
 
     torch.set_num_threads(cfg.torch_threads)
     base = base_policy_spec(cfg.policy)
-    check_base_policy(base, cfg.robot, cfg.task)
+    settings = resolve_base_settings(cfg)  # keys, types, ranges: before any work
+    check_base_policy(base, cfg.robot, cfg.task, settings)
     paths, sb3_ckpt = prepare_run_dir(cfg, out, resume)
-    before = evaluate(cfg, base, paths.root / "eval_before", "base") if cfg.eval_episodes else None
+    before = (
+        evaluate(cfg, base, paths.root / "eval_before", "base", settings)
+        if cfg.eval_episodes
+        else None
+    )
     warn_if_never_succeeds(before, cfg)
 
     env = make_vec_env(cfg)
@@ -363,6 +413,7 @@ def train_residual(cfg: ResidualConfig, out: str | Path, *, resume: bool = False
             "robot": cfg.robot,
             "task": cfg.task,
             "base_policy": base,
+            "base_test_time": settings,  # the refined policy re-loads its base with them
             "algo": cfg.algo,
             **({"allocation": allocation} if allocation else {}),
         }

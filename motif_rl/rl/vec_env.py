@@ -55,6 +55,7 @@ class BatchedResidualVecEnv(VecEnv):
         actor: an already built TorchRL base actor (tests).
         env: an already built batched TorchRL env with ``make_env``'s keys, ``embodiment`` and
             ``pair_spec`` (tests pass a fake one; default ``make_env(robot, task, num_envs=N)``).
+        base_test_time: the base policy's test-time settings (dotted keys, typed), or None.
     """
 
     def __init__(
@@ -69,6 +70,7 @@ class BatchedResidualVecEnv(VecEnv):
         ignore_terminations: bool = True,
         actor=None,
         env=None,
+        base_test_time=None,
     ):
         if env is None:
             if num_envs is None or num_envs < 2:
@@ -91,7 +93,9 @@ class BatchedResidualVecEnv(VecEnv):
                 f"the batched env must have batch_size [N], got {list(env.batch_size)}"
             )
         self.robot, self.task = robot, task
-        self.mdp = ResidualMDP(env, robot, policy, actor=actor, alpha=alpha)
+        self.mdp = ResidualMDP(
+            env, robot, policy, actor=actor, alpha=alpha, base_test_time=base_test_time
+        )
         self.pair_env, self.device, self.base = env, self.mdp.device, self.mdp.base
         self.residual_action, self.layout = self.mdp.residual_action, self.mdp.layout
         self.max_episode_steps = self.mdp.max_episode_steps

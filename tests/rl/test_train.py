@@ -74,7 +74,7 @@ def test_a_base_never_trained_on_the_pair_is_refused(monkeypatch):
     import motif_rl.eval.policies as policies
     from motif_rl.rl.train import check_base_policy
 
-    monkeypatch.setattr(policies, "load_policy", lambda spec, robot, env: object())
+    monkeypatch.setattr(policies, "load_policy", lambda spec, robot, env, test_time=None: object())
     monkeypatch.setattr(policies, "policy_allocation", lambda spec: {"panda": {"PushCube": "few"}})
     check_base_policy("/ckpt", "panda", "PushCube")  # trained on it: accepted
     with pytest.raises(ValueError, match=r"not trained on panda/StackCube.*panda/PushCube"):

@@ -1,0 +1,158 @@
+"""Test-time settings of a Diffusion Policy baseline: the rollout knobs that may change without
+retraining (``motif-rl eval --policy DP_CKPT baseline_dp.sampler=ddpm``).
+
+    key                          loader keyword   valid values
+    baseline_dp.sampler          sampler          ddpm | ddim
+    baseline_dp.ddim_steps       ddim_steps       1 .. num_train_steps (the checkpoint's K); with
+                                                  sampler ddim only (DDPM always runs all K)
+    baseline_dp.n_action_steps   n_action_steps   1 .. the chunk's executable actions: U-Net
+                                                  H - To + 1 (chunk[To-1:] is a_t ..), transformer
+                                                  H_a
+    baseline_dp.noise_seed       noise_seed       an integer >= 0 (the noise of DETERMINISTIC
+                                                  rollouts)
+
+Every other ``baseline_dp.*`` key shapes or trains the weights (arch, horizons, U-Net layout,
+num_train_steps, EMA, train): refused. ``load_dp_actor`` takes the keywords and applies them with
+:func:`with_rollout_settings`; ``motif_rl.eval.policies`` picks this module for checkpoints of
+stage ``diffusion_policy`` (``motif_rl.policy.rollout_settings`` is the MOTIF policy's).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import typing
+from collections.abc import Iterable, Mapping
+from typing import Any
+
+from motif_rl.config.diffusion_policy import DiffusionPolicyConfig
+from motif_rl.config.overrides import ConfigError, coerce, parse_overrides, valid_keys
+
+# dotted config key -> the loader keyword it is passed as
+ROLLOUT_KEYS: dict[str, str] = {
+    "baseline_dp.sampler": "sampler",
+    "baseline_dp.ddim_steps": "ddim_steps",
+    "baseline_dp.n_action_steps": "n_action_steps",
+    "baseline_dp.noise_seed": "noise_seed",
+}
+
+
+def allowed_keys_text() -> str:
+    """The allowed keys, for error messages."""
+    return ", ".join(ROLLOUT_KEYS)
+
+
+def check_rollout_key(key: str) -> None:
+    """ConfigError unless ``key`` is a test-time setting (naming the allowed keys)."""
+    if key in ROLLOUT_KEYS:
+        return
+    why = (
+        "it is fixed by training (retrain the baseline to change it)"
+        if key in valid_keys(DiffusionPolicyConfig, "baseline_dp.")
+        else "unknown key"
+    )
+    raise ConfigError(
+        f"{key} is not a test-time setting of the Diffusion Policy baseline ({why}); allowed "
+        f"keys: {allowed_keys_text()}"
+    )
+
+
+def _typed(key: str, value: Any) -> Any:
+    name = key.split(".", 1)[1]
+    return coerce(value, typing.get_type_hints(DiffusionPolicyConfig)[name], key)
+
+
+def parse_rollout_settings(words: Iterable[str]) -> dict[str, Any]:
+    """``["baseline_dp.sampler=ddpm", ...]`` -> ``{"baseline_dp.sampler": "ddpm"}`` (typed,
+    sorted by key); ConfigError for a word that is not ``key=value``, a key that is not a
+    test-time setting, a value of the wrong type or a key given twice with different values.
+    Ranges that depend on the checkpoint are checked by :func:`with_rollout_settings`."""
+    settings: dict[str, Any] = {}
+    for key, raw in parse_overrides(list(words)):
+        check_rollout_key(key)
+        value = _typed(key, raw)
+        if key in settings and settings[key] != value:
+            raise ConfigError(f"{key} is given twice ({settings[key]!r} and {value!r})")
+        settings[key] = value
+    return dict(sorted(settings.items()))
+
+
+def check_rollout_settings(settings: Mapping[str, Any] | None) -> dict[str, Any]:
+    """``{dotted key: value}`` typed and sorted by key (``"4"`` -> ``4``); ConfigError for a key
+    that is not a test-time setting or a value of the wrong type."""
+    out = {}
+    for key, value in (settings or {}).items():
+        check_rollout_key(key)
+        out[key] = _typed(key, value)
+    return dict(sorted(out.items()))
+
+
+def rollout_kwargs(settings: Mapping[str, Any] | None) -> dict[str, Any]:
+    """Dotted settings -> the loader keywords (``{"sampler": "ddpm", ...}``)."""
+    return {ROLLOUT_KEYS[k]: v for k, v in check_rollout_settings(settings).items()}
+
+
+def executable_actions(dcfg: DiffusionPolicyConfig, action_horizon: int) -> int:
+    """Actions of one predicted chunk the actor can execute before it must re-plan: the U-Net's
+    chunk covers t-To+1 .. t+H-To and is executed from index To - 1 (a_t; ManiSkill
+    ``train.py`` ``get_action``), so H - To + 1; the transformer's chunk starts at t, so its
+    ``action_horizon`` (the manifest's ``shapes.action_horizon``, H_a)."""
+    if dcfg.arch == "unet":
+        return dcfg.pred_horizon - dcfg.obs_horizon + 1
+    return action_horizon
+
+
+def with_rollout_settings(
+    dcfg: DiffusionPolicyConfig,
+    action_horizon: int,
+    *,
+    sampler: str | None = None,
+    ddim_steps: int | None = None,
+    n_action_steps: int | None = None,
+    noise_seed: int | None = None,
+) -> DiffusionPolicyConfig:
+    """A copy of a checkpoint's ``baseline_dp`` config with the given settings (None: the
+    checkpoint's), validated against it: ConfigError naming the key and its valid values.
+    action_horizon: the manifest's ``shapes.action_horizon`` (bounds the transformer's
+    n_action_steps; the U-Net's bound is its own H - To + 1)."""
+    given = {
+        "baseline_dp.sampler": sampler,
+        "baseline_dp.ddim_steps": ddim_steps,
+        "baseline_dp.n_action_steps": n_action_steps,
+        "baseline_dp.noise_seed": noise_seed,
+    }
+    values = {k: _typed(k, v) for k, v in given.items() if v is not None}
+    steps = values.get("baseline_dp.n_action_steps")
+    most = executable_actions(dcfg, action_horizon)
+    if steps is not None and not 1 <= steps <= most:
+        where = (
+            f"pred_horizon - obs_horizon + 1 = {dcfg.pred_horizon} - {dcfg.obs_horizon} + 1: the "
+            "executed actions start at index obs_horizon - 1 of the predicted chunk"
+            if dcfg.arch == "unet"
+            else "the checkpoint's action horizon H_a"
+        )
+        raise ConfigError(
+            f"baseline_dp.n_action_steps={steps} is out of range: it must be in [1, {most}] "
+            f"({where})"
+        )
+    ddim = values.get("baseline_dp.ddim_steps")
+    if ddim is not None and not 1 <= ddim <= dcfg.num_train_steps:
+        raise ConfigError(
+            f"baseline_dp.ddim_steps={ddim} is out of range: it must be in "
+            f"[1, num_train_steps={dcfg.num_train_steps}] (the checkpoint's DDPM steps)"
+        )
+    seed = values.get("baseline_dp.noise_seed")
+    if seed is not None and seed < 0:
+        raise ConfigError(f"baseline_dp.noise_seed={seed} is out of range: it must be >= 0")
+    changes = {k.split(".", 1)[1]: v for k, v in values.items()}
+    try:  # re-runs DiffusionPolicyConfig.__post_init__ (names the samplers)
+        out = dataclasses.replace(dcfg, **changes)
+    except ValueError as err:
+        raise ConfigError(str(err)) from None
+    if ddim is not None and out.sampler != "ddim":
+        whose = "given" if "baseline_dp.sampler" in values else "the checkpoint's"
+        raise ConfigError(
+            f"baseline_dp.ddim_steps={ddim} has no effect with baseline_dp.sampler={out.sampler} "
+            f"({whose}; DDPM always runs all num_train_steps={dcfg.num_train_steps} steps): add "
+            "baseline_dp.sampler=ddim, or drop it"
+        )
+    return out
