@@ -19,13 +19,12 @@ stage ``diffusion_policy`` (``motif_rl.policy.rollout_settings`` is the MOTIF po
 
 from __future__ import annotations
 
-import dataclasses
-import typing
-from collections.abc import Iterable, Mapping
+from collections.abc import Mapping
 from typing import Any
 
 from motif_rl.config.diffusion_policy import DiffusionPolicyConfig
-from motif_rl.config.overrides import ConfigError, coerce, parse_overrides, valid_keys
+from motif_rl.config.overrides import ConfigError
+from motif_rl.config.rollout_settings import RolloutSettings
 
 # dotted config key -> the loader keyword it is passed as
 ROLLOUT_KEYS: dict[str, str] = {
@@ -34,61 +33,28 @@ ROLLOUT_KEYS: dict[str, str] = {
     "baseline_dp.n_action_steps": "n_action_steps",
     "baseline_dp.noise_seed": "noise_seed",
 }
+SETTINGS = RolloutSettings(
+    DiffusionPolicyConfig,
+    "baseline_dp",
+    ROLLOUT_KEYS,
+    of="the Diffusion Policy baseline",
+    retrain="the baseline",
+)
+# typed, sorted dotted settings: parse_rollout_settings(["baseline_dp.sampler=ddpm"]) ->
+# {"baseline_dp.sampler": "ddpm"}; check_rollout_settings({...}) the same for a dict;
+# rollout_kwargs({...}) -> the loader keywords (motif_rl.config.rollout_settings)
+allowed_keys_text = SETTINGS.allowed_keys_text
+check_rollout_key = SETTINGS.check_key
+parse_rollout_settings = SETTINGS.parse
+check_rollout_settings = SETTINGS.check
+rollout_kwargs = SETTINGS.kwargs
 
 
-def allowed_keys_text() -> str:
-    """The allowed keys, for error messages."""
-    return ", ".join(ROLLOUT_KEYS)
+def saved_config(config: Mapping[str, Any]) -> DiffusionPolicyConfig:
+    """The ``baseline_dp`` config of a DP checkpoint's ``config.json`` (as a dict)."""
+    from motif_rl.baselines.actor import saved_dp_config  # it imports this module
 
-
-def check_rollout_key(key: str) -> None:
-    """ConfigError unless ``key`` is a test-time setting (naming the allowed keys)."""
-    if key in ROLLOUT_KEYS:
-        return
-    why = (
-        "it is fixed by training (retrain the baseline to change it)"
-        if key in valid_keys(DiffusionPolicyConfig, "baseline_dp.")
-        else "unknown key"
-    )
-    raise ConfigError(
-        f"{key} is not a test-time setting of the Diffusion Policy baseline ({why}); allowed "
-        f"keys: {allowed_keys_text()}"
-    )
-
-
-def _typed(key: str, value: Any) -> Any:
-    name = key.split(".", 1)[1]
-    return coerce(value, typing.get_type_hints(DiffusionPolicyConfig)[name], key)
-
-
-def parse_rollout_settings(words: Iterable[str]) -> dict[str, Any]:
-    """``["baseline_dp.sampler=ddpm", ...]`` -> ``{"baseline_dp.sampler": "ddpm"}`` (typed,
-    sorted by key); ConfigError for a word that is not ``key=value``, a key that is not a
-    test-time setting, a value of the wrong type or a key given twice with different values.
-    Ranges that depend on the checkpoint are checked by :func:`with_rollout_settings`."""
-    settings: dict[str, Any] = {}
-    for key, raw in parse_overrides(list(words)):
-        check_rollout_key(key)
-        value = _typed(key, raw)
-        if key in settings and settings[key] != value:
-            raise ConfigError(f"{key} is given twice ({settings[key]!r} and {value!r})")
-        settings[key] = value
-    return dict(sorted(settings.items()))
-
-
-def check_rollout_settings(settings: Mapping[str, Any] | None) -> dict[str, Any]:
-    """``{dotted key: value}`` typed and sorted by key (``"4"`` -> ``4``); ConfigError for a key
-    that is not a test-time setting or a value of the wrong type."""
-    out = {}
-    for key, value in (settings or {}).items():
-        check_rollout_key(key)
-        out[key] = _typed(key, value)
-    return dict(sorted(out.items()))
-
-
-def rollout_kwargs(settings: Mapping[str, Any] | None) -> dict[str, Any]:
-    """Dotted settings -> the loader keywords (``{"sampler": "ddpm", ...}``)."""
-    return {ROLLOUT_KEYS[k]: v for k, v in check_rollout_settings(settings).items()}
+    return saved_dp_config(config)
 
 
 def executable_actions(dcfg: DiffusionPolicyConfig, action_horizon: int) -> int:
@@ -114,13 +80,9 @@ def with_rollout_settings(
     checkpoint's), validated against it: ConfigError naming the key and its valid values.
     action_horizon: the manifest's ``shapes.action_horizon`` (bounds the transformer's
     n_action_steps; the U-Net's bound is its own H - To + 1)."""
-    given = {
-        "baseline_dp.sampler": sampler,
-        "baseline_dp.ddim_steps": ddim_steps,
-        "baseline_dp.n_action_steps": n_action_steps,
-        "baseline_dp.noise_seed": noise_seed,
-    }
-    values = {k: _typed(k, v) for k, v in given.items() if v is not None}
+    values = SETTINGS.given(
+        sampler=sampler, ddim_steps=ddim_steps, n_action_steps=n_action_steps, noise_seed=noise_seed
+    )
     steps = values.get("baseline_dp.n_action_steps")
     most = executable_actions(dcfg, action_horizon)
     if steps is not None and not 1 <= steps <= most:
@@ -143,11 +105,7 @@ def with_rollout_settings(
     seed = values.get("baseline_dp.noise_seed")
     if seed is not None and seed < 0:
         raise ConfigError(f"baseline_dp.noise_seed={seed} is out of range: it must be >= 0")
-    changes = {k.split(".", 1)[1]: v for k, v in values.items()}
-    try:  # re-runs DiffusionPolicyConfig.__post_init__ (names the samplers)
-        out = dataclasses.replace(dcfg, **changes)
-    except ValueError as err:
-        raise ConfigError(str(err)) from None
+    out = SETTINGS.replace(dcfg, values)  # re-runs DiffusionPolicyConfig.__post_init__
     if ddim is not None and out.sampler != "ddim":
         whose = "given" if "baseline_dp.sampler" in values else "the checkpoint's"
         raise ConfigError(

@@ -90,7 +90,8 @@ ACTOR_LOADERS: dict[str, Callable[[Path, str], TensorDictModuleBase]] = {
 
 
 # manifest "stage" -> the module of the test-time settings its loader takes (ROLLOUT_KEYS,
-# parse_rollout_settings, check_rollout_settings, rollout_kwargs, with_rollout_settings)
+# SETTINGS, parse_rollout_settings, check_rollout_settings, rollout_kwargs, saved_config,
+# with_rollout_settings)
 SETTINGS_MODULES = {
     "policy": motif_settings,
     ORACLE_STAGE: motif_settings,
@@ -335,37 +336,20 @@ def _settings_module(spec: str, stage: str | None, keys: Iterable[str]):
     return module
 
 
-def _check_motif_settings(ckpt: Path, manifest: dict, config: dict, settings: dict) -> None:
-    from motif_rl.config.overrides import from_dict
-    from motif_rl.config.policy import PolicyStageConfig
-
+def _check_against_checkpoint(
+    module, ckpt: Path, manifest: dict, config: dict, settings: dict
+) -> None:
+    """The test-time ``settings`` against a checkpoint's ``config.json`` and action horizon (no
+    weights), by its stage's settings ``module``: PolicyError when they cannot be read."""
     try:
-        pcfg = from_dict(PolicyStageConfig, config["policy"], prefix="policy.")
+        cfg = module.saved_config(config)
         horizon = int(manifest["shapes"]["action_horizon"])
     except (KeyError, TypeError) as err:
         raise PolicyError(
-            f"{ckpt}: cannot read the policy config and action horizon the test-time settings "
-            f"are checked against ({type(err).__name__}: {err})"
+            f"{ckpt}: cannot read the {module.SETTINGS.section} config and action horizon the "
+            f"test-time settings are checked against ({type(err).__name__}: {err})"
         ) from None
-    motif_settings.with_rollout_settings(pcfg, horizon, **motif_settings.rollout_kwargs(settings))
-
-
-def _check_dp_settings(ckpt: Path, manifest: dict, config: dict, settings: dict) -> None:
-    from motif_rl.baselines.actor import saved_dp_config
-
-    try:
-        dcfg = saved_dp_config(config)
-        horizon = int(manifest["shapes"]["action_horizon"])
-    except (KeyError, TypeError) as err:
-        raise PolicyError(
-            f"{ckpt}: cannot read the baseline_dp config and action horizon the test-time "
-            f"settings are checked against ({type(err).__name__}: {err})"
-        ) from None
-    dp_settings.with_rollout_settings(dcfg, horizon, **dp_settings.rollout_kwargs(settings))
-
-
-# settings module -> its check against a checkpoint's config.json and manifest (no weights)
-_CHECKPOINT_CHECKS = {motif_settings: _check_motif_settings, dp_settings: _check_dp_settings}
+    module.with_rollout_settings(cfg, horizon, **module.rollout_kwargs(settings))
 
 
 def resolve_test_time(spec: str, words: Iterable[str]) -> dict[str, Any]:
@@ -395,7 +379,7 @@ def resolve_test_time(spec: str, words: Iterable[str]) -> dict[str, Any]:
             f"{ckpt}: cannot read the config the test-time settings are checked against "
             f"({type(err).__name__}: {err})"
         ) from None
-    _CHECKPOINT_CHECKS[module](ckpt, manifest, config, settings)
+    _check_against_checkpoint(module, ckpt, manifest, config, settings)
     return settings
 
 

@@ -20,7 +20,6 @@ from motif_rl.envs.spec import MAX_TASK_ENTITIES, instruction_index, list_tasks
 from motif_rl.residual.actor import load_residual_actor
 from motif_rl.rl.base_settings import resolve_base_settings, split_base_words
 from motif_rl.rl.train import ResumeError, prepare_run_dir
-from tests.policy.tiny_stages import POLICY, PREDICTOR, TOKENIZER, tiny_stage_data
 from tests.rl.fake_batched_env import FakeBatchedPairEnv
 
 ROBOT, TASK = "widowxai", "PushCube"
@@ -142,35 +141,16 @@ class _PairEnvWithIds(FakeBatchedPairEnv):
         return super()._obs(success).update({k: v.clone() for k, v in self._ids.items()})
 
 
-@pytest.fixture(scope="module")
-def motif_base(tmp_path_factory):
-    """A real tiny MOTIF policy checkpoint (2 training steps per stage), trained on widowxai."""
-    from motif_rl.config import load_recipe
-    from motif_rl.policy.conditioning import load_conditioning
-    from motif_rl.train.policy import train_policy
-    from motif_rl.train.predictor import train_predictor
-    from motif_rl.train.tokenizer import train_tokenizer
-
-    root = tmp_path_factory.mktemp("base")
-    with tiny_stage_data(root) as data:
-        tok = train_tokenizer(load_recipe("cpu", data + TOKENIZER), root / "tok", progress=False)
-        cfg = load_recipe("cpu", data + TOKENIZER + PREDICTOR)
-        pred = train_predictor(
-            cfg, cfg.predictor, root / "pred", tokenizer_checkpoint=tok, progress=False
-        )
-        cfg = load_recipe("cpu", data + TOKENIZER + POLICY)
-        conditioning = load_conditioning(pred)
-        yield str(train_policy(cfg, cfg.policy, conditioning, root / "p", progress=False))
-
-
 def test_the_run_rolls_the_base_out_with_its_settings_and_the_refined_actor_reloads_them(
-    motif_base, monkeypatch, tmp_path
+    policy_ckpt, monkeypatch, tmp_path
 ):
+    """On a real tiny MOTIF policy (tests/conftest.py), trained on widowxai among others."""
     import motif_rl.eval.runner as runner
     import motif_rl.rl.train as train
     import motif_rl.rl.vec_env as vec_env
     from motif_rl.eval.policies import load_policy
 
+    motif_base = str(policy_ckpt)
     trained = load_checkpoint(motif_base).config["policy"]["actor"]["n_action_steps"]
     steps = 3 if trained != 3 else 5  # so the setting is a change
     monkeypatch.setattr(torch.cuda, "is_available", lambda: True)  # num_envs=2: the fake env
