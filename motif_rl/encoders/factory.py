@@ -1,13 +1,31 @@
-"""Build the context encoders a recipe's ``predictor.encoders`` section asks for."""
+"""Build the context encoders a recipe's ``predictor.encoders`` section asks for, and check
+beforehand that their pretrained weights are there (``check_encoder_weights``)."""
 
 from __future__ import annotations
 
 import torch
 
 from motif_rl.encoders.context import ContextEncoder
-from motif_rl.encoders.language import InstructionEncoder, instruction_texts
+from motif_rl.encoders.language import InstructionEncoder, check_t5_weights, instruction_texts
 from motif_rl.encoders.state import TaskStateEncoder
-from motif_rl.encoders.vision import Dinov2ImageEncoder, MultiCameraEncoder, SmallCNNImageEncoder
+from motif_rl.encoders.vision import (
+    Dinov2ImageEncoder,
+    MultiCameraEncoder,
+    SmallCNNImageEncoder,
+    check_dinov2_weights,
+)
+
+
+def check_encoder_weights(cfg) -> None:
+    """Fail now, before anything is trained or written, when ``cfg`` (an ``EncoderConfig``)
+    names pretrained weights that will not load: an incomplete local folder, or a hub id that an
+    offline machine's cache lacks (``motif_rl.encoders.frozen.check_weights``; reads no weights,
+    imports no transformers). Raises ``WeightsFolderError`` (a FileNotFoundError and ValueError).
+    """
+    if cfg.vision == "dinov2":
+        check_dinov2_weights(cfg.vision_weights)
+    if cfg.language == "t5":
+        check_t5_weights(cfg.language_weights)
 
 
 def build_context_encoder(

@@ -26,15 +26,27 @@ from torch import nn
 from motif_rl import keys
 from motif_rl.encoders.frozen import (
     WeightsFolderError,
-    check_local_weights,
-    missing_weights_message,
+    check_weights,
+    load_pretrained,
     state_sha256,
     unreadable_weights_error,
     weights_fix,
-    weights_source,
 )
 
 T5_HUB_ID = "google-t5/t5-base"
+# (what, hub id, config key, CPU alternative): the words of every T5 weights error
+T5_NAMES = (
+    "T5 encoder",
+    T5_HUB_ID,
+    "predictor.encoders.language_weights",
+    "predictor.encoders.language=minilm or =fixed",
+)
+
+
+def check_t5_weights(name_or_path: str) -> None:
+    """Pre-flight of ``predictor.encoders.language_weights`` (a folder or a hub id; reads no
+    weights): raises ``WeightsFolderError`` naming the folder, what it lacks and the fix."""
+    check_weights(name_or_path, *T5_NAMES, model_type="t5", tokenizer=True)
 
 
 def instruction_texts() -> dict[int, str]:
@@ -99,27 +111,21 @@ def encode_minilm(texts: list[str], model=None) -> tuple[torch.Tensor, torch.Ten
 
 def load_t5(name_or_path: str = T5_HUB_ID):
     """(T5EncoderModel, tokenizer) from a local folder or a hub id (cached or downloadable)."""
-    source, local = weights_source(name_or_path)
-    names = (
-        "T5 encoder",
-        T5_HUB_ID,
-        "predictor.encoders.language_weights",
-        "predictor.encoders.language=minilm or =fixed",
-    )
-    if local:  # before the import below, which alone takes seconds
-        check_local_weights(source, *names, model_type="t5", tokenizer=True)
+    # before the import below, which alone takes seconds
+    source, _ = check_weights(name_or_path, *T5_NAMES, model_type="t5", tokenizer=True)
     from transformers import AutoTokenizer, T5EncoderModel
 
+    fix = weights_fix(*T5_NAMES[1:])
+    model = load_pretrained(T5EncoderModel, source, T5_NAMES[0], fix)
     try:
-        model = T5EncoderModel.from_pretrained(source)
         tokenizer = AutoTokenizer.from_pretrained(source)
     except OSError as err:
         raise WeightsFolderError(
-            f"{missing_weights_message(names[0], source, *names[1:])}\n"
-            f"(transformers said: {str(err).splitlines()[0]})"
+            f"T5 tokenizer not found at {source!r} (transformers said: "
+            f"{(str(err).splitlines() or [type(err).__name__])[0]}). {fix}"
         ) from None
-    except Exception as err:  # safetensors' SafetensorError, torch's unpickling errors
-        raise unreadable_weights_error(names[0], source, err, weights_fix(*names[1:])) from err
+    except Exception as err:  # a truncated tokenizer.json / spiece.model
+        raise unreadable_weights_error("T5 tokenizer", source, err, fix) from err
     return model.eval(), tokenizer
 
 

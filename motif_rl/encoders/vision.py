@@ -20,16 +20,20 @@ from torch import nn
 
 from motif_rl.encoders.frozen import (
     FrozenBackbone,
-    WeightsFolderError,
-    check_local_weights,
-    missing_weights_message,
+    check_weights,
+    load_pretrained,
     state_sha256,
-    unreadable_weights_error,
     weights_fix,
-    weights_source,
 )
 
 DINOV2_HUB_ID = "facebook/dinov2-base"
+# (what, hub id, config key, CPU alternative): the words of every DINOv2 weights error
+DINOV2_NAMES = (
+    "DINOv2",
+    DINOV2_HUB_ID,
+    "predictor.encoders.vision_weights",
+    "predictor.encoders.vision=cnn (trained from scratch) or the state observation",
+)
 IMAGENET_MEAN = (0.485, 0.456, 0.406)
 IMAGENET_STD = (0.229, 0.224, 0.225)
 
@@ -77,6 +81,12 @@ class SmallCNNImageEncoder(nn.Module):
         return {"kind": "cnn", "trained": True, "image_size": self.image_size}
 
 
+def check_dinov2_weights(name_or_path: str) -> None:
+    """Pre-flight of ``predictor.encoders.vision_weights`` (a folder or a hub id; reads no
+    weights): raises ``WeightsFolderError`` naming the folder, what it lacks and the fix."""
+    check_weights(name_or_path, *DINOV2_NAMES, model_type="dinov2")
+
+
 class Dinov2ImageEncoder(nn.Module):
     """Frozen DINOv2: (B, 3, S, S) -> (B, 1 + (S/14)^2, hidden) last-layer tokens."""
 
@@ -84,6 +94,15 @@ class Dinov2ImageEncoder(nn.Module):
 
     def __init__(self, model: nn.Module, image_size: int = 224, source: str = ""):
         super().__init__()
+        patch = int(getattr(model.config, "patch_size", 14))
+        if image_size % patch:
+            below = image_size // patch * patch
+            near = " or ".join(str(v) for v in (below, below + patch) if v >= patch)
+            raise ValueError(
+                f"the DINOv2 weights {source or '(given model)'} have patch size {patch}: "
+                f"predictor.encoders.image_size={image_size} is not a multiple of it; set "
+                f"predictor.encoders.image_size={near}"
+            )
         self.backbone = FrozenBackbone(model)
         self.out_dim, self.image_size, self.source = (
             int(model.config.hidden_size),
@@ -96,26 +115,12 @@ class Dinov2ImageEncoder(nn.Module):
     def from_pretrained(
         cls, name_or_path: str = DINOV2_HUB_ID, image_size: int = 224
     ) -> Dinov2ImageEncoder:
-        source, local = weights_source(name_or_path)
-        names = (
-            "DINOv2",
-            DINOV2_HUB_ID,
-            "predictor.encoders.vision_weights",
-            "predictor.encoders.vision=cnn (trained from scratch) or the state observation",
-        )
-        if local:  # before the import below, which alone takes seconds
-            check_local_weights(source, *names, model_type="dinov2")
+        # before the import below, which alone takes seconds
+        source, _ = check_weights(name_or_path, *DINOV2_NAMES, model_type="dinov2")
         from transformers import Dinov2Model
 
-        try:
-            model = Dinov2Model.from_pretrained(source)
-        except OSError as err:
-            raise WeightsFolderError(
-                f"{missing_weights_message(names[0], source, *names[1:])}\n"
-                f"(transformers said: {str(err).splitlines()[0]})"
-            ) from None
-        except Exception as err:  # safetensors' SafetensorError, torch's unpickling errors
-            raise unreadable_weights_error(names[0], source, err, weights_fix(*names[1:])) from err
+        fix = weights_fix(*DINOV2_NAMES[1:])
+        model = load_pretrained(Dinov2Model, source, DINOV2_NAMES[0], fix, strict=True)
         return cls(model, image_size, source=name_or_path)
 
     def forward(self, pixels: torch.Tensor) -> torch.Tensor:

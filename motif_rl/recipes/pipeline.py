@@ -127,6 +127,10 @@ class RecipeRun:
                 f"{'shared stages' if cfg.name == STAGES_DIRNAME else 'sweep reports'}"
             )
         check_demo_budget(cfg)
+        if cfg.run.method == "motif":  # a missing DINOv2/T5 folder: now, not after Stage I
+            from motif_rl.encoders.factory import check_encoder_weights
+
+            check_encoder_weights(cfg.predictor.encoders)
         self.cfg, self.dir, self.progress, self.dp = cfg, Path(run_dir), progress, dp
         self.stages_root = (
             Path(stages_root)

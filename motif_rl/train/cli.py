@@ -56,8 +56,11 @@ def cmd_train_tokenizer(args) -> int:
 def cmd_train_predictor(args) -> int:
     def load():
         from motif_rl.config import load_recipe
+        from motif_rl.encoders.factory import check_encoder_weights
 
-        return load_recipe(args.recipe, args.overrides)
+        cfg = load_recipe(args.recipe, args.overrides)
+        check_encoder_weights(cfg.predictor.encoders)  # before --out is created
+        return cfg
 
     def train(cfg):
         from motif_rl.train.predictor import train_predictor

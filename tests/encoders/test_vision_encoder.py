@@ -65,9 +65,10 @@ def test_dinov2_missing_weights_say_how_to_get_them(tmp_path, monkeypatch):
         FileNotFoundError, match="(?s)huggingface-cli download facebook/dinov2-base.*vision_weights"
     ):
         Dinov2ImageEncoder.from_pretrained(str(tmp_path / "missing"))
-    # a hub id that is neither cached nor reachable (offline) fails the same way. huggingface_hub
-    # reads HF_HUB_OFFLINE / HF_HOME once, at import: patch its constants too, or it would use the
-    # real cache and retry the network for ~23 s before failing.
+    # a hub id that is neither cached nor reachable (offline) fails the same way, before
+    # transformers is asked (no raw hub traceback). huggingface_hub reads HF_HUB_OFFLINE / HF_HOME
+    # once, at import: patch its constants too, or it would use the real cache and retry the
+    # network for ~23 s before failing.
     from huggingface_hub import constants
 
     monkeypatch.setenv("HF_HUB_OFFLINE", "1")
@@ -76,6 +77,8 @@ def test_dinov2_missing_weights_say_how_to_get_them(tmp_path, monkeypatch):
     monkeypatch.setattr(constants, "HF_HOME", str(tmp_path / "hf"))
     monkeypatch.setattr(constants, "HF_HUB_CACHE", str(tmp_path / "hf" / "hub"))
     with pytest.raises(
-        FileNotFoundError, match="(?s)not found at 'facebook/dinov2-base'.*transformers said"
+        FileNotFoundError,
+        match="(?s)not found at 'facebook/dinov2-base': the hub is offline.*pass a local folder"
+        r".*hf download facebook/dinov2-base.*vision_weights=",
     ):
         Dinov2ImageEncoder.from_pretrained("facebook/dinov2-base")
