@@ -201,6 +201,15 @@ def train_predictor(
                 f"--resume: {path} was trained against another tokenizer (weights hash differs "
                 f"from {tok_ckpt.path}); resume with the same --tokenizer"
             )
+        saved = ckpt.manifest.get("frozen_sha256", {})
+        changed = [k for k, v in saved.items() if k != "tokenizer" and fingerprints.get(k) != v]
+        if changed:  # e.g. the DINOv2 folder now holds other weights
+            raise CheckpointError(
+                f"--resume: {path} was trained with other frozen encoder weights "
+                f"({', '.join(changed)}: sha256 differs from the weights loaded now); point "
+                "predictor.encoders.vision_weights at the weights it was trained with, or start a "
+                "new run in another --out"
+            )
         context.load_checkpoint_state(ckpt.submodule_state("context"), str(path))
         load_state_checked(predictor, ckpt.submodule_state("predictor"), "predictor", path)
 

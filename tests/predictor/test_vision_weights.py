@@ -115,3 +115,32 @@ def test_the_manifest_fingerprints_the_folder_and_a_reload_checks_it(stage2_env,
     assert f"loaded from {str(folder)!r} are not the ones {final} was trained with" in msg
     assert f"{vision['params_sha256'][:12]}... of {str(folder)!r} in its manifest" in msg
     assert "point predictor.encoders.vision_weights (vision_weights= in load_predictor)" in msg
+
+
+def test_a_resume_with_other_frozen_weights_in_the_folder_is_refused(stage2_env, tmp_path):
+    folder = tmp_path / "dinov2-base"
+    tiny_dinov2().save_pretrained(folder)
+    out = tmp_path / "run"
+    final = _train(stage2_env, out, folder)
+    before = sorted(p.name for p in (out / "checkpoints").iterdir())
+    other = tiny_dinov2()
+    with torch.no_grad():
+        other.embeddings.cls_token.add_(1.0)
+    other.save_pretrained(folder)  # the same path now holds other weights
+    cfg = load_recipe(
+        "cpu", stage2_env["overrides"] + VISION + [f"predictor.encoders.vision_weights={folder}"]
+    )
+    with pytest.raises(CheckpointError) as info:
+        train_predictor(
+            cfg,
+            cfg.predictor,
+            out,
+            tokenizer_checkpoint=stage2_env["tokenizer"],
+            resume=True,
+            progress=False,
+        )
+    msg = str(info.value)
+    assert "was trained with other frozen encoder weights (context.vision.backbone" in msg
+    assert "point predictor.encoders.vision_weights at the weights it was trained with" in msg
+    assert sorted(p.name for p in (out / "checkpoints").iterdir()) == before
+    assert load_checkpoint(final).manifest["step"] == 1
