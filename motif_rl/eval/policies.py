@@ -97,7 +97,6 @@ SETTINGS_MODULES = {
     ORACLE_STAGE: motif_settings,
     "diffusion_policy": dp_settings,
 }
-SETTINGS_STAGES = tuple(SETTINGS_MODULES)
 # the checkpoints that take each family of keys, for error messages
 _FAMILIES = {
     motif_settings: f"a MOTIF policy checkpoint (stage policy) or its gt-motif oracle "
@@ -274,10 +273,7 @@ def _family(key: str):
     """The settings module whose keys ``key`` belongs to (by its first part: ``policy.`` /
     ``baseline_dp.``), or None."""
     head = key.split(".", 1)[0]
-    for module in _FAMILIES:
-        if next(iter(module.ROLLOUT_KEYS)).split(".", 1)[0] == head:
-            return module
-    return None
+    return next((m for m in _FAMILIES if m.SETTINGS.section == head), None)
 
 
 def _all_keys_text() -> str:
