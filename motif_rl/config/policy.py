@@ -17,6 +17,7 @@ from dataclasses import dataclass, field
 
 from motif_rl.config.train import TrainConfig
 from motif_rl.config.validate import check as _check
+from motif_rl.embodiment import get_embodiment
 
 MOTIF_MODES = ("predicted", "none", "ground_truth")
 CONTEXT_MODES = ("stage2", "state", "both")
@@ -136,6 +137,9 @@ class ActorConfig:
 
     # actions executed from each chunk before re-planning (of H_a=16; paper DP setting)
     n_action_steps: int = 8
+    # robot -> its own n_action_steps (e.g. {widowxai: 16}); robots not listed use n_action_steps
+    # (a registered robot the data does not have is allowed: a preset serves many allocations)
+    n_action_steps_by_robot: dict[str, int] = field(default_factory=dict)
     # seed of the fixed initial noise used under DETERMINISTIC exploration
     noise_seed: int = 0
 
@@ -144,6 +148,20 @@ class ActorConfig:
             self.n_action_steps >= 1,
             f"policy.actor.n_action_steps must be >= 1, got {self.n_action_steps}",
         )
+        for robot, steps in self.n_action_steps_by_robot.items():
+            try:
+                get_embodiment(robot)  # a typo would otherwise be silently ignored
+            except KeyError as err:
+                raise ValueError(f"policy.actor.n_action_steps_by_robot: {err.args[0]}") from None
+            _check(
+                isinstance(steps, int) and steps >= 1,
+                f"policy.actor.n_action_steps_by_robot.{robot} must be an integer >= 1, got "
+                f"{steps!r}",
+            )
+
+    def steps_for(self, robot: str) -> int:
+        """Actions ``robot`` executes from each chunk before re-planning."""
+        return self.n_action_steps_by_robot.get(robot, self.n_action_steps)
 
 
 def _policy_train_defaults() -> TrainConfig:

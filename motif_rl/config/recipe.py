@@ -62,3 +62,11 @@ class RecipeConfig:
             f"data.window_size={self.data.window_size} steps into {length} tokens: change "
             "num_tokens, the window size or the strides so they agree",
         )
+        by_robot = self.policy.actor.n_action_steps_by_robot
+        for robot, steps in {"": self.policy.actor.n_action_steps, **by_robot}.items():
+            key = f"n_action_steps_by_robot.{robot}" if robot else "n_action_steps"
+            _check(
+                steps <= self.data.action_horizon,
+                f"policy.actor.{key}={steps} exceeds the chunk length data.action_horizon="
+                f"{self.data.action_horizon}: it must be in [1, {self.data.action_horizon}]",
+            )

@@ -195,6 +195,7 @@ def load_actor(
     conditioning: Conditioning | None = None,
     env=None,
     n_action_steps: int | None = None,
+    n_action_steps_by_robot: dict[str, int] | None = None,
     inference_steps: int | None = None,
     integrator: str | None = None,
     noise_seed: int | None = None,
@@ -205,7 +206,8 @@ def load_actor(
     conditioning: the frozen Stage II/I modules (default: loaded from the predictor checkpoint
         recorded in the policy's manifest); checked against the fingerprints recorded at training.
     env: if given, its action spec must be this robot's action space.
-    n_action_steps, inference_steps, integrator, noise_seed: test-time settings
+    n_action_steps, n_action_steps_by_robot, inference_steps, integrator, noise_seed: test-time
+        settings (``robot`` executes ``n_action_steps_by_robot.get(robot, n_action_steps)``)
         (``motif_rl.policy.rollout_settings``; None: the checkpoint's ``policy.actor.*`` /
         ``policy.flow.*`` value); a bad value is a ConfigError naming the key and its range.
     """
@@ -216,6 +218,7 @@ def load_actor(
         pcfg,
         shapes.action_horizon,
         n_action_steps=n_action_steps,
+        n_action_steps_by_robot=n_action_steps_by_robot,
         inference_steps=inference_steps,
         integrator=integrator,
         noise_seed=noise_seed,
@@ -253,7 +256,7 @@ def load_actor(
         stats,
         robot,
         pcfg.motif,
-        pcfg.actor.n_action_steps,
+        pcfg.actor.steps_for(robot),
         pcfg.actor.noise_seed,
     )
     conditioning.to(device)

@@ -271,6 +271,7 @@ def load_oracle_actor(
     *,
     reference=None,
     n_action_steps: int | None = None,
+    n_action_steps_by_robot: dict[str, int] | None = None,
     inference_steps: int | None = None,
     integrator: str | None = None,
     noise_seed: int | None = None,
@@ -281,8 +282,9 @@ def load_oracle_actor(
     Built like ``motif_rl.policy.load_actor`` (same modules, same fingerprint checks), except
     that the conditioning is ``ground_truth`` and its pose windows come from
     :class:`OracleReferenceWindow`. ``reference``: a ``(task, seed) -> ReferenceTrajectory``
-    callable (default: :class:`ExpertReference`). ``n_action_steps``, ``inference_steps``,
-    ``integrator``, ``noise_seed``: test-time settings, as for ``load_actor``.
+    callable (default: :class:`ExpertReference`). ``n_action_steps``, ``n_action_steps_by_robot``,
+    ``inference_steps``, ``integrator``, ``noise_seed``: test-time settings, as for
+    ``load_actor``.
     """
     from tensordict.nn import TensorDictSequential
     from torchrl.modules.tensordict_module.actors import MultiStepActorWrapper
@@ -319,6 +321,7 @@ def load_oracle_actor(
         pcfg,
         shapes.action_horizon,
         n_action_steps=n_action_steps,
+        n_action_steps_by_robot=n_action_steps_by_robot,
         inference_steps=inference_steps,
         integrator=integrator,
         noise_seed=noise_seed,
@@ -350,7 +353,7 @@ def load_oracle_actor(
             n_steps=H,
             action_keys=[keys.ACTION],
             chunk_keys=[keys.POLICY_ACTION_CHUNK],
-            replan_interval=pcfg.actor.n_action_steps,
+            replan_interval=pcfg.actor.steps_for(robot),
         )
     )
     data = ckpt.config["data"]

@@ -1,7 +1,11 @@
 """Test-time settings of a MOTIF policy: the rollout knobs that may change without retraining.
 
-    key                            loader keyword    valid values
-    policy.actor.n_action_steps    n_action_steps    1 .. H_a (the checkpoint's action horizon)
+    key                                     loader keyword           valid values
+    policy.actor.n_action_steps             n_action_steps           1 .. H_a (the checkpoint's
+                                                                     action horizon)
+    policy.actor.n_action_steps_by_robot    n_action_steps_by_robot  {robot: 1 .. H_a}, e.g.
+                                                                     "{widowxai: 16}"; robots not
+                                                                     listed use n_action_steps
     policy.actor.noise_seed        noise_seed        an integer >= 0 (the fixed initial noise of
                                                      DETERMINISTIC rollouts)
     policy.flow.inference_steps    inference_steps   >= 1 (ODE steps from noise to actions)
@@ -11,6 +15,11 @@ Every other ``policy.*`` key shapes or trains the weights (model sizes, ``motif`
 training-time distribution and ``num_buckets``): refused. ``motif-rl eval ... KEY=VALUE`` reads
 the dotted keys (:func:`parse_rollout_settings`); ``load_actor`` and the gt-motif oracle's
 loader take the keywords and apply them with :func:`with_rollout_settings`.
+
+A robot's actions per chunk are ``n_action_steps_by_robot.get(robot, n_action_steps)``
+(``ActorConfig.steps_for``). A test-time ``n_action_steps`` given without a test-time
+``n_action_steps_by_robot`` applies to every robot: it clears the checkpoint's per-robot table
+(``policy.actor.n_action_steps=8`` means 8 everywhere).
 """
 
 from __future__ import annotations
@@ -25,6 +34,7 @@ from motif_rl.config.rollout_settings import RolloutSettings
 # dotted config key -> the loader keyword it is passed as
 ROLLOUT_KEYS: dict[str, str] = {
     "policy.actor.n_action_steps": "n_action_steps",
+    "policy.actor.n_action_steps_by_robot": "n_action_steps_by_robot",
     "policy.actor.noise_seed": "noise_seed",
     "policy.flow.inference_steps": "inference_steps",
     "policy.flow.integrator": "integrator",
@@ -50,24 +60,36 @@ def with_rollout_settings(
     action_horizon: int,
     *,
     n_action_steps: int | None = None,
+    n_action_steps_by_robot: Mapping[str, int] | None = None,
     noise_seed: int | None = None,
     inference_steps: int | None = None,
     integrator: str | None = None,
 ) -> PolicyStageConfig:
     """A copy of a checkpoint's ``policy`` config with the given settings (None: the
-    checkpoint's), validated: ConfigError naming the key and its valid values."""
+    checkpoint's; a lone ``n_action_steps`` clears the per-robot table), validated: ConfigError
+    naming the key and its valid values."""
     values = SETTINGS.given(
         n_action_steps=n_action_steps,
+        n_action_steps_by_robot=(
+            dict(n_action_steps_by_robot) if n_action_steps_by_robot is not None else None
+        ),
         noise_seed=noise_seed,
         inference_steps=inference_steps,
         integrator=integrator,
     )
-    steps = values.get("policy.actor.n_action_steps")
-    if steps is not None and not 1 <= steps <= action_horizon:
-        raise ConfigError(
-            f"policy.actor.n_action_steps={steps} is out of range: it must be in "
-            f"[1, H_a={action_horizon}] (the checkpoint's action horizon)"
-        )
+    by_robot_key = "policy.actor.n_action_steps_by_robot"
+    if "policy.actor.n_action_steps" in values and by_robot_key not in values:
+        values[by_robot_key] = {}  # one value for every robot, as asked
+    steps = {"policy.actor.n_action_steps": values.get("policy.actor.n_action_steps")}
+    steps.update(
+        {f"{by_robot_key}.{robot}": n for robot, n in (values.get(by_robot_key) or {}).items()}
+    )
+    for key, n in steps.items():
+        if n is not None and not 1 <= n <= action_horizon:
+            raise ConfigError(
+                f"{key}={n} is out of range: it must be in [1, H_a={action_horizon}] (the "
+                "checkpoint's action horizon)"
+            )
     seed = values.get("policy.actor.noise_seed")
     if seed is not None and seed < 0:
         raise ConfigError(f"policy.actor.noise_seed={seed} is out of range: it must be >= 0")

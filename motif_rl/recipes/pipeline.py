@@ -350,6 +350,7 @@ class RecipeRun:
             obs="rgb" if vision_cameras(self.cfg) else "state",
             allocation=allocation,
             metadata=metadata,
+            test_time=self.test_time(),
             **({"num_envs": r.eval_num_envs} if r.eval_num_envs > 1 else {}),
         )
         results = run_evaluation(request, progress=self.progress)
@@ -363,6 +364,24 @@ class RecipeRun:
                 f"{request.out}/errors, rerun to retry them"
             )
         return Path(request.out)
+
+    def test_time(self) -> dict:
+        """The recipe's own test-time settings for its evaluation (``{"policy.actor.n_action_steps":
+        12, ...}``): the stage checkpoint may have been trained by a run with other values, as
+        they are not part of its hash (``motif_rl.recipes.stages.TEST_TIME_KEYS``)."""
+        from motif_rl.recipes.stages import TEST_TIME_KEYS
+
+        if self.cfg.run.method == "diffusion-policy":
+            section, root = "baseline_dp.", {"baseline_dp": to_dict(self.dp)}
+        else:
+            section, root = "policy.", {"policy": to_dict(self.cfg.policy)}
+        settings = {}
+        for dotted in (k for k in TEST_TIME_KEYS if k.startswith(section)):
+            node = root
+            for part in dotted.split("."):
+                node = node[part]
+            settings[dotted] = node
+        return settings
 
     def run(self) -> dict | None:
         """All steps in order; returns the evaluation results (None when run.eval is off)."""

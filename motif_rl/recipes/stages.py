@@ -17,6 +17,12 @@ the first's checkpoints, while ``no-adv`` (``tokenizer.loss.use_adv``) changes e
 stage's own resume check (its checkpoint's config.json against the config it is given) holds
 because every run sharing a hash passes the same normalised config.
 
+Test-time settings (:data:`TEST_TIME_KEYS`: ``policy.actor.*``, ``policy.flow.inference_steps``
+/ ``integrator``, the DP's sampler keys) are left out of every hash: they change how a
+checkpoint acts, not its weights. Two recipes that differ only there share their stages, and
+each run's evaluation applies its own values (``EvalRequest.test_time``, recorded in
+``results.json``). The stage's checkpoint keeps the values of the run that trained it.
+
 A stage folder holds the training loop's files (``checkpoints/``, ``metrics.csv``, ``tb/``) plus
 ``stage.json`` (stage, hash, upstream, config, and - once finished - the final checkpoint and
 validation metrics). A finished stage is reused without loading its data; an unfinished one is
@@ -61,6 +67,30 @@ STAGE_SECTIONS = {
         "tokenizer",
     ),  # tokenizer kept only because RecipeConfig checks it against data.window_size
 }
+
+
+def _test_time_keys() -> tuple[str, ...]:
+    from motif_rl.baselines.rollout_settings import ROLLOUT_KEYS as DP_KEYS
+    from motif_rl.policy.rollout_settings import ROLLOUT_KEYS as POLICY_KEYS
+
+    return (*POLICY_KEYS, *DP_KEYS)
+
+
+# dotted keys no stage's weights depend on (motif_rl.{policy,baselines}.rollout_settings)
+TEST_TIME_KEYS = _test_time_keys()
+
+
+def without_test_time(config: dict) -> dict:
+    """A copy of a stage's JSON ``config`` without the :data:`TEST_TIME_KEYS` (what it hashes)."""
+    out = json.loads(json.dumps(config, default=str))
+    for dotted in TEST_TIME_KEYS:
+        *sections, name = dotted.split(".")
+        node = out
+        for part in sections:
+            node = node.get(part) if isinstance(node, dict) else None
+        if isinstance(node, dict):
+            node.pop(name, None)
+    return out
 
 
 def digest(obj) -> str:
@@ -117,9 +147,11 @@ def recipe_stage(
     extra: dict | None = None,
 ) -> tuple[StageSpec, RecipeConfig]:
     """(spec, normalised config) of a training stage of recipe ``cfg``; ``extra`` joins the hashed
-    config (e.g. the DP section) without entering the RecipeConfig."""
+    config (e.g. the DP section) without entering the RecipeConfig. The spec's config has no
+    test-time keys (:func:`without_test_time`); the returned RecipeConfig keeps the recipe's."""
     scfg = stage_config(cfg, stage, data)
-    return StageSpec(stage, {**to_dict(scfg), **(extra or {})}, upstream), scfg
+    hashed = without_test_time({**to_dict(scfg), **(extra or {})})
+    return StageSpec(stage, hashed, upstream), scfg
 
 
 def read_stage(folder: Path) -> dict | None:

@@ -21,6 +21,7 @@ from pathlib import Path
 from motif_rl import keys
 from motif_rl.baselines.diffusion_policy import DiffusionLoss, build_diffusion_policy
 from motif_rl.baselines.ema import EMA
+from motif_rl.baselines.rollout_settings import ROLLOUT_KEYS
 from motif_rl.checkpoint import load_state_checked
 from motif_rl.config import DiffusionPolicyConfig, RecipeConfig
 from motif_rl.config.overrides import to_dict
@@ -165,5 +166,6 @@ def train_diffusion_policy(
         save=save,
         load_weights=load_weights,
         validate=val,
+        extra_resumable=tuple(ROLLOUT_KEYS),  # test-time settings: not part of the training
         after_step=(lambda: ema.update(policy)) if ema is not None else None,
     )

@@ -25,6 +25,7 @@ from motif_rl.policy.flow import FlowMatching
 from motif_rl.policy.loss import FlowPolicyLoss
 from motif_rl.policy.model import MotifFlowPolicy, PolicyShapes
 from motif_rl.policy.observation import position_statistics
+from motif_rl.policy.rollout_settings import ROLLOUT_KEYS
 from motif_rl.rng import seed_everything
 from motif_rl.train.loop import fit, validation_means
 from motif_rl.train.provenance import run_manifest
@@ -149,5 +150,6 @@ def train_policy(
         save=save,
         load_weights=load_weights,
         validate=val,
+        extra_resumable=tuple(ROLLOUT_KEYS),  # test-time settings: not part of the training
         prepare=prepare,
     )

@@ -46,9 +46,13 @@ policy:
   # n_action_steps 12 (was 8, the DP default) of the 16 predicted actions before re-planning: the
   # 8-epoch K = 5 checkpoint re-evaluated on the same seeds, Global 46.2 -> 67.0 % (p = 2e-25),
   # Transfer 36.7 -> 61.3 % (p = 4e-16); 4 steps: 37.0 %; 16 steps: 69.7 %, not significantly
-  # different from 12 (p = 0.17; better for xArm6/WidowX AI, worse for Panda; docs/results.md). A rollout setting:
-  # training does not read it (`motif-rl eval ... policy.actor.n_action_steps=N` changes it).
-  actor: {n_action_steps: 12}
+  # different from 12 (p = 0.17; better for xArm6/WidowX AI, worse for Panda; docs/results.md).
+  # n_action_steps_by_robot {widowxai: 16}: the WidowX AI executes whole chunks - robot mean
+  # 48.7 -> 64.0 % on the table's seeds and 52.3 -> 66.3 % (p = 7e-5) on seeds of its own
+  # (--seed 1000); the xArm6's gain did not repeat on its own seeds (71.7 vs 73.0 %, p = 0.75).
+  # Rollout settings: not part of any stage's hash (changing them re-evaluates, never
+  # retrains; `motif-rl eval ... policy.actor.n_action_steps=N` overrides them).
+  actor: {n_action_steps: 12, n_action_steps_by_robot: {widowxai: 16}}
 baseline_dp:
   # The reference state-based Diffusion Policy (arch unet: 1-D temporal U-Net with FiLM on 2
   # observations, 16 predicted / 8 executed actions, DDPM 100 squared-cosine steps, EMA;

@@ -184,3 +184,18 @@ def test_an_override_that_is_not_yaml_is_a_config_error():
 def test_a_mapping_override_without_spaces_is_read_as_meant():
     cfg = load_recipe("cpu", ["data.allocation={panda:{PushCube:full}}"])
     assert cfg.data.allocation == {"panda": {"PushCube": "full"}}
+
+
+def test_a_per_robot_n_action_steps_table_is_checked():
+    from motif_rl.config import load_recipe
+    from motif_rl.config.policy import ActorConfig
+
+    actor = ActorConfig(n_action_steps=12, n_action_steps_by_robot={"widowxai": 16})
+    assert (actor.steps_for("widowxai"), actor.steps_for("panda")) == (16, 12)
+    with pytest.raises(ValueError, match="n_action_steps_by_robot.panda must be an integer >= 1"):
+        ActorConfig(n_action_steps_by_robot={"panda": 0})
+    with pytest.raises(ValueError, match="unknown robot 'pandaa'; registered robots: panda"):
+        ActorConfig(n_action_steps_by_robot={"pandaa": 4})
+    # longer than the chunk the policy predicts: refused when the recipe is read, not at eval
+    with pytest.raises(ValueError, match=r"n_action_steps_by_robot.xarm6=20 exceeds .*\[1, 16\]"):
+        load_recipe("sim-interleaved-cpu", ["policy.actor.n_action_steps_by_robot={xarm6: 20}"])

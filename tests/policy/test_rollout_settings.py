@@ -128,3 +128,50 @@ def test_load_actor_refuses_a_bad_setting_before_building(policy_ckpt):  # noqa:
         load_actor(policy_ckpt, "panda", conditioning=tiny_conditioning(), n_action_steps=17)
     with pytest.raises(ConfigError, match="n_action_steps=0"):
         load_actor(policy_ckpt, "panda", conditioning=tiny_conditioning(), n_action_steps=0)
+
+
+def test_a_per_robot_table_is_a_test_time_setting():
+    word = "policy.actor.n_action_steps_by_robot={widowxai: 16, xarm6: 4}"
+    settings = parse_rollout_settings([word])
+    assert settings == {"policy.actor.n_action_steps_by_robot": {"widowxai": 16, "xarm6": 4}}
+    assert rollout_kwargs(settings) == {"n_action_steps_by_robot": {"widowxai": 16, "xarm6": 4}}
+    with pytest.raises(ConfigError, match="expects a mapping"):
+        parse_rollout_settings(["policy.actor.n_action_steps_by_robot=16"])
+
+
+def test_each_robot_gets_its_own_steps_and_a_lone_n_action_steps_clears_the_table():
+    pcfg = with_rollout_settings(
+        PolicyStageConfig(), 16, n_action_steps=12, n_action_steps_by_robot={"widowxai": 16}
+    )
+    assert [pcfg.actor.steps_for(r) for r in ("panda", "xarm6", "widowxai")] == [12, 12, 16]
+    # changing only other settings keeps the table; a lone n_action_steps applies to every robot
+    kept = with_rollout_settings(pcfg, 16, inference_steps=2)
+    assert kept.actor.steps_for("widowxai") == 16
+    uniform = with_rollout_settings(pcfg, 16, n_action_steps=8)
+    assert [uniform.actor.steps_for(r) for r in ("panda", "widowxai")] == [8, 8]
+    assert (
+        with_rollout_settings(pcfg, 16, n_action_steps_by_robot={}).actor.steps_for("widowxai")
+        == 12
+    )
+
+
+def test_a_per_robot_table_is_range_and_name_checked():
+    pcfg = PolicyStageConfig()
+    with pytest.raises(ConfigError, match=r"n_action_steps_by_robot.widowxai=17 .*\[1, H_a=16\]"):
+        with_rollout_settings(pcfg, 16, n_action_steps_by_robot={"widowxai": 17})
+    with pytest.raises(ConfigError, match=r"n_action_steps_by_robot.panda=0 .*\[1, H_a=16\]"):
+        with_rollout_settings(pcfg, 16, n_action_steps_by_robot={"panda": 0})
+    # a typo would be silently ignored: refused, naming the registered robots
+    with pytest.raises(ConfigError, match="unknown robot 'widowx'; registered robots: panda"):
+        with_rollout_settings(pcfg, 16, n_action_steps_by_robot={"widowx": 16})
+
+
+def test_load_actor_executes_each_robots_own_steps(policy_ckpt):  # noqa: F811
+    table = {"xarm6": 3}
+    kw = {
+        "conditioning": tiny_conditioning(),
+        "n_action_steps": 5,
+        "n_action_steps_by_robot": table,
+    }
+    assert load_actor(policy_ckpt, "xarm6", **kw).wrapper.replan_interval == 3
+    assert load_actor(policy_ckpt, "panda", **kw).wrapper.replan_interval == 5

@@ -111,6 +111,14 @@ def test_recipe_runs_end_to_end_with_tiny_overrides(name, smoke_overrides, runs_
     run_dir = run_dir_for(cfg, runs_root, dp)
     results = RecipeRun(cfg, run_dir, progress=False, dp=dp).run()
     _check_results(results, cfg)
+    # the recipe's own rollout settings act (a stage may have been trained by another run)
+    applied = results["metadata"]["test_time"]
+    if cfg.run.method == "diffusion-policy":
+        assert applied["baseline_dp.sampler"] == dp.sampler
+    else:
+        assert applied["policy.actor.n_action_steps"] == cfg.policy.actor.n_action_steps
+        by_robot = applied["policy.actor.n_action_steps_by_robot"]
+        assert by_robot == cfg.policy.actor.n_action_steps_by_robot
     record = json.loads((run_dir / "run.json").read_text())
     steps = set(record["steps"])
     if cfg.run.method == "diffusion-policy":

@@ -35,6 +35,41 @@ def test_hash_ignores_the_name_the_run_section_and_later_stages():
     assert tok == base[0] and pred != base[1] and pol != base[2]  # the upstream hash changed
 
 
+def test_hash_ignores_test_time_settings_but_the_stage_keeps_them():
+    base = _hashes("sim-interleaved-cpu")
+    words = [
+        "policy.actor.n_action_steps=4",
+        "policy.actor.n_action_steps_by_robot={panda: 2}",
+        "policy.actor.noise_seed=7",
+        "policy.flow.inference_steps=9",
+        "policy.flow.integrator=rk4",
+    ]
+    assert _hashes("sim-interleaved-cpu", words) == base  # they change rollouts, not weights
+    assert _hashes("sim-interleaved-cpu", ["policy.flow.num_buckets=50"])[2] != base[2]
+    cfg = load_recipe("sim-interleaved-cpu", words)
+    spec, scfg = recipe_stage(cfg, "policy", "abc")
+    assert "n_action_steps" not in spec.config["policy"]["actor"]
+    assert "inference_steps" not in spec.config["policy"]["flow"]
+    assert spec.config["policy"]["flow"]["num_buckets"] == cfg.policy.flow.num_buckets
+    # the config the stage trains (and saves) with is the recipe's own
+    assert scfg.policy.actor.n_action_steps == 4 and scfg.policy.flow.integrator == "rk4"
+
+
+def test_dp_hash_ignores_its_sampler_settings():
+    from motif_rl.config import DiffusionPolicyConfig
+    from motif_rl.config.overrides import to_dict
+
+    cfg = load_recipe("sim-interleaved-cpu")
+
+    def dp_hash(**changes):
+        dp = DiffusionPolicyConfig(arch="unet", **changes)
+        return recipe_stage(cfg, "baseline_dp", extra={"baseline_dp": to_dict(dp)})[0].hash
+
+    base = dp_hash()
+    assert dp_hash(sampler="ddim", ddim_steps=8, n_action_steps=4, noise_seed=3) == base
+    assert dp_hash(pred_horizon=8, n_action_steps=4) != base
+
+
 def test_hash_covers_data_seed_and_the_stage_config():
     base = _hashes("sim-interleaved-cpu")
     for words in (
