@@ -8,9 +8,10 @@ U-Net (``baseline_dp.arch: unet``), per env step::
 
     td --ObservationHistory--> ("dp_history", obs keys) (B, To, ...): the last To observations,
                                all equal to the current one at is_init (as the references'
-                               frame stacking starts)
+                               frame stacking starts); ("dp_history", "step") (B,) the env step
     every n_action_steps (MultiStepActorWrapper):
        --DPConditioning--> "dp_global_cond" (B, To x D_o + R)
+       --ChunkSeeds--> "chunk_noise_seed" (B,) (chunk_noise.chunk_seed of noise_seed, episode, step)
        --UNetSampler--> ACTION_CHUNK (normalised, B, H - To + 1, A_max): the predicted chunk from
                         its index To - 1 on, i.e. the action at t on (ManiSkill train.py
                         ``get_action``: ``start = obs_horizon - 1``)
@@ -22,9 +23,10 @@ Transformer (``arch: transformer``)::
        --ActionOutput--> POLICY_ACTION_CHUNK --MultiStepActorWrapper--> ACTION (one per env step)
 
 The evaluated weights are the EMA's (``dp_ema.*``) when the checkpoint has them and
-``baseline_dp.ema`` is true. Under ``ExplorationType.DETERMINISTIC`` a chunk is a fixed function
-of the observation: the U-Net's DDPM draws its initial and step noise from a generator seeded
-with ``noise_seed`` for each chunk; the transformer uses one fixed initial noise.
+``baseline_dp.ema`` is true. Under ``ExplorationType.DETERMINISTIC`` a rollout repeats exactly:
+the U-Net draws each chunk's initial (and DDPM's step) noise from a generator seeded with
+``chunk_seed(noise_seed, episode seed, env step)``, fresh for every chunk
+(``motif_rl.policy.chunk_noise`` says why); the transformer uses one fixed initial noise.
 """
 
 from __future__ import annotations
@@ -48,10 +50,18 @@ from motif_rl.config.overrides import from_dict
 from motif_rl.data.normalization import NormalizationStats
 from motif_rl.embodiment import get_embodiment
 from motif_rl.policy.actor import ChunkedActor
+from motif_rl.policy.chunk_noise import (
+    CHUNK_SEED,
+    ChunkSeeds,
+    chunk_generators,
+    chunk_noise,
+    chunk_seed,
+)
 from motif_rl.policy.modules import ActionOutput, ProprioInput
 from motif_rl.policy.projectors import UnknownRobotError
 
 HISTORY_KEY = "dp_history"  # rollout-time observation history, carried between env steps
+EPISODE_STEP = (HISTORY_KEY, "step")  # (B,) int64: env steps since the episode began
 GLOBAL_COND = "dp_global_cond"  # (B, G) the U-Net's FiLM condition
 OBS_KEYS = (keys.PROPRIO, keys.TCP_POSE, keys.TASK_STATE, keys.TASK_STATE_MASK)
 
@@ -108,13 +118,14 @@ class ObservationHistory(TensorDictModuleBase):
     observation key k, oldest first; an env at ``is_init`` starts over with To copies of its
     current observation (``haosulab/ManiSkill`` ``examples/baselines/diffusion_policy/
     diffusion_policy/make_env.py`` stacks the eval envs' observations with gymnasium's
-    ``FrameStack(env, obs_horizon)``, which fills the stack with the reset observation)."""
+    ``FrameStack(env, obs_horizon)``, which fills the stack with the reset observation).
+    ``("dp_history", "step")`` (*batch,) counts the env steps since is_init (0 there)."""
 
     def __init__(self, obs_horizon: int):
         super().__init__()
         self.obs_horizon = obs_horizon
         self.in_keys = [keys.IS_INIT, *OBS_KEYS]
-        self.out_keys = [(HISTORY_KEY, k) for k in OBS_KEYS]
+        self.out_keys = [(HISTORY_KEY, k) for k in OBS_KEYS] + [EPISODE_STEP]
 
     def forward(self, td: TensorDictBase) -> TensorDictBase:
         nb, To = td.batch_dims, self.obs_horizon
@@ -130,6 +141,12 @@ class ObservationHistory(TensorDictModuleBase):
                 reset = is_init.reshape(*td.batch_size, *([1] * (fresh.ndim - nb)))
                 new = torch.where(reset, fresh, shifted)
             td.set((HISTORY_KEY, k), new.clone())
+        prev = td.get(EPISODE_STEP, None)
+        if prev is None or prev.shape != is_init.shape:
+            step = torch.zeros(td.batch_size, dtype=torch.int64, device=is_init.device)
+        else:
+            step = torch.where(is_init, torch.zeros_like(prev), prev + 1)
+        td.set(EPISODE_STEP, step)
         return td
 
 
@@ -169,8 +186,10 @@ class DPConditioning(TensorDictModuleBase):
 
 
 class UNetSampler(nn.Module):
-    """``"dp_global_cond"`` (B, G) -> the executed part of a sampled chunk, normalised
-    (B, H - To + 1, A_max). ddim_steps: DDIM's steps (None: the config's)."""
+    """``"dp_global_cond"`` (B, G), ``"chunk_noise_seed"`` (B,) -> the executed part of a sampled
+    chunk, normalised (B, H - To + 1, A_max). Under DETERMINISTIC row b's noise comes from a
+    generator seeded with its chunk seed (None: ``chunk_seed(noise_seed, 0, 0)`` for all), else
+    fresh ``torch.randn``. ddim_steps: DDIM's steps (None: the config's)."""
 
     def __init__(
         self,
@@ -188,15 +207,17 @@ class UNetSampler(nn.Module):
         )
 
     @torch.no_grad()
-    def forward(self, cond: torch.Tensor) -> torch.Tensor:
+    def forward(self, cond: torch.Tensor, seeds: torch.Tensor | None = None) -> torch.Tensor:
         p, B = self.policy, cond.shape[0]
-        shape = (B, p.pred_horizon, p.action_dim_max)
+        shape = (p.pred_horizon, p.action_dim_max)
         gen = None
         if exploration_type() == ExplorationType.DETERMINISTIC:
-            gen = torch.Generator().manual_seed(self.noise_seed)
-            noise = torch.randn(shape, generator=gen).to(cond.device)
+            if seeds is None:
+                seeds = torch.full((B,), chunk_seed(self.noise_seed, 0, 0), dtype=torch.int64)
+            gen = chunk_generators(seeds)
+            noise = chunk_noise(gen, shape).to(cond.device)
         else:
-            noise = torch.randn(shape, device=cond.device)
+            noise = torch.randn(B, *shape, device=cond.device)
         chunk = p.sample(
             cond, noise, self.dim_mask.expand(B, -1), self.sampler, self.ddim_steps, gen
         )
@@ -322,9 +343,10 @@ def load_dp_actor(
     if isinstance(policy, UNetDiffusionPolicy):
         seq = TensorDictSequential(
             DPConditioning(policy, robot, proprio_in),
+            ChunkSeeds(dcfg.noise_seed, EPISODE_STEP),
             TensorDictModule(
                 UNetSampler(policy, robot, dcfg.sampler, dcfg.noise_seed, dcfg.ddim_steps),
-                in_keys=[GLOBAL_COND],
+                in_keys=[GLOBAL_COND, CHUNK_SEED],
                 out_keys=[keys.ACTION_CHUNK],
             ),
             action_out,

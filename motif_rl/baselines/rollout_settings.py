@@ -9,7 +9,8 @@ retraining (``motif-rl eval --policy DP_CKPT baseline_dp.sampler=ddpm``).
                                                   H - To + 1 (chunk[To-1:] is a_t ..), transformer
                                                   H_a
     baseline_dp.noise_seed       noise_seed       an integer >= 0 (the noise of DETERMINISTIC
-                                                  rollouts)
+                                                  rollouts; the U-Net's differs per chunk:
+                                                  policy.chunk_noise)
 
 Every other ``baseline_dp.*`` key shapes or trains the weights (arch, horizons, U-Net layout,
 num_train_steps, EMA, train): refused. ``load_dp_actor`` takes the keywords and applies them with

@@ -172,10 +172,11 @@ class UNetDiffusionPolicy(nn.Module):
         dim_mask: torch.Tensor,
         sampler: str | None = None,
         steps: int | None = None,
-        generator: torch.Generator | None = None,
+        generator: torch.Generator | list[torch.Generator] | None = None,
     ) -> torch.Tensor:
         """A normalised chunk (B, H, A_max) from ``noise`` (B, H, A_max); dim_mask (B, A_max).
-        sampler: "ddpm" | "ddim" (default: the config's); generator: DDPM's step noise."""
+        sampler: "ddpm" | "ddim" (default: the config's); generator: DDPM's step noise (one, or
+        one per row)."""
         key = (sampler or self.cfg.sampler, steps or self.cfg.ddim_steps)
         sch = self._samplers.get(key)
         if sch is None:

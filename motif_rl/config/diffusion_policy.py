@@ -108,8 +108,9 @@ class DiffusionPolicyConfig:
     sampler: str = "ddpm"
     # actions executed per chunk (MS Args.act_horizon 8; DP lowdim n_action_steps 8)
     n_action_steps: int = 8
-    # seed of the noise under DETERMINISTIC exploration (U-Net: initial + DDPM step noise drawn
-    # from a generator seeded with it per chunk; transformer: one fixed initial noise)
+    # seed of the noise under DETERMINISTIC exploration (U-Net: each chunk's initial + DDPM step
+    # noise from a generator seeded with chunk_seed(noise_seed, episode seed, env step), fresh per
+    # chunk - policy/chunk_noise.py; transformer: one fixed initial noise)
     noise_seed: int = 0
     # evaluate (and save) an exponential moving average of the weights (MS and DP lowdim
     # use_ema: True); false evaluates the raw weights

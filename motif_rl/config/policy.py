@@ -23,6 +23,7 @@ MOTIF_MODES = ("predicted", "none", "ground_truth")
 CONTEXT_MODES = ("stage2", "state", "both")
 ROTATION_FORMATS = ("quat", "rot6d")
 INTEGRATORS = ("euler", "rk4")
+CHUNK_NOISE_MODES = ("fixed", "per_chunk")
 
 
 @dataclass
@@ -140,13 +141,22 @@ class ActorConfig:
     # robot -> its own n_action_steps (e.g. {widowxai: 16}); robots not listed use n_action_steps
     # (a registered robot the data does not have is allowed: a preset serves many allocations)
     n_action_steps_by_robot: dict[str, int] = field(default_factory=dict)
-    # seed of the fixed initial noise used under DETERMINISTIC exploration
+    # seed of the initial noise used under DETERMINISTIC exploration
     noise_seed: int = 0
+    # that noise: "fixed" (one draw from noise_seed for every chunk) or "per_chunk" (a fresh
+    # draw per chunk, seeded by noise_seed, the episode seed and the env step;
+    # motif_rl.policy.chunk_noise)
+    chunk_noise: str = "fixed"
 
     def __post_init__(self):
         _check(
             self.n_action_steps >= 1,
             f"policy.actor.n_action_steps must be >= 1, got {self.n_action_steps}",
+        )
+        _check(
+            self.chunk_noise in CHUNK_NOISE_MODES,
+            f"policy.actor.chunk_noise must be one of {CHUNK_NOISE_MODES}, got "
+            f"{self.chunk_noise!r}",
         )
         for robot, steps in self.n_action_steps_by_robot.items():
             try:

@@ -35,6 +35,7 @@ from motif_rl.config.overrides import from_dict
 from motif_rl.config.policy import PolicyStageConfig
 from motif_rl.data.normalization import NormalizationStats
 from motif_rl.embodiment import RobotTableError, check_robot_table, get_embodiment, robot_table
+from motif_rl.policy.chunk_noise import EPISODE_STEP, count_episode_step
 from motif_rl.policy.conditioning import Conditioning, load_conditioning
 from motif_rl.policy.flow import FlowMatching
 from motif_rl.policy.model import MotifFlowPolicy, PolicyShapes
@@ -73,10 +74,12 @@ class ChunkedActor(TensorDictModuleBase):
     ``make_env``'s batch-[1] envs). Here the batch is flattened around it and restored.
     """
 
-    def __init__(self, wrapper: MultiStepActorWrapper):
+    def __init__(self, wrapper: MultiStepActorWrapper, count_steps: bool = False):
         super().__init__()
-        self.wrapper = wrapper
-        self.in_keys, self.out_keys = wrapper.in_keys, wrapper.out_keys
+        self.wrapper, self.count_steps = wrapper, count_steps
+        # count_steps: keep "policy_episode_step" (env steps since is_init) for the chunk noise
+        extra = [EPISODE_STEP] if count_steps else []
+        self.in_keys, self.out_keys = wrapper.in_keys, [*wrapper.out_keys, *extra]
 
     @property
     def actor(self) -> TensorDictSequential:
@@ -90,8 +93,13 @@ class ChunkedActor(TensorDictModuleBase):
                 "the env with torchrl's InitTracker (motif_rl.policy.with_init_tracker(env))"
             )
         if tensordict.ndim <= 1:
+            if self.count_steps:
+                count_episode_step(tensordict)
             return self.wrapper(tensordict)
-        flat = self.wrapper(tensordict.reshape(-1))
+        flat = tensordict.reshape(-1)
+        if self.count_steps:
+            count_episode_step(flat)
+        flat = self.wrapper(flat)
         tensordict.update(flat.reshape(tensordict.shape).select(*self.out_keys, strict=False))
         return tensordict
 
@@ -105,9 +113,10 @@ def make_actor(
     motif: str,
     n_action_steps: int = 8,
     noise_seed: int = 0,
+    chunk_noise: str = "fixed",
 ) -> ChunkedActor:
     """Compose the frozen conditioning and the flow policy into the chunk-executing actor for
-    ``robot``."""
+    ``robot``. chunk_noise: "fixed" | "per_chunk" (``policy.actor.chunk_noise``)."""
     if robot not in policy.shapes.robots:
         raise UnknownRobotError(
             f"this policy has no projector for robot {robot!r}; it knows "
@@ -124,7 +133,13 @@ def make_actor(
         raise ValueError(f"n_action_steps must be in [1, H_a={H}], got {n_action_steps}")
     policy.eval()
     proprio_in, sampler, action_out = make_policy_modules(
-        policy, flow, robot, stats.action_normalizer(), stats.proprio_normalizer(), noise_seed
+        policy,
+        flow,
+        robot,
+        stats.action_normalizer(),
+        stats.proprio_normalizer(),
+        noise_seed,
+        chunk_noise,
     )
     seq = TensorDictSequential(proprio_in, conditioning.module(motif), sampler, action_out)
     return ChunkedActor(
@@ -134,7 +149,8 @@ def make_actor(
             action_keys=[keys.ACTION],
             chunk_keys=[keys.POLICY_ACTION_CHUNK],
             replan_interval=n_action_steps,
-        )
+        ),
+        count_steps=chunk_noise == "per_chunk",
     )
 
 
@@ -199,6 +215,7 @@ def load_actor(
     inference_steps: int | None = None,
     integrator: str | None = None,
     noise_seed: int | None = None,
+    chunk_noise: str | None = None,
     device: str | torch.device = "cpu",
 ) -> ChunkedActor:
     """The deployed actor of a Stage III checkpoint for ``robot``.
@@ -206,8 +223,9 @@ def load_actor(
     conditioning: the frozen Stage II/I modules (default: loaded from the predictor checkpoint
         recorded in the policy's manifest); checked against the fingerprints recorded at training.
     env: if given, its action spec must be this robot's action space.
-    n_action_steps, n_action_steps_by_robot, inference_steps, integrator, noise_seed: test-time
-        settings (``robot`` executes ``n_action_steps_by_robot.get(robot, n_action_steps)``)
+    n_action_steps, n_action_steps_by_robot, inference_steps, integrator, noise_seed, chunk_noise:
+        test-time settings (``robot`` executes ``n_action_steps_by_robot.get(robot,
+        n_action_steps)``)
         (``motif_rl.policy.rollout_settings``; None: the checkpoint's ``policy.actor.*`` /
         ``policy.flow.*`` value); a bad value is a ConfigError naming the key and its range.
     """
@@ -222,6 +240,7 @@ def load_actor(
         inference_steps=inference_steps,
         integrator=integrator,
         noise_seed=noise_seed,
+        chunk_noise=chunk_noise,
     )
     if robot not in shapes.robots:
         raise UnknownRobotError(
@@ -258,6 +277,7 @@ def load_actor(
         pcfg.motif,
         pcfg.actor.steps_for(robot),
         pcfg.actor.noise_seed,
+        pcfg.actor.chunk_noise,
     )
     conditioning.to(device)
     return actor.to(device)

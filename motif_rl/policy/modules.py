@@ -16,8 +16,11 @@ from torch import nn
 from torchrl.envs.utils import ExplorationType, exploration_type
 
 from motif_rl import keys
+from motif_rl.config.policy import CHUNK_NOISE_MODES
 from motif_rl.data.normalization import EmbodimentNormalizer
 from motif_rl.embodiment import get_embodiment, list_embodiments, robot_index
+from motif_rl.policy.chunk_noise import CHUNK_SEED, EPISODE_STEP, ChunkSeeds, chunk_generators
+from motif_rl.policy.chunk_noise import chunk_noise as draw_chunk_noise
 from motif_rl.policy.flow import FlowMatching
 from motif_rl.policy.model import MotifFlowPolicy
 
@@ -63,17 +66,26 @@ class ProprioInput(nn.Module):
 class FlowSampler(nn.Module):
     """Integrates the policy's velocity from noise to a normalised chunk (B, H_a, A_max).
 
-    Under ``ExplorationType.DETERMINISTIC`` the initial noise is one fixed draw (seeded by
-    ``noise_seed``), so a rollout repeats exactly; otherwise fresh N(0, I) noise per chunk.
+    Under ``ExplorationType.DETERMINISTIC`` a rollout repeats exactly: with ``chunk_noise``
+    "fixed" the initial noise is one draw (seeded by ``noise_seed``) for every chunk, with
+    "per_chunk" row b's noise is drawn from a generator seeded with ``seeds[b]``
+    (``motif_rl.policy.chunk_noise``). Otherwise fresh N(0, I) noise per chunk.
     ``fast`` (default True): ``MotifFlowPolicy.sample_fast``, else the plain ``sample`` (the
     same chunk up to float rounding; kept for comparisons and the latency benchmark).
     """
 
     def __init__(
-        self, policy: MotifFlowPolicy, flow: FlowMatching, robot: str, noise_seed: int = 0
+        self,
+        policy: MotifFlowPolicy,
+        flow: FlowMatching,
+        robot: str,
+        noise_seed: int = 0,
+        chunk_noise: str = "fixed",
     ):
         super().__init__()
-        self.policy, self.flow = policy, flow
+        if chunk_noise not in CHUNK_NOISE_MODES:
+            raise ValueError(f"chunk_noise must be one of {CHUNK_NOISE_MODES}, got {chunk_noise!r}")
+        self.policy, self.flow, self.chunk_noise = policy, flow, chunk_noise
         s = policy.shapes
         self.a = get_embodiment(robot).action_dim
         gen = torch.Generator().manual_seed(noise_seed)
@@ -84,9 +96,18 @@ class FlowSampler(nn.Module):
         self.fast = True  # a plain attribute, not state
 
     @torch.no_grad()
-    def forward(self, proprio, robot_id, motif, context, context_mask):
+    def forward(self, proprio, robot_id, motif, context, context_mask, seeds=None):
         B = proprio.shape[0]
-        if exploration_type() == ExplorationType.DETERMINISTIC:
+        deterministic = exploration_type() == ExplorationType.DETERMINISTIC
+        if deterministic and self.chunk_noise == "per_chunk":
+            if seeds is None:
+                raise ValueError(
+                    "chunk_noise='per_chunk' needs each row's chunk seed (make_policy_modules "
+                    "puts ChunkSeeds before the sampler)"
+                )
+            noise = draw_chunk_noise(chunk_generators(seeds), tuple(self.fixed_noise.shape))
+            noise = noise.to(proprio.device)
+        elif deterministic:
             noise = self.fixed_noise.expand(B, -1, -1).clone()
         else:
             noise = torch.randn(B, *self.fixed_noise.shape, device=proprio.device)
@@ -130,21 +151,26 @@ def make_policy_modules(
     action_norm: EmbodimentNormalizer,
     proprio_norm: EmbodimentNormalizer,
     noise_seed: int = 0,
+    chunk_noise: str = "fixed",
 ) -> list[TensorDictModule]:
     """[ProprioInput, FlowSampler, ActionOutput] as TensorDictModules (the frozen conditioning
     goes between the first two). With the policy's own task-state encoder the middle one is
-    [PolicyContext, FlowSampler]."""
+    [PolicyContext, FlowSampler]; with ``chunk_noise="per_chunk"`` ChunkSeeds runs just before
+    the sampler (it reads ``"policy_episode_step"``, which ``ChunkedActor`` counts)."""
     motif_key = [keys.MOTIF_Z_Q] if policy.uses_motifs else []
-    sampler = FlowSampler(policy, flow, robot, noise_seed)
+    sampler = FlowSampler(policy, flow, robot, noise_seed, chunk_noise)
     sampler_fn = sampler if policy.uses_motifs else _NoMotif(sampler)
     context_keys = [keys.CONTEXT_TOKENS, keys.CONTEXT_MASK]
     if policy.observation is not None:
         context_keys = [keys.POLICY_CONTEXT_TOKENS, keys.POLICY_CONTEXT_MASK]
+    seed_key = [CHUNK_SEED] if chunk_noise == "per_chunk" else []
     chunk = TensorDictModule(
         sampler_fn,
-        in_keys=[keys.POLICY_PROPRIO, keys.ROBOT_ID, *motif_key, *context_keys],
+        in_keys=[keys.POLICY_PROPRIO, keys.ROBOT_ID, *motif_key, *context_keys, *seed_key],
         out_keys=[keys.ACTION_CHUNK],
     )
+    if seed_key:
+        chunk = TensorDictSequential(ChunkSeeds(noise_seed, EPISODE_STEP), chunk)
     if policy.observation is not None:  # the policy's own task-state tokens
         own = TensorDictModule(
             PolicyContext(policy),
@@ -194,5 +220,5 @@ class _NoMotif(nn.Module):
         super().__init__()
         self.sampler = sampler
 
-    def forward(self, proprio, robot_id, context, context_mask):
-        return self.sampler(proprio, robot_id, None, context, context_mask)
+    def forward(self, proprio, robot_id, context, context_mask, seeds=None):
+        return self.sampler(proprio, robot_id, None, context, context_mask, seeds)

@@ -275,6 +275,7 @@ def load_oracle_actor(
     inference_steps: int | None = None,
     integrator: str | None = None,
     noise_seed: int | None = None,
+    chunk_noise: str | None = None,
     device: str | torch.device = "cpu",
 ) -> OracleActor:
     """The oracle actor of a :func:`write_oracle_checkpoint` folder for ``robot``.
@@ -283,8 +284,8 @@ def load_oracle_actor(
     that the conditioning is ``ground_truth`` and its pose windows come from
     :class:`OracleReferenceWindow`. ``reference``: a ``(task, seed) -> ReferenceTrajectory``
     callable (default: :class:`ExpertReference`). ``n_action_steps``, ``n_action_steps_by_robot``,
-    ``inference_steps``, ``integrator``, ``noise_seed``: test-time settings, as for
-    ``load_actor``.
+    ``inference_steps``, ``integrator``, ``noise_seed``, ``chunk_noise``: test-time settings, as
+    for ``load_actor``.
     """
     from tensordict.nn import TensorDictSequential
     from torchrl.modules.tensordict_module.actors import MultiStepActorWrapper
@@ -325,6 +326,7 @@ def load_oracle_actor(
         inference_steps=inference_steps,
         integrator=integrator,
         noise_seed=noise_seed,
+        chunk_noise=chunk_noise,
     )
     if robot not in shapes.robots:
         raise UnknownRobotError(
@@ -344,6 +346,7 @@ def load_oracle_actor(
         stats.action_normalizer(),
         stats.proprio_normalizer(),
         pcfg.actor.noise_seed,
+        pcfg.actor.chunk_noise,
     )
     seq = TensorDictSequential(proprio_in, conditioning.module("ground_truth"), sampler, action_out)
     H = shapes.action_horizon
@@ -354,7 +357,8 @@ def load_oracle_actor(
             action_keys=[keys.ACTION],
             chunk_keys=[keys.POLICY_ACTION_CHUNK],
             replan_interval=pcfg.actor.steps_for(robot),
-        )
+        ),
+        count_steps=pcfg.actor.chunk_noise == "per_chunk",
     )
     data = ckpt.config["data"]
     window = OracleReferenceWindow(

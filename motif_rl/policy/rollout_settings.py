@@ -6,10 +6,15 @@
     policy.actor.n_action_steps_by_robot    n_action_steps_by_robot  {robot: 1 .. H_a}, e.g.
                                                                      "{widowxai: 16}"; robots not
                                                                      listed use n_action_steps
-    policy.actor.noise_seed        noise_seed        an integer >= 0 (the fixed initial noise of
-                                                     DETERMINISTIC rollouts)
-    policy.flow.inference_steps    inference_steps   >= 1 (ODE steps from noise to actions)
-    policy.flow.integrator         integrator        euler | rk4
+    policy.actor.noise_seed                 noise_seed               an integer >= 0 (the initial
+                                                                     noise of DETERMINISTIC
+                                                                     rollouts)
+    policy.actor.chunk_noise                chunk_noise              fixed (one draw for every
+                                                                     chunk) | per_chunk (a fresh
+                                                                     draw per chunk, seeded)
+    policy.flow.inference_steps             inference_steps          >= 1 (ODE steps from noise to
+                                                                     actions)
+    policy.flow.integrator                  integrator               euler | rk4
 
 Every other ``policy.*`` key shapes or trains the weights (model sizes, ``motif``, the flow's
 training-time distribution and ``num_buckets``): refused. ``motif-rl eval ... KEY=VALUE`` reads
@@ -36,6 +41,7 @@ ROLLOUT_KEYS: dict[str, str] = {
     "policy.actor.n_action_steps": "n_action_steps",
     "policy.actor.n_action_steps_by_robot": "n_action_steps_by_robot",
     "policy.actor.noise_seed": "noise_seed",
+    "policy.actor.chunk_noise": "chunk_noise",
     "policy.flow.inference_steps": "inference_steps",
     "policy.flow.integrator": "integrator",
 }
@@ -62,6 +68,7 @@ def with_rollout_settings(
     n_action_steps: int | None = None,
     n_action_steps_by_robot: Mapping[str, int] | None = None,
     noise_seed: int | None = None,
+    chunk_noise: str | None = None,
     inference_steps: int | None = None,
     integrator: str | None = None,
 ) -> PolicyStageConfig:
@@ -74,6 +81,7 @@ def with_rollout_settings(
             dict(n_action_steps_by_robot) if n_action_steps_by_robot is not None else None
         ),
         noise_seed=noise_seed,
+        chunk_noise=chunk_noise,
         inference_steps=inference_steps,
         integrator=integrator,
     )

@@ -26,6 +26,7 @@ from motif_rl.data.history import HistoryWindows, history_rows
 from motif_rl.data.normalization import EmbodimentNormalizer, observation_stats
 from motif_rl.embodiment import get_embodiment, robot_index
 from motif_rl.envs.spec import MAX_TASK_ENTITIES
+from motif_rl.policy.chunk_noise import chunk_seed
 from motif_rl.policy.modules import ActionOutput
 from tests.baselines.test_unet_policy import tiny_config, unet_ckpt  # noqa: F401 (fixture)
 from tests.policy.conftest import synthetic_sources  # noqa: F401 (fixture)
@@ -121,7 +122,8 @@ def test_the_actor_replaying_a_demo_sees_and_executes_what_its_training_windows_
 ):
     """Feed the actor one training episode step by step (history carried, as a rollout does):
     its condition at every step is the training window's of that row, and the action it
-    executes at step s is index To - 1 + (s - plan step) of the chunk sampled at the last plan,
+    executes at step s is index To - 1 + (s - plan step) of the chunk sampled at the last plan
+    (from the noise of chunk_seed(noise_seed, 0, plan step): the fake obs have no episode seed),
     de-normalised as the training targets were normalised."""
     ds = synthetic_sources[0].dataset
     ep = next(e for e in ds.episodes if e.robot == "panda")
@@ -167,7 +169,7 @@ def test_the_actor_replaying_a_demo_sees_and_executes_what_its_training_windows_
                     1,
                     policy.pred_horizon,
                     policy.action_dim_max,
-                    generator=torch.Generator().manual_seed(dcfg.noise_seed),
+                    generator=torch.Generator().manual_seed(chunk_seed(dcfg.noise_seed, 0, s)),
                 )
                 chunk = policy.sample(cond, noise, a_mask[None], "ddim") * a_mask
                 chunk = to_robot(chunk, rid)

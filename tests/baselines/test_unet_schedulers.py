@@ -72,3 +72,39 @@ def test_seeded_ddpm_is_repeatable_and_its_step_noise_matters():
     c = denoise(pred, noise, sch, mask, torch.Generator().manual_seed(4))
     torch.testing.assert_close(a, b)
     assert (a - c).abs().max() > 1e-3
+
+
+def test_ddim_16_of_100_is_the_references_leading_spacing_and_the_others_are_diffusers():
+    # real-stanford DP pins diffusers 0.11.1, whose DDIM only spaces "leading": K // N apart
+    ts = inference_scheduler("ddim", K, 16).timesteps.tolist()
+    assert ts == list(range(90, -1, -6))
+    assert inference_scheduler("ddim", K, 16, "leading").timesteps.tolist() == ts  # the default
+    ends = {}
+    for spacing in ("trailing", "linspace"):
+        ts = inference_scheduler("ddim", K, 16, spacing).timesteps.tolist()
+        assert len(ts) == 16 and ts == sorted(ts, reverse=True)
+        ends[spacing] = (ts[0], ts[1], ts[-1])
+    assert ends == {"trailing": (99, 93, 5), "linspace": (99, 92, 0)}
+    with pytest.raises(ValueError, match="leading, trailing, linspace"):
+        inference_scheduler("ddim", K, 16, "uniform")
+
+
+def test_ddim_carries_its_initial_noise_into_the_sample_and_ddpm_does_not():
+    """Data N(mu, s^2) per element with its exact noise predictor: DDIM (eta = 0) maps the noise
+    z to mu + c z (the offset follows z exactly), DDPM's ancestral steps forget z. Why the actor
+    must not start every chunk from one noise: DDIM's chunks would all be shifted by c z."""
+    mu, s = 0.3, 0.2
+    z = torch.randn(256, 16, 1, generator=torch.Generator().manual_seed(0))
+    mask = torch.ones(256, 1, dtype=torch.bool)
+    corr = {}
+    for sampler in ("ddim", "ddpm"):
+        sch = inference_scheduler(sampler, K, 16)
+
+        def exact(x, k, abar=sch.alphas_cumprod):  # E[eps | x_k] for x_0 ~ N(mu, s^2)
+            ab = abar[k].reshape(-1, 1, 1)
+            return (1 - ab).sqrt() * (x - ab.sqrt() * mu) / (ab * s**2 + 1 - ab)
+
+        x = denoise(exact, z, sch, mask, torch.Generator().manual_seed(1))
+        assert abs(float(x.mean()) - mu) < 0.03 and abs(float(x.std()) - s) < 0.04
+        corr[sampler] = float(torch.corrcoef(torch.stack([(x - mu).flatten(), z.flatten()]))[0, 1])
+    assert corr["ddim"] > 0.99 and abs(corr["ddpm"]) < 0.1, corr

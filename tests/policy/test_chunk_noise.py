@@ -1,0 +1,110 @@
+"""Chunk noise in DETERMINISTIC rollouts (``motif_rl.policy.chunk_noise``): the seed function,
+and the MOTIF actor's ``policy.actor.chunk_noise`` - one fixed draw for every chunk, or a fresh,
+seeded draw per chunk that still repeats an episode exactly."""
+
+import pytest
+import torch
+from tensordict import TensorDict
+from torchrl.envs.utils import ExplorationType, set_exploration_type
+
+from motif_rl import keys
+from motif_rl.config.overrides import ConfigError
+from motif_rl.policy.actor import load_actor
+from motif_rl.policy.chunk_noise import (
+    CHUNK_SEED,
+    EPISODE_STEP,
+    ChunkSeeds,
+    chunk_noise,
+    chunk_seed,
+)
+from motif_rl.policy.rollout_settings import parse_rollout_settings
+
+from .conftest import tiny_conditioning
+from .test_actor import obs, policy_ckpt  # noqa: F401 (fixture)
+
+
+def test_chunk_seed_mixes_its_three_inputs_into_a_63_bit_seed():
+    seeds = [chunk_seed(n, e, t) for n in (0, 1) for e in (10**6, 10**6 + 1) for t in (0, 1, 8)]
+    assert len(set(seeds)) == len(seeds) and all(0 <= s < 2**63 for s in seeds)
+    assert chunk_seed(0, 10**6, 8) == seeds[2]  # a fixed function
+    assert len({chunk_seed(1, 0, 0), chunk_seed(0, 1, 0), chunk_seed(0, 0, 1)}) == 3
+
+
+def test_chunk_seeds_read_each_rows_episode_seed_and_step_else_zero():
+    m = ChunkSeeds(3, ("h", "step"))
+    td = TensorDict(
+        {keys.EPISODE_SEED: torch.tensor([7, 9]), ("h", "step"): torch.tensor([0, 16])}, [2]
+    )
+    assert m(td)[CHUNK_SEED].tolist() == [chunk_seed(3, 7, 0), chunk_seed(3, 9, 16)]
+    assert m(TensorDict({}, [2]))[CHUNK_SEED].tolist() == [chunk_seed(3, 0, 0)] * 2
+    g = [torch.Generator().manual_seed(5), torch.Generator().manual_seed(5)]
+    a, b = chunk_noise(g, (4, 2))
+    torch.testing.assert_close(a, b)
+    torch.testing.assert_close(a, torch.randn(4, 2, generator=torch.Generator().manual_seed(5)))
+
+
+def _plans(actor, td: TensorDict, episode_seeds: list[int], steps: int) -> list[torch.Tensor]:
+    """The chunk each env step executes from, over one episode on a constant observation."""
+    td = td.clone()
+    td.set(keys.EPISODE_SEED, torch.tensor(episode_seeds))
+    out = []
+    for step in range(steps):
+        td.set(keys.IS_INIT, torch.full((td.shape[0], 1), step == 0))
+        td = actor(td)
+        out.append(td[keys.POLICY_ACTION_CHUNK].clone())
+    return out
+
+
+def _actor(ckpt, mode):
+    return load_actor(
+        ckpt, "panda", conditioning=tiny_conditioning(), n_action_steps=2, chunk_noise=mode
+    )
+
+
+def test_per_chunk_noise_is_fresh_per_plan_and_repeats_an_episode(policy_ckpt):  # noqa: F811
+    actor, td = _actor(policy_ckpt, "per_chunk"), obs(B=2)
+    with set_exploration_type(ExplorationType.DETERMINISTIC):
+        first = _plans(actor, td, [10**6, 10**6 + 1], 6)
+        again = _plans(actor, td, [10**6, 10**6 + 1], 6)
+        alone = _plans(actor, td[1:], [10**6 + 1], 6)  # env 1 without env 0 beside it
+        swapped = _plans(actor, td, [10**6 + 1, 10**6], 6)
+    plans = [first[s] for s in (0, 2, 4)]  # a plan every 2 steps, the same observation
+    for a, b in ((0, 1), (1, 2), (0, 2)):
+        assert (plans[a] - plans[b]).abs().amax() > 1e-4, (a, b)
+    assert torch.equal(first[1], first[0])  # a chunk is executed until the next plan
+    for s in range(6):
+        torch.testing.assert_close(again[s], first[s], rtol=0, atol=0)
+        torch.testing.assert_close(alone[s][0], first[s][1])  # the batch does not matter
+        assert not torch.allclose(swapped[s], first[s])  # the episode seed does
+
+
+def test_fixed_noise_gives_every_plan_the_same_chunk(policy_ckpt):  # noqa: F811
+    actor, td = _actor(policy_ckpt, "fixed"), obs(B=2)
+    with set_exploration_type(ExplorationType.DETERMINISTIC):
+        plans = _plans(actor, td, [10**6, 10**6 + 1], 5)
+    for s in (2, 4):
+        torch.testing.assert_close(plans[s], plans[0], rtol=0, atol=0)
+    assert EPISODE_STEP not in actor(obs(B=1)).keys()  # nothing counted it does not use
+
+
+def test_the_actor_counts_env_steps_per_episode_in_any_batch_shape(policy_ckpt):  # noqa: F811
+    actor = _actor(policy_ckpt, "per_chunk")
+    td, seen = obs(B=2).unsqueeze(-1), []  # a [2, 1] batch (SerialEnv of batch-[1] envs)
+    td.set(keys.EPISODE_SEED, torch.tensor([[7], [8]]))
+    with set_exploration_type(ExplorationType.DETERMINISTIC):
+        for step in range(4):
+            td.set(keys.IS_INIT, torch.tensor([[[step == 0]], [[step in (0, 3)]]]))
+            td = actor(td)
+            seen.append(td[EPISODE_STEP].reshape(-1).tolist())
+    assert seen == [[0, 0], [1, 1], [2, 2], [3, 0]]  # env 1 was reset at step 3
+
+
+def test_chunk_noise_is_a_checked_test_time_setting():
+    assert parse_rollout_settings(["policy.actor.chunk_noise=per_chunk"]) == {
+        "policy.actor.chunk_noise": "per_chunk"
+    }
+    with pytest.raises(ConfigError, match=r"chunk_noise must be one of \('fixed', 'per_chunk'\)"):
+        from motif_rl.config.policy import PolicyStageConfig
+        from motif_rl.policy.rollout_settings import with_rollout_settings
+
+        with_rollout_settings(PolicyStageConfig(), 16, chunk_noise="fresh")
