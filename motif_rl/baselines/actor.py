@@ -56,6 +56,7 @@ from motif_rl.policy.chunk_noise import (
     chunk_generators,
     chunk_noise,
     chunk_seed,
+    count_episode_step,
 )
 from motif_rl.policy.modules import ActionOutput, ProprioInput
 from motif_rl.policy.projectors import UnknownRobotError
@@ -141,12 +142,7 @@ class ObservationHistory(TensorDictModuleBase):
                 reset = is_init.reshape(*td.batch_size, *([1] * (fresh.ndim - nb)))
                 new = torch.where(reset, fresh, shifted)
             td.set((HISTORY_KEY, k), new.clone())
-        prev = td.get(EPISODE_STEP, None)
-        if prev is None or prev.shape != is_init.shape:
-            step = torch.zeros(td.batch_size, dtype=torch.int64, device=is_init.device)
-        else:
-            step = torch.where(is_init, torch.zeros_like(prev), prev + 1)
-        td.set(EPISODE_STEP, step)
+        count_episode_step(td, EPISODE_STEP, is_init)
         return td
 
 

@@ -77,14 +77,17 @@ class ChunkSeeds(TensorDictModuleBase):
         return td
 
 
-def count_episode_step(td: TensorDictBase) -> None:
-    """``"policy_episode_step"`` (shape of is_init) in place: 0 where ``is_init``, else the last
-    step's value + 1 (0 when the key is new). Runs every env step, outside the chunk wrapper
-    (which only hands its inner actor's chunk back)."""
-    is_init = td.get(keys.IS_INIT)
-    prev = td.get(EPISODE_STEP, None)
+def count_episode_step(
+    td: TensorDictBase, key=EPISODE_STEP, is_init: torch.Tensor | None = None
+) -> None:
+    """``key`` (default ``"policy_episode_step"``, shaped like ``is_init``) in place: 0 where
+    ``is_init`` (default: the td's), else the last step's value + 1 (0 when the key is new).
+    Runs every env step, outside the chunk wrapper (which only hands its inner actor's chunk
+    back)."""
+    is_init = td.get(keys.IS_INIT) if is_init is None else is_init
+    prev = td.get(key, None)
     if prev is None or prev.shape != is_init.shape:
         step = torch.zeros(is_init.shape, dtype=torch.int64, device=is_init.device)
     else:
         step = torch.where(is_init, torch.zeros_like(prev), prev + 1)
-    td.set(EPISODE_STEP, step)
+    td.set(key, step)

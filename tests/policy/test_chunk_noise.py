@@ -43,8 +43,11 @@ def test_chunk_seeds_read_each_rows_episode_seed_and_step_else_zero():
     torch.testing.assert_close(a, torch.randn(4, 2, generator=torch.Generator().manual_seed(5)))
 
 
-def _plans(actor, td: TensorDict, episode_seeds: list[int], steps: int) -> list[torch.Tensor]:
-    """The chunk each env step executes from, over one episode on a constant observation."""
+def plans_over_episode(
+    actor, td: TensorDict, episode_seeds: list[int], steps: int
+) -> list[torch.Tensor]:
+    """The chunk each env step executes from, over one episode on a constant observation (the
+    DP's tests use it too)."""
     td = td.clone()
     td.set(keys.EPISODE_SEED, torch.tensor(episode_seeds))
     out = []
@@ -61,16 +64,18 @@ def _actor(ckpt, mode):
     )
 
 
-def test_per_chunk_noise_is_fresh_per_plan_and_repeats_an_episode(policy_ckpt):  # noqa: F811
-    actor, td = _actor(policy_ckpt, "per_chunk"), obs(B=2)
+def assert_fresh_per_plan_and_repeatable(actor, td: TensorDict, min_change: float) -> None:
+    """Re-planning every 2 steps on one observation: each plan draws its own noise (chunks differ
+    by > ``min_change``), an episode repeats exactly, alone or beside another env, and the
+    episode seed matters (the DP's tests use it too)."""
     with set_exploration_type(ExplorationType.DETERMINISTIC):
-        first = _plans(actor, td, [10**6, 10**6 + 1], 6)
-        again = _plans(actor, td, [10**6, 10**6 + 1], 6)
-        alone = _plans(actor, td[1:], [10**6 + 1], 6)  # env 1 without env 0 beside it
-        swapped = _plans(actor, td, [10**6 + 1, 10**6], 6)
-    plans = [first[s] for s in (0, 2, 4)]  # a plan every 2 steps, the same observation
+        first = plans_over_episode(actor, td, [10**6, 10**6 + 1], 6)
+        again = plans_over_episode(actor, td, [10**6, 10**6 + 1], 6)
+        alone = plans_over_episode(actor, td[1:], [10**6 + 1], 6)  # env 1 without env 0 beside it
+        swapped = plans_over_episode(actor, td, [10**6 + 1, 10**6], 6)
+    plans = [first[s] for s in (0, 2, 4)]
     for a, b in ((0, 1), (1, 2), (0, 2)):
-        assert (plans[a] - plans[b]).abs().amax() > 1e-4, (a, b)
+        assert (plans[a] - plans[b]).abs().amax() > min_change, (a, b)
     assert torch.equal(first[1], first[0])  # a chunk is executed until the next plan
     for s in range(6):
         torch.testing.assert_close(again[s], first[s], rtol=0, atol=0)
@@ -78,10 +83,14 @@ def test_per_chunk_noise_is_fresh_per_plan_and_repeats_an_episode(policy_ckpt): 
         assert not torch.allclose(swapped[s], first[s])  # the episode seed does
 
 
+def test_per_chunk_noise_is_fresh_per_plan_and_repeats_an_episode(policy_ckpt):  # noqa: F811
+    assert_fresh_per_plan_and_repeatable(_actor(policy_ckpt, "per_chunk"), obs(B=2), 1e-4)
+
+
 def test_fixed_noise_gives_every_plan_the_same_chunk(policy_ckpt):  # noqa: F811
     actor, td = _actor(policy_ckpt, "fixed"), obs(B=2)
     with set_exploration_type(ExplorationType.DETERMINISTIC):
-        plans = _plans(actor, td, [10**6, 10**6 + 1], 5)
+        plans = plans_over_episode(actor, td, [10**6, 10**6 + 1], 5)
     for s in (2, 4):
         torch.testing.assert_close(plans[s], plans[0], rtol=0, atol=0)
     assert EPISODE_STEP not in actor(obs(B=1)).keys()  # nothing counted it does not use
