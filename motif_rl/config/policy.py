@@ -145,7 +145,8 @@ class ActorConfig:
     noise_seed: int = 0
     # that noise: "fixed" (one draw from noise_seed for every chunk) or "per_chunk" (a fresh
     # draw per chunk, seeded by noise_seed, the episode seed and the env step;
-    # motif_rl.policy.chunk_noise)
+    # motif_rl.policy.chunk_noise). Default fixed: checkpoints written before the key existed
+    # act as they were evaluated; the cpu preset sets per_chunk (K = 5 Transfer 58.3 -> 70.0 %)
     chunk_noise: str = "fixed"
 
     def __post_init__(self):

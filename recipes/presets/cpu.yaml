@@ -52,7 +52,10 @@ policy:
   # (--seed 1000); the xArm6's gain did not repeat on its own seeds (71.7 vs 73.0 %, p = 0.75).
   # Rollout settings: not part of any stage's hash (changing them re-evaluates, never
   # retrains; `motif-rl eval ... policy.actor.n_action_steps=N` overrides them).
-  actor: {n_action_steps: 12, n_action_steps_by_robot: {widowxai: 16}}
+  # chunk_noise per_chunk: a fresh (seeded) noise draw for every chunk instead of one draw reused
+  # by all: K = 5 Transfer 58.3 -> 70.0 % (p = 2e-5; Full pairs 79.0 -> 76.3, p = 0.23), and the
+  # motif gain becomes real: MOTIF vs no-motif on the Few pairs 61.7 -> 70.0 (p = 0.0013).
+  actor: {n_action_steps: 12, n_action_steps_by_robot: {widowxai: 16}, chunk_noise: per_chunk}
 baseline_dp:
   # The reference state-based Diffusion Policy (arch unet: 1-D temporal U-Net with FiLM on 2
   # observations, 16 predicted / 8 executed actions, DDPM 100 squared-cosine steps, EMA;

@@ -139,3 +139,11 @@ def synthetic_sources(tmp_path_factory):
     data = DataConfig(allocation=ALLOCATION, window_size=32, action_horizon=H_A, ktc=True)
     src = WindowSource(ds, data, "policy")
     return src, src
+
+
+def flow_sampler(actor):
+    """The FlowSampler inside a deployed actor (wherever the chunk-noise / own-encoder modules put
+    it)."""
+    from motif_rl.policy.modules import FlowSampler
+
+    return next(m for m in actor.modules() if isinstance(m, FlowSampler))

@@ -15,7 +15,7 @@ from motif_rl.policy.modules import NonFiniteActionError
 from motif_rl.policy.projectors import UnknownRobotError
 from motif_rl.train.policy import train_policy
 
-from .conftest import H_A, tiny_conditioning
+from .conftest import H_A, flow_sampler, tiny_conditioning
 from .test_train import TINY
 
 
@@ -96,9 +96,7 @@ def test_deterministic_mode_repeats_random_mode_does_not(policy_ckpt):
 def test_checkpoint_round_trip(policy_ckpt):
     actor = load_actor(policy_ckpt, "panda", conditioning=tiny_conditioning())
     saved = load_checkpoint(policy_ckpt).submodule_state("policy")
-    policy = actor.actor.module[
-        2
-    ].module.policy  # ProprioInput, conditioning, FlowSampler, ActionOutput
+    policy = flow_sampler(actor).policy
     own = policy.state_dict()
     assert saved.keys() == own.keys() and all(torch.equal(saved[k], own[k]) for k in own)
     with set_exploration_type(ExplorationType.DETERMINISTIC):
@@ -131,9 +129,7 @@ def test_bad_input(policy_ckpt):
     with pytest.raises(KeyError, match="InitTracker"):
         actor(obs().exclude(keys.IS_INIT))
     with torch.no_grad():
-        actor.actor.module[2].module.policy.projectors.action_decoders["panda"][-1].bias.fill_(
-            float("nan")
-        )
+        flow_sampler(actor).policy.projectors.action_decoders["panda"][-1].bias.fill_(float("nan"))
     with pytest.raises(NonFiniteActionError, match="non-finite actions"):
         actor(obs())
 

@@ -11,7 +11,7 @@ from motif_rl.config import ConfigError, load_recipe
 from motif_rl.policy.actor import load_actor
 from motif_rl.train.policy import train_policy
 
-from .conftest import tiny_conditioning
+from .conftest import flow_sampler, tiny_conditioning
 from .test_actor import obs
 from .test_train import TINY
 
@@ -53,7 +53,7 @@ def test_own_encoder_is_trained_saved_and_used_by_the_actor(tmp_path, synthetic_
         moved = obs()
         moved[keys.TASK_STATE] = moved[keys.TASK_STATE] + 0.5  # the objects are elsewhere
         other = load_actor(final, "panda", conditioning=tiny_conditioning())(moved)
-    policy = actor.actor.module[2].module[1].module.policy  # [PolicyContext, FlowSampler]
+    policy = flow_sampler(actor).policy
     ctx, mask = torch.zeros(2, 5, policy.shapes.context_dim), torch.ones(2, 5, dtype=torch.bool)
     o = obs()
     tokens, tmask = policy.policy_context(
