@@ -7,6 +7,7 @@ retraining, each passed to its checkpoint's loader as a keyword.
     s.kwargs({"policy.flow.integrator": "rk4"}) -> {"integrator": "rk4"}     the loader's keywords
     s.given(integrator="rk4")                 -> {"policy.flow.integrator": "rk4"}  and back
     s.replace(pcfg, {"policy.flow.integrator": "rk4"}) -> a copy of pcfg with it, re-validated
+    s.values(pcfg)                            -> {"policy.flow.integrator": "euler"}  pcfg's own
 
 Each family's own module holds its table and its range checks (which depend on the checkpoint):
 ``motif_rl.policy.rollout_settings`` (``policy.*``), ``motif_rl.baselines.rollout_settings``
@@ -15,6 +16,7 @@ Each family's own module holds its table and its range checks (which depend on t
 
 from __future__ import annotations
 
+import copy
 import dataclasses
 import typing
 from collections.abc import Iterable, Mapping
@@ -107,6 +109,17 @@ class RolloutSettings:
         :meth:`kwargs`; ``n_action_steps=4`` -> ``{"policy.actor.n_action_steps": 4}``)."""
         dotted = {word: key for key, word in self.keys.items()}
         return {dotted[w]: self.typed(dotted[w], v) for w, v in keywords.items() if v is not None}
+
+    def values(self, cfg) -> dict[str, Any]:
+        """The test-time values of the stage config ``cfg`` (``{dotted key: value}``, sorted by
+        key): what a run with ``cfg`` rolls its checkpoint out with."""
+        out = {}
+        for key in self.keys:
+            node = cfg
+            for part in key.split(".")[1:]:
+                node = getattr(node, part)
+            out[key] = copy.deepcopy(node)  # a mapping (the per-robot table) is not shared
+        return dict(sorted(out.items()))
 
     def replace(self, cfg, values: Mapping[str, Any]):
         """A copy of the checkpoint's stage config ``cfg`` with the typed dotted ``values``; every

@@ -10,14 +10,15 @@ Why not one noise for every chunk (both actors until issue #19): a deterministic
 with eta = 0, the flow's Euler steps) is a fixed map from its initial noise, so every chunk
 carried that one draw's offset from the conditional mean and the offsets added up over an
 episode (DDPM's chunks shared the offset of their one step-noise sequence the same way). On the
-single-pair U-Net DP (panda/PushCube, DDIM 16 steps) the ``noise_seed=0`` draw gave 0 of 10
-episodes, seeds 1-5 gave 32 of 40, a noise per chunk 13 of 16 (docs/baselines.md). The
-references draw ``torch.randn`` afresh for every chunk (``haosulab/ManiSkill``
-``examples/baselines/diffusion_policy/train.py`` ``Agent.get_action``); the seeding keeps
-rollouts repeatable, and independent of the order and batching of the episodes.
+single-pair U-Net DP (panda/PushCube, DDIM 16 steps, 50 evaluation episodes) one draw gave 4 %,
+a draw per chunk 76 %; on the K = 5 MOTIF policy per-chunk noise lifted Transfer 58.3 -> 70.0 %
+(docs/results.md). The references draw ``torch.randn`` afresh for every chunk
+(``haosulab/ManiSkill`` ``examples/baselines/diffusion_policy/train.py`` ``Agent.get_action``);
+the seeding keeps rollouts repeatable, and independent of the order and batching of the
+episodes.
 
-The env step comes from :class:`EpisodeStep` (the MOTIF actor: ``"policy_episode_step"``,
-counted by ``ChunkedActor`` every env step) or the DP's observation history.
+The env step comes from :func:`count_episode_step`, run every env step by ``ChunkedActor`` (the
+MOTIF actor: ``"policy_episode_step"``) or by the DP's observation history.
 """
 
 from __future__ import annotations

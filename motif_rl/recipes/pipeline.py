@@ -369,19 +369,13 @@ class RecipeRun:
         """The recipe's own test-time settings for its evaluation (``{"policy.actor.n_action_steps":
         12, ...}``): the stage checkpoint may have been trained by a run with other values, as
         they are not part of its hash (``motif_rl.recipes.stages.TEST_TIME_KEYS``)."""
-        from motif_rl.recipes.stages import TEST_TIME_KEYS
-
         if self.cfg.run.method == "diffusion-policy":
-            section, root = "baseline_dp.", {"baseline_dp": to_dict(self.dp)}
-        else:
-            section, root = "policy.", {"policy": to_dict(self.cfg.policy)}
-        settings = {}
-        for dotted in (k for k in TEST_TIME_KEYS if k.startswith(section)):
-            node = root
-            for part in dotted.split("."):
-                node = node[part]
-            settings[dotted] = node
-        return settings
+            from motif_rl.baselines.rollout_settings import SETTINGS
+
+            return SETTINGS.values(self.dp)
+        from motif_rl.policy.rollout_settings import SETTINGS
+
+        return SETTINGS.values(self.cfg.policy)
 
     def run(self) -> dict | None:
         """All steps in order; returns the evaluation results (None when run.eval is off)."""

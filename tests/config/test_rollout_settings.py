@@ -32,6 +32,24 @@ def test_replace_changes_only_the_given_fields_and_re_validates_their_section():
         _settings().replace(pcfg, {"policy.flow.integrator": "heun"})
 
 
+def test_values_read_a_configs_own_settings_back_as_replace_would_set_them():
+    keys = {**KEYS, "policy.actor.n_action_steps_by_robot": "n_action_steps_by_robot"}
+    s = _settings(keys)
+    pcfg = s.replace(
+        PolicyStageConfig(),
+        {"policy.flow.integrator": "rk4", "policy.actor.n_action_steps_by_robot": {"xarm6": 3}},
+    )
+    values = s.values(pcfg)
+    assert values == {
+        "policy.actor.n_action_steps": pcfg.actor.n_action_steps,
+        "policy.actor.n_action_steps_by_robot": {"xarm6": 3},
+        "policy.flow.integrator": "rk4",
+    }
+    assert list(values) == sorted(values) and s.replace(PolicyStageConfig(), values) == pcfg
+    values["policy.actor.n_action_steps_by_robot"]["xarm6"] = 9  # a copy, not the config's
+    assert pcfg.actor.n_action_steps_by_robot == {"xarm6": 3}
+
+
 def test_the_wording_names_the_family_and_what_to_retrain():
     with pytest.raises(
         ConfigError,
