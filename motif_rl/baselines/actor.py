@@ -55,7 +55,6 @@ from motif_rl.policy.chunk_noise import (
     ChunkSeeds,
     chunk_generators,
     chunk_noise,
-    chunk_seed,
     count_episode_step,
 )
 from motif_rl.policy.modules import ActionOutput, ProprioInput
@@ -184,8 +183,9 @@ class DPConditioning(TensorDictModuleBase):
 class UNetSampler(nn.Module):
     """``"dp_global_cond"`` (B, G), ``"chunk_noise_seed"`` (B,) -> the executed part of a sampled
     chunk, normalised (B, H - To + 1, A_max). Under DETERMINISTIC row b's noise comes from a
-    generator seeded with its chunk seed (None: ``chunk_seed(noise_seed, 0, 0)`` for all), else
-    fresh ``torch.randn``. ddim_steps: DDIM's steps (None: the config's)."""
+    generator seeded with its chunk seed (required: one seed for every chunk was the DDIM
+    collapse, docs/baselines.md), else fresh ``torch.randn``. ddim_steps: DDIM's steps (None: the
+    config's)."""
 
     def __init__(
         self,
@@ -209,7 +209,10 @@ class UNetSampler(nn.Module):
         gen = None
         if exploration_type() == ExplorationType.DETERMINISTIC:
             if seeds is None:
-                seeds = torch.full((B,), chunk_seed(self.noise_seed, 0, 0), dtype=torch.int64)
+                raise ValueError(
+                    "a deterministic DP rollout needs each row's chunk seed (load_dp_actor puts "
+                    "ChunkSeeds before the sampler)"
+                )
             gen = chunk_generators(seeds)
             noise = chunk_noise(gen, shape).to(cond.device)
         else:

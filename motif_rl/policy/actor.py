@@ -117,16 +117,34 @@ def make_actor(
 ) -> ChunkedActor:
     """Compose the frozen conditioning and the flow policy into the chunk-executing actor for
     ``robot``. chunk_noise: "fixed" | "per_chunk" (``policy.actor.chunk_noise``)."""
-    if robot not in policy.shapes.robots:
-        raise UnknownRobotError(
-            f"this policy has no projector for robot {robot!r}; it knows "
-            f"{', '.join(policy.shapes.robots)}"
-        )
     if motif == "ground_truth":
         raise ValueError(
             "a policy trained with policy.motif=ground_truth needs the FUTURE pose window, which a "
             "rollout does not have: it is an offline upper bound (compare its validation loss); "
             "deploy a motif=predicted or motif=none policy"
+        )
+    return chunked_actor(
+        policy, flow, conditioning, stats, robot, motif, n_action_steps, noise_seed, chunk_noise
+    )
+
+
+def chunked_actor(
+    policy: MotifFlowPolicy,
+    flow: FlowMatching,
+    conditioning: Conditioning,
+    stats: NormalizationStats,
+    robot: str,
+    motif: str,
+    n_action_steps: int,
+    noise_seed: int,
+    chunk_noise: str,
+) -> ChunkedActor:
+    """``make_actor`` for any motif mode, ``ground_truth`` included (the oracle, which supplies
+    the future pose window itself: ``motif_rl.policy.oracle``)."""
+    if robot not in policy.shapes.robots:
+        raise UnknownRobotError(
+            f"this policy has no projector for robot {robot!r}; it knows "
+            f"{', '.join(policy.shapes.robots)}"
         )
     H = policy.shapes.action_horizon
     if not 1 <= n_action_steps <= H:

@@ -287,8 +287,6 @@ def load_oracle_actor(
     ``inference_steps``, ``integrator``, ``noise_seed``, ``chunk_noise``: test-time settings, as
     for ``load_actor``.
     """
-    from tensordict.nn import TensorDictSequential
-    from torchrl.modules.tensordict_module.actors import MultiStepActorWrapper
 
     from motif_rl.checkpoint import (
         MANIFEST_FILE,
@@ -296,11 +294,14 @@ def load_oracle_actor(
         load_checkpoint,
         resolve_checkpoint,
     )
-    from motif_rl.data.normalization import NormalizationStats
-    from motif_rl.policy.actor import ChunkedActor, check_conditioning, policy_from_checkpoint
+    from motif_rl.policy.actor import (
+        check_conditioning,
+        chunked_actor,
+        policy_from_checkpoint,
+        stats_by_name,
+    )
     from motif_rl.policy.conditioning import load_conditioning
     from motif_rl.policy.flow import FlowMatching
-    from motif_rl.policy.modules import make_policy_modules
     from motif_rl.policy.projectors import UnknownRobotError
     from motif_rl.policy.rollout_settings import with_rollout_settings
 
@@ -335,30 +336,16 @@ def load_oracle_actor(
         )
     conditioning = load_conditioning(ckpt.manifest["conditioning"]["predictor_checkpoint"])
     check_conditioning(ckpt.manifest.get("conditioning", {}), conditioning, ckpt.path)
-    stats = NormalizationStats.from_state_dict(
-        ckpt.manifest["dataset"]["robots"], ckpt.normalization
-    )
-    flow = FlowMatching.from_config(pcfg.flow)
-    proprio_in, sampler, action_out = make_policy_modules(
+    chunked = chunked_actor(
         policy,
-        flow,
+        FlowMatching.from_config(pcfg.flow),
+        conditioning,
+        stats_by_name(ckpt),  # rows by robot name, as load_actor maps them
         robot,
-        stats.action_normalizer(),
-        stats.proprio_normalizer(),
+        "ground_truth",
+        pcfg.actor.steps_for(robot),
         pcfg.actor.noise_seed,
         pcfg.actor.chunk_noise,
-    )
-    seq = TensorDictSequential(proprio_in, conditioning.module("ground_truth"), sampler, action_out)
-    H = shapes.action_horizon
-    chunked = ChunkedActor(
-        MultiStepActorWrapper(
-            seq,
-            n_steps=H,
-            action_keys=[keys.ACTION],
-            chunk_keys=[keys.POLICY_ACTION_CHUNK],
-            replan_interval=pcfg.actor.steps_for(robot),
-        ),
-        count_steps=pcfg.actor.chunk_noise == "per_chunk",
     )
     data = ckpt.config["data"]
     window = OracleReferenceWindow(

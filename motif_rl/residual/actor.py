@@ -21,7 +21,6 @@ phase is part of the residual's observation).
 
 from __future__ import annotations
 
-import inspect
 from collections.abc import Callable
 from pathlib import Path
 from typing import Any
@@ -43,8 +42,8 @@ from motif_rl.residual.network import ResidualMLP, ResidualNetConfig
 from motif_rl.residual.spaces import ObservationLayout, ResidualAction
 
 RESIDUAL_STAGE = "residual"
-# (base policy spec, robot[, test_time={dotted key: value}]) -> the frozen TorchRL base actor;
-# test_time is passed (as a keyword) only when the residual was trained with base settings
+# (base policy spec, robot, test_time={dotted key: value}) -> the frozen TorchRL base actor;
+# test_time holds the settings the residual was trained with ({}: the base's own)
 BaseLoader = Callable[..., TensorDictModuleBase]
 
 
@@ -133,9 +132,9 @@ def load_residual_actor(
     """The refined TorchRL actor of a residual checkpoint (or run dir) for ``robot``.
 
     load_base: ``(spec, robot, test_time=...) -> actor``, loads the base policy recorded in
-        the checkpoint (``motif_rl.eval.policies`` passes its own ``load_policy``); it gets
-        ``test_time``, the base's test-time settings (manifest ``base_test_time``), only when
-        there are some (a checkpoint without them: the base's own settings).
+        the checkpoint (``motif_rl.eval.policies`` passes its own ``load_policy``) with
+        ``test_time``, the base's test-time settings (manifest ``base_test_time``; ``{}`` for a
+        checkpoint without them: the base's own settings).
     base: the base actor itself, built with those settings (then ``load_base`` is not used).
     """
     if base is None and load_base is None:
@@ -166,7 +165,7 @@ def load_residual_actor(
                 f"the residual {ckpt.path} refines the base policy {spec!r}, which is not there "
                 "any more: restore it (the residual alone is not a policy)"
             )
-        base = _load_base(load_base, spec, robot, base_test_time(ckpt.manifest), ckpt.path)
+        base = load_base(spec, robot, test_time=base_test_time(ckpt.manifest))
     return ResidualActor(base, net.eval(), action_map, layout).to(device)
 
 
@@ -181,18 +180,3 @@ def base_test_time(manifest: dict) -> dict[str, Any]:
         )
     return dict(settings)
 
-
-def _load_base(
-    load_base: BaseLoader, spec: str, robot: str, settings: dict[str, Any], path
-) -> TensorDictModuleBase:
-    if not settings:
-        return load_base(spec, robot)
-    params = inspect.signature(load_base).parameters.values()
-    if not any(p.name == "test_time" or p.kind is p.VAR_KEYWORD for p in params):
-        raise CheckpointError(
-            f"the residual {path} was trained on its base {spec} with the test-time settings "
-            f"{settings}, but the base loader {getattr(load_base, '__qualname__', load_base)} "
-            "takes no test_time keyword: the base would act with its checkpoint's own settings "
-            "(pass a loader (spec, robot, test_time=...))"
-        )
-    return load_base(spec, robot, test_time=settings)

@@ -155,20 +155,19 @@ def write_report(
     env_steps: int,
     train_seconds: float,
     policy_checkpoint: str,
+    base_test_time: dict,
 ) -> dict:
     """Write report.json, report.md and learning_curve.png into ``root``; returns the report
     dict (``base_test_time``: the settings the base acted with, before and during training)."""
     from motif_rl.eval.protocol import pair_key
-    from motif_rl.rl.base_settings import resolve_base_settings
     from motif_rl.rl.callbacks import write_curve
 
     key = pair_key(cfg.robot, cfg.task)
     b, a = _pair_summary(before, key), _pair_summary(after, key)
-    settings = resolve_base_settings(cfg)
     report = {
         "pair": key,
         "base_policy": cfg.policy,
-        "base_test_time": settings,
+        "base_test_time": base_test_time,
         "algo": cfg.algo,
         "env_steps": env_steps,
         "train_seconds": train_seconds,
@@ -187,7 +186,8 @@ def write_report(
         rows,
         b,
         a,
-        f"{key}: residual {cfg.algo.upper()} on {Path(cfg.policy).name}{settings_text(settings)}",
+        f"{key}: residual {cfg.algo.upper()} on {Path(cfg.policy).name}"
+        f"{settings_text(base_test_time)}",
     )
     atomic_write_json(root / "report.json", report)
     atomic_write_text(root / "report.md", report_markdown(report))

@@ -200,15 +200,14 @@ def _make_residual_env(
     )
 
 
-def make_vec_env(cfg: ResidualConfig):
+def make_vec_env(cfg: ResidualConfig, settings: dict):
     """The training VecEnv: one batched GPU-sim env (num_envs > 1), else a DummyVecEnv (1 worker)
-    or SubprocVecEnv (workers > 1) of ResidualEnvs; the base acts with ``cfg.base_test_time``."""
+    or SubprocVecEnv (workers > 1) of ResidualEnvs; the base acts with ``settings``
+    (``resolve_base_settings(cfg)``)."""
     from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv
 
     from motif_rl.embodiment import get_embodiment
-    from motif_rl.rl.base_settings import resolve_base_settings
 
-    settings = resolve_base_settings(cfg)
     alpha = cfg.alpha_vector(get_embodiment(cfg.robot).action_dim)
     if cfg.joint_offset_rad > 0:
         from motif_rl.rl.mdp import JointOffsetBound
@@ -392,7 +391,7 @@ def train_residual(cfg: ResidualConfig, out: str | Path, *, resume: bool = False
     )
     warn_if_never_succeeds(before, cfg)
 
-    env = make_vec_env(cfg)
+    env = make_vec_env(cfg, settings)
     try:
         layout, action_map = env.get_attr("layout", [0])[0], env.get_attr("residual_action", [0])[0]
         seconds = 0.0
@@ -457,4 +456,5 @@ def train_residual(cfg: ResidualConfig, out: str | Path, *, resume: bool = False
         env_steps=int(model.num_timesteps),
         train_seconds=train_seconds,
         policy_checkpoint=str(final),
+        base_test_time=settings,
     )

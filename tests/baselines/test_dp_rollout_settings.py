@@ -153,6 +153,18 @@ def test_load_dp_actor_applies_the_settings(ddim_ckpt):
     assert same == [True, True, False, True, True, False]
 
 
+def test_a_deterministic_sample_without_chunk_seeds_is_refused(ddim_ckpt):
+    actor = load_dp_actor(ddim_ckpt, "panda")
+    sampler = next(m for m in actor.modules() if isinstance(m, UNetSampler))
+    p = sampler.policy
+    cond = torch.zeros(2, p.obs_horizon * p.shapes.obs_dim + p.num_robots)
+    with set_exploration_type(ExplorationType.DETERMINISTIC):
+        with pytest.raises(ValueError, match="needs each row's chunk seed"):
+            sampler(cond)  # one shared draw for every chunk was the DDIM collapse
+        seeded = sampler(cond, torch.tensor([1, 2]))
+    assert seeded.shape[0] == 2 and not torch.equal(seeded[0], seeded[1])
+
+
 def test_load_dp_actor_refuses_a_bad_setting_before_building(ddim_ckpt):
     with pytest.raises(ConfigError, match=r"n_action_steps=16 .* \[1, 15\]"):
         load_dp_actor(ddim_ckpt, "panda", n_action_steps=16)

@@ -11,7 +11,7 @@ import torch
 from torchrl.data import Categorical, Composite
 
 from motif_rl import keys
-from motif_rl.checkpoint import CheckpointError, load_checkpoint
+from motif_rl.checkpoint import load_checkpoint
 from motif_rl.cli import main
 from motif_rl.config.overrides import ConfigError, apply_overrides
 from motif_rl.config.residual import ResidualConfig, SACSection
@@ -181,7 +181,7 @@ def test_the_run_rolls_the_base_out_with_its_settings_and_the_refined_actor_relo
     )
     settings = {STEPS: steps}
     # the training env's base re-plans every `steps` env steps: the chunk phase shows it
-    venv = train.make_vec_env(cfg)
+    venv = train.make_vec_env(cfg, settings)
     try:
         assert built[0].base.replan_interval == steps
         obs = venv.reset()
@@ -205,16 +205,12 @@ def test_the_run_rolls_the_base_out_with_its_settings_and_the_refined_actor_relo
     # the refined actor re-loads its base with them
     asked = []
 
-    def load_base(spec, robot, test_time=None):
+    def load_base(spec, robot, test_time):
         asked.append(test_time)
         return load_policy(spec, robot, None, test_time)
 
     refined = load_residual_actor(report["policy_checkpoint"], ROBOT, load_base=load_base)
     assert asked == [settings] and refined.chunker.replan_interval == steps
-    with pytest.raises(CheckpointError, match=r"takes no test_time keyword"):  # it would lose them
-        load_residual_actor(
-            report["policy_checkpoint"], ROBOT, load_base=lambda s, r: load_policy(s, r, None)
-        )
 
 
 def test_every_cpu_worker_env_gets_the_settings(folders, monkeypatch):
@@ -234,7 +230,7 @@ def test_every_cpu_worker_env_gets_the_settings(folders, monkeypatch):
         policy=folders["policy"], robot=ROBOT, task=TASK, base_test_time=[f"{STEPS}=12"]
     )
     with pytest.raises(Built):
-        train.make_vec_env(cfg)
+        train.make_vec_env(cfg, {STEPS: 12})
     assert seen == [(folders["policy"], {STEPS: 12})]
 
 

@@ -50,13 +50,13 @@ def test_the_registry_loads_the_base_policy_recorded_in_the_checkpoint(residual_
 def test_the_base_comes_from_the_caller(residual_ckpt):
     asked = []
 
-    def load_base(spec, robot):
-        asked.append((spec, robot))
+    def load_base(spec, robot, test_time):
+        asked.append((spec, robot, test_time))
         return hold_policy(robot)
 
     by_loader = load_residual_actor(residual_ckpt, ROBOT, load_base=load_base)
     given = load_residual_actor(residual_ckpt, ROBOT, base=hold_policy(ROBOT))
-    assert asked == [("hold", ROBOT)]
+    assert asked == [("hold", ROBOT, {})]  # no base settings recorded: the base's own
     assert torch.equal(_rollout(by_loader)[keys.ACTION], _rollout(given)[keys.ACTION])
     with pytest.raises(TypeError, match="needs the base actor"):
         load_residual_actor(residual_ckpt, ROBOT)

@@ -243,7 +243,7 @@ def test_train_residual_runs_sb3_on_a_batched_env(monkeypatch, tmp_path, algo):
     monkeypatch.setattr(
         train,
         "make_vec_env",
-        lambda cfg: VecMonitor(
+        lambda cfg, settings: VecMonitor(
             BatchedResidualVecEnv(
                 cfg.robot,
                 cfg.task,
