@@ -23,7 +23,8 @@ class RunConfig:
     generate_demos: bool = True
     # demos generated per pair beyond data.full_demos (held-out validation episodes)
     demo_extra: int = 2
-    # processes generating demos (one pair each at a time)
+    # processes generating demos, and rendering their RGB copy for vision encoders (one pair
+    # each at a time)
     demo_workers: int = 2
     # base demo seed (attempt i uses motif_rl.seeds.demo_seed(demo_seed, i))
     demo_seed: int = 0

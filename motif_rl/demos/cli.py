@@ -59,8 +59,7 @@ def cmd_inspect(args) -> int:
 
 
 def cmd_render(args) -> int:
-    from motif_rl.data.trajectory_file import DataFormatError
-    from motif_rl.demos.render import render_dataset
+    from motif_rl.demos.render import RenderError, render_dataset
     from motif_rl.io import OutputPathError
 
     try:
@@ -70,8 +69,10 @@ def cmd_render(args) -> int:
             robots=None if args.robots == "all" else _csv(args.robots),
             tasks=None if args.tasks == "all" else _csv(args.tasks),
             max_episodes=args.max_episodes,
+            workers=args.workers,
         )
-    except (DataFormatError, OutputPathError, FileExistsError, KeyError) as err:
+    # ValueError: a DataFormatError of the source, or --workers < 1
+    except (OutputPathError, FileExistsError, KeyError, ValueError, RenderError) as err:
         print(f"error: {err}", file=sys.stderr)
         return 1
     return 0
@@ -128,5 +129,8 @@ def register(subparsers) -> None:
     r.add_argument("--tasks", default="all")
     r.add_argument(
         "--max-episodes", type=int, default=None, help="render only the first N episodes per pair"
+    )
+    r.add_argument(
+        "--workers", type=int, default=1, help="worker processes (one pair each at a time)"
     )
     r.set_defaults(func=cmd_render)

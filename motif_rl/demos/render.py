@@ -3,11 +3,20 @@
 Our own replay rather than ``mani_skill.trajectory.replay_trajectory``: it keeps every
 dataset field (``progress``, the ``motif`` block) and only adds
 ``obs/sensor_data/<camera>/rgb`` (T+1, H, W, 3) uint8 per trajectory.
+
+``render_pairs`` renders many pairs, one spawned worker process per pair at a time
+(``workers``), the way ``motif_rl.demos.generate`` records them. Each pair's h5 is written to
+a temp sibling and renamed, then its json (the commit record), so a failed or killed render
+never leaves a half-written pair file.
 """
 
 from __future__ import annotations
 
+import multiprocessing as mp
+import os
 import shutil
+import time
+from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 from pathlib import Path
 
 import numpy as np
@@ -25,10 +34,22 @@ from motif_rl.demos.inspect import dataset_pairs
 from motif_rl.io import atomic_output, folder_lock, output_folder
 
 
+class RenderError(RuntimeError):
+    """A pair failed to render (the message names it; ``__cause__`` is the original error)."""
+
+
 def render_pair(
-    src: Path, dst: Path, robot: str, task: str, max_episodes: int | None = None
+    src: Path,
+    dst: Path,
+    robot: str,
+    task: str,
+    max_episodes: int | None = None,
+    progress: bool = True,
 ) -> int:
-    """Write ``dst``'s copy of one pair with RGB observations; returns the episodes rendered."""
+    """Write ``dst``'s copy of one pair with RGB observations; returns the episodes rendered.
+
+    progress: draw a per-episode progress bar.
+    """
     import h5py
     from mani_skill.trajectory.utils import index_dict
     from mani_skill.utils import common
@@ -49,7 +70,9 @@ def render_pair(
             h5py.File(src_h5, "r") as fin,
             h5py.File(tmp, "w") as fout,
         ):
-            for k in progress_bar(range(count), desc=f"render {robot}/{task}", unit="ep"):
+            for k in progress_bar(
+                range(count), desc=f"render {robot}/{task}", unit="ep", disable=not progress
+            ):
                 name = f"traj_{k}"
                 copy_checksummed(fin[name], fout, name)
                 env.reset(**meta["episodes"][k]["reset_kwargs"])
@@ -82,8 +105,108 @@ def _load_group(group) -> dict:
     return {k: _load_group(v) if hasattr(v, "keys") else v[()] for k, v in group.items()}
 
 
-def render_dataset(src, dst, robots=None, tasks=None, max_episodes: int | None = None) -> None:
-    """Render every selected pair of dataset ``src`` into the new dataset ``dst``."""
+def _check_workers(workers: int) -> None:
+    if workers < 1:
+        raise ValueError(f"--workers must be >= 1, got {workers}")
+
+
+def _init_worker(parent: int) -> None:
+    # lavapipe otherwise starts one rasteriser thread per core in every worker process
+    os.environ.setdefault("LP_NUM_THREADS", "1")
+    from motif_rl.demos.generate import _exit_with_parent
+
+    _exit_with_parent(parent)
+    import torch
+
+    torch.set_num_threads(1)
+
+
+def _render_timed(
+    src: Path, dst: Path, robot: str, task: str, max_episodes: int | None
+) -> tuple[int, float]:
+    """``render_pair`` without its bar, in a worker: (episodes rendered, seconds)."""
+    t0 = time.perf_counter()
+    count = render_pair(src, dst, robot, task, max_episodes, progress=False)
+    return count, time.perf_counter() - t0
+
+
+def _failure(pair: tuple[str, str], err: BaseException) -> str:
+    return f"{pair[0]}/{pair[1]}: {type(err).__name__}: {err}"
+
+
+def render_pairs(
+    src: str | Path,
+    dst: str | Path,
+    jobs: list[tuple[str, str, int | None]],
+    workers: int = 1,
+    *,
+    prefix: str = "[demos]",
+) -> dict[tuple[str, str], int]:
+    """Render each ``(robot, task, max_episodes)`` of ``jobs`` from ``src`` into ``dst``.
+
+    Returns ``{(robot, task): episodes rendered}``. ``workers == 1`` (or a single job) renders
+    in this process with a per-episode bar; otherwise ``min(workers, len(jobs))`` spawned
+    processes render one pair each at a time and a line per finished pair is printed
+    (``<prefix> render robot/task: N episodes (S s)``). A failing pair raises
+    :class:`RenderError` naming it: sequentially at once; in processes after the pairs already
+    rendering finish (their files are kept), the ones not started being cancelled.
+    """
+    _check_workers(workers)
+    src, dst = Path(src), Path(dst)
+    pairs = [(r, t) for r, t, _ in jobs]
+    if len(set(pairs)) != len(pairs):
+        raise ValueError(f"render_pairs: a pair is listed twice in {pairs}")
+    done: dict[tuple[str, str], int] = {}
+    n = min(workers, len(jobs))
+    if n <= 1:
+        for robot, task, max_episodes in jobs:
+            try:
+                done[(robot, task)] = render_pair(src, dst, robot, task, max_episodes)
+            except Exception as err:
+                raise RenderError(f"render failed for {_failure((robot, task), err)}") from err
+        return done
+    print(f"{prefix} rendering {len(jobs)} pairs in {n} processes", flush=True)
+    errors: dict[tuple[str, str], BaseException] = {}
+    cancelled = 0
+    ctx = mp.get_context("spawn")  # SAPIEN/Vulkan state must not be forked
+    with ProcessPoolExecutor(
+        n, mp_context=ctx, initializer=_init_worker, initargs=(os.getpid(),)
+    ) as pool:
+        futures = {pool.submit(_render_timed, src, dst, r, t, m): (r, t) for r, t, m in jobs}
+        pending = set(futures)
+        while pending:
+            finished, pending = wait(pending, return_when=FIRST_COMPLETED)
+            for fut in finished:
+                pair = futures[fut]
+                try:
+                    count, seconds = fut.result()
+                except Exception as err:  # raised in the worker, or the worker died
+                    errors[pair] = err
+                    stopped = {f for f in pending if f.cancel()}  # not started: drop them
+                    cancelled += len(stopped)
+                    pending -= stopped
+                    continue
+                done[pair] = count
+                print(
+                    f"{prefix} render {pair[0]}/{pair[1]}: {count} episodes ({seconds:.0f} s)",
+                    flush=True,
+                )
+    if errors:
+        first = next(iter(errors.values()))
+        raise RenderError(
+            f"render failed for {'; '.join(_failure(p, e) for p, e in errors.items())} "
+            f"(other pairs rendered and kept: {len(done)}, not started: {cancelled}; rerun to "
+            "render the rest)"
+        ) from first
+    return done
+
+
+def render_dataset(
+    src, dst, robots=None, tasks=None, max_episodes: int | None = None, workers: int = 1
+) -> None:
+    """Render every selected pair of dataset ``src`` into the new dataset ``dst`` (``workers``
+    processes, one pair each at a time: ``render_pairs``)."""
+    _check_workers(workers)
     src, dst = Path(src), Path(dst)
     if src.resolve() == dst.resolve():
         raise FileExistsError(
@@ -91,10 +214,12 @@ def render_dataset(src, dst, robots=None, tasks=None, max_episodes: int | None =
         )
     output_folder(dst)
     with folder_lock(dst / ".lock", f"rendering into {dst}", prefix="[demos]"):
-        _render_into(src, dst, robots, tasks, max_episodes)
+        _render_into(src, dst, robots, tasks, max_episodes, workers)
 
 
-def _render_into(src: Path, dst: Path, robots, tasks, max_episodes: int | None) -> None:
+def _render_into(
+    src: Path, dst: Path, robots, tasks, max_episodes: int | None, workers: int
+) -> None:
     pairs = [
         (r, t)
         for r, t in dataset_pairs(src)
@@ -102,8 +227,7 @@ def _render_into(src: Path, dst: Path, robots, tasks, max_episodes: int | None) 
     ]
     if not pairs:
         raise KeyError(f"{src}: no pairs match robots={robots} tasks={tasks}")
-    for robot, task in pairs:
-        render_pair(src, dst, robot, task, max_episodes)
+    render_pairs(src, dst, [(r, t, max_episodes) for r, t in pairs], workers)
     if (src / MANIFEST).exists():
         manifest = read_json(src / MANIFEST)
         manifest["pairs"] = {

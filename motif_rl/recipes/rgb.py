@@ -2,9 +2,10 @@
 
 Demonstrations are recorded state-only (``motif-rl demos generate``). When a recipe's vision
 encoder needs camera images the dataset lacks, the pipeline's ``render`` step replays the
-episodes the split uses through ``motif_rl.demos.render.render_pair`` into a content-addressed
-copy (``<runs>/_stages/render/<hash>/``) that Stages II and III then read; Stage I keeps the
-state dataset (it reads TCP poses only). A dataset that already holds the cameras is used as is.
+episodes the split uses through ``motif_rl.demos.render.render_pairs`` (``run.demo_workers``
+processes, one pair each at a time) into a content-addressed copy
+(``<runs>/_stages/render/<hash>/``) that Stages II and III then read; Stage I keeps the state
+dataset (it reads TCP poses only). A dataset that already holds the cameras is used as is.
 
     per pair: episodes rendered = n + ceil(val_fraction * n),  n = K (Few) or data.full_demos (Full)
 """
@@ -90,12 +91,13 @@ def _rendered_count(dst: Path, robot: str, task: str) -> int:
 
 def render_recipe_dataset(cfg: RecipeConfig, src: str | Path, dst: str | Path) -> Path:
     """Render the episodes the split of ``cfg`` uses from ``src`` into ``dst`` (pairs already
-    there are kept)."""
+    there are kept), ``cfg.run.demo_workers`` processes rendering one pair each at a time."""
     from motif_rl.data.trajectory_file import pair_paths, read_json
-    from motif_rl.demos.render import render_pair
+    from motif_rl.demos.render import render_pairs
 
     src, dst = Path(src), Path(dst)
     dst.mkdir(parents=True, exist_ok=True)
+    jobs = []
     for robot, task, kind in allocated_pairs(cfg):
         available = len(read_json(pair_paths(src, robot, task)[1])["episodes"])
         want = min(episodes_needed(cfg, kind), available)
@@ -106,5 +108,7 @@ def render_recipe_dataset(cfg: RecipeConfig, src: str | Path, dst: str | Path) -
                 flush=True,
             )
             continue
-        render_pair(src, dst, robot, task, max_episodes=want)
+        jobs.append((robot, task, want))
+    if jobs:
+        render_pairs(src, dst, jobs, cfg.run.demo_workers, prefix="[run]")
     return dst
