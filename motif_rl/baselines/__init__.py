@@ -3,7 +3,8 @@
 - ``unet1d``: the 1-D temporal conditional U-Net (FiLM) of Diffusion Policy;
 - ``unet_policy``: the state-based Diffusion Policy around it (observation history as global
   condition, padded multi-robot spaces, diffusers' DDPM / DDIM via ``schedulers``);
-- ``ema``: the exponential moving average of its weights that is evaluated;
+- ``EMA`` (``motif_rl.nn.ema``, shared with Stage III): the exponential moving average of its
+  weights that is evaluated;
 - ``diffusion_policy``: the builder (``baseline_dp.arch``), the loss of both networks, and the
   transformer variant (DDPM 100 steps, DDIM few-step inference);
 - ``actor``: ``load_dp_actor`` gives the same chunk-executing TorchRL actor as
@@ -18,7 +19,7 @@ Its config is ``motif_rl.config.diffusion_policy``; its training loop
 _LAZY = {
     "ConditionalUnet1D": "motif_rl.baselines.unet1d",
     "UNetDiffusionPolicy": "motif_rl.baselines.unet_policy",
-    "EMA": "motif_rl.baselines.ema",
+    "EMA": "motif_rl.nn.ema",
     "DiffusionPolicy": "motif_rl.baselines.diffusion_policy",
     "DiffusionLoss": "motif_rl.baselines.diffusion_policy",
     "NoiseSchedule": "motif_rl.baselines.diffusion_policy",

@@ -5,7 +5,8 @@
     ├── model:  PolicyModelConfig          DiT + projector sizes (paper Table 7, right column)
     ├── flow:   FlowConfig                 flow-matching time distribution and integrator
     ├── actor:  ActorConfig                chunk execution at rollout time
-    └── train:  TrainConfig                optimisation (paper Table 8: batch 64, 60 epochs)
+    ├── train:  TrainConfig                optimisation (paper Table 8: batch 64, 60 epochs)
+    └── ema, ema_power, ema_max_decay      optional EMA of the weights (off: the released code)
 
 Defaults are the paper's values; the presets (``recipes/presets/{paper,cpu}.yaml``) set the
 ``policy:`` section of a recipe (see docs/policy.md).
@@ -24,6 +25,7 @@ CONTEXT_MODES = ("stage2", "state", "both")
 ROTATION_FORMATS = ("quat", "rot6d")
 INTEGRATORS = ("euler", "rk4")
 CHUNK_NOISE_MODES = ("fixed", "per_chunk")
+WEIGHTS_MODES = ("auto", "ema", "raw")
 
 
 @dataclass
@@ -148,6 +150,9 @@ class ActorConfig:
     # motif_rl.policy.chunk_noise). Default fixed: checkpoints written before the key existed
     # act as they were evaluated; the cpu preset sets per_chunk (K = 5 Transfer 58.3 -> 70.0 %)
     chunk_noise: str = "fixed"
+    # which weights act: "auto" (the EMA's when the policy was trained with policy.ema, else the
+    # raw ones), "raw" (the optimiser's weights) or "ema" (the EMA's; needs policy.ema=true)
+    weights: str = "auto"
 
     def __post_init__(self):
         _check(
@@ -158,6 +163,10 @@ class ActorConfig:
             self.chunk_noise in CHUNK_NOISE_MODES,
             f"policy.actor.chunk_noise must be one of {CHUNK_NOISE_MODES}, got "
             f"{self.chunk_noise!r}",
+        )
+        _check(
+            self.weights in WEIGHTS_MODES,
+            f"policy.actor.weights must be one of {WEIGHTS_MODES}, got {self.weights!r}",
         )
         for robot, steps in self.n_action_steps_by_robot.items():
             try:
@@ -194,9 +203,29 @@ class PolicyStageConfig:
     actor: ActorConfig = field(default_factory=ActorConfig)
     # optimisation (batch 64, 60 epochs)
     train: TrainConfig = field(default_factory=_policy_train_defaults)
+    # keep (and save as policy_ema.*) an exponential moving average of the weights after every
+    # optimiser step (motif_rl.nn.ema); policy.actor.weights picks which weights act. Off: the
+    # released MOTIF code's Stage III has no EMA
+    ema: bool = False
+    # EMA warm-up exponent: decay = 1 - (1 + n) ** -power (the DP baseline's, DP lowdim
+    # ema.power 0.75)
+    ema_power: float = 0.75
+    # cap of the EMA decay (the DP baseline's, DP lowdim ema.max_value 0.9999)
+    ema_max_decay: float = 0.9999
 
     def __post_init__(self):
         _check(
             self.motif in MOTIF_MODES,
             f"policy.motif must be one of {MOTIF_MODES}, got {self.motif!r}",
+        )
+        _check(
+            self.ema_power > 0 and 0.0 <= self.ema_max_decay < 1.0,
+            f"policy.ema_power must be > 0 and ema_max_decay in [0, 1), got {self.ema_power}, "
+            f"{self.ema_max_decay}",
+        )
+        _check(
+            self.ema or self.actor.weights != "ema",
+            "policy.actor.weights=ema rolls out the EMA of the weights, which only a policy "
+            "trained with policy.ema=true has (policy.ema is false): retrain with policy.ema=true, "
+            "or use policy.actor.weights=raw (or auto)",
         )

@@ -1,5 +1,6 @@
 """Reusable network building blocks (pure ``nn.Module``s, no TensorDict): one concept per file."""
 
+from motif_rl.nn.ema import EMA
 from motif_rl.nn.gradient_reversal import GradientReversal, grad_reverse
 from motif_rl.nn.local_attention import LocalAttentionTransformer, local_attention_mask
 from motif_rl.nn.mlp import make_mlp
@@ -7,6 +8,7 @@ from motif_rl.nn.progress_encoding import ProgressPositionalEncoding, sinusoidal
 from motif_rl.nn.vector_quantizer import VectorQuantizer, codebook_perplexity
 
 __all__ = [
+    "EMA",
     "GradientReversal",
     "LocalAttentionTransformer",
     "ProgressPositionalEncoding",

@@ -205,9 +205,38 @@ def stats_by_name(ckpt) -> NormalizationStats:
     )
 
 
-def policy_from_checkpoint(ckpt) -> tuple[MotifFlowPolicy, PolicyStageConfig]:
+# checkpoint prefix of the EMA that training keeps with policy.ema (motif_rl.nn.ema.EMA's state:
+# "averaged.*" = the averaged policy's state dict, "num_updates")
+EMA_PREFIX = "policy_ema"
+
+
+def weights_prefix(ckpt, pcfg: PolicyStageConfig) -> str:
+    """The checkpoint prefix of the weights ``pcfg.actor.weights`` picks: ``policy_ema.averaged``
+    for "ema", and for "auto" when the policy was trained with ``policy.ema``; else ``policy``
+    (the raw weights). CheckpointError when the EMA is picked but the checkpoint holds none.
+    ("ema" with ``policy.ema=false`` is refused by ``PolicyStageConfig`` itself.)"""
+    if pcfg.actor.weights == "raw" or not pcfg.ema:
+        return "policy"
+    prefix = f"{EMA_PREFIX}.averaged"
+    if not any(k.startswith(prefix + ".") for k in ckpt.model_state):
+        raise CheckpointError(
+            f"{ckpt.path} was trained with policy.ema=true but holds no EMA weights ({prefix}.*): "
+            "roll it out with its raw weights, policy.actor.weights=raw"
+        )
+    return prefix
+
+
+def policy_from_checkpoint(
+    ckpt, weights: str | None = None
+) -> tuple[MotifFlowPolicy, PolicyStageConfig]:
     """The Stage III model of a loaded checkpoint (its weights, eval mode) and its ``policy``
-    config."""
+    config.
+
+    weights: which weights are loaded (``policy.actor.weights``; None: the checkpoint's own
+    value, "auto" unless its recipe set one): "auto" = the EMA's when it was trained with
+    ``policy.ema``, else the raw ones; "raw"; "ema" (a ConfigError naming the fix when it was
+    trained without an EMA).
+    """
     if ckpt.manifest.get("stage") != "policy" or "policy" not in ckpt.config:
         raise CheckpointError(
             f"{ckpt.path} is a {ckpt.manifest.get('stage')!r} checkpoint, not a Stage III policy "
@@ -215,10 +244,12 @@ def policy_from_checkpoint(ckpt) -> tuple[MotifFlowPolicy, PolicyStageConfig]:
         )
     ckpt.robot_rows()  # every robot it was trained with must be registered (names the plugin)
     pcfg = from_dict(PolicyStageConfig, ckpt.config["policy"], prefix="policy.")
-    policy = MotifFlowPolicy(
-        pcfg.model, PolicyShapes(**ckpt.manifest["shapes"]), pcfg.flow.num_buckets
-    )
-    load_state_checked(policy, ckpt.submodule_state("policy"), "policy", ckpt.path)
+    shapes = PolicyShapes(**ckpt.manifest["shapes"])
+    if weights is not None:
+        pcfg = with_rollout_settings(pcfg, shapes.action_horizon, weights=weights)
+    policy = MotifFlowPolicy(pcfg.model, shapes, pcfg.flow.num_buckets)
+    prefix = weights_prefix(ckpt, pcfg)
+    load_state_checked(policy, ckpt.submodule_state(prefix), prefix, ckpt.path)
     return policy.eval(), pcfg
 
 
@@ -234,6 +265,7 @@ def load_actor(
     integrator: str | None = None,
     noise_seed: int | None = None,
     chunk_noise: str | None = None,
+    weights: str | None = None,
     device: str | torch.device = "cpu",
 ) -> ChunkedActor:
     """The deployed actor of a Stage III checkpoint for ``robot``.
@@ -241,14 +273,14 @@ def load_actor(
     conditioning: the frozen Stage II/I modules (default: loaded from the predictor checkpoint
         recorded in the policy's manifest); checked against the fingerprints recorded at training.
     env: if given, its action spec must be this robot's action space.
-    n_action_steps, n_action_steps_by_robot, inference_steps, integrator, noise_seed, chunk_noise:
-        test-time settings (``robot`` executes ``n_action_steps_by_robot.get(robot,
-        n_action_steps)``)
+    n_action_steps, n_action_steps_by_robot, inference_steps, integrator, noise_seed, chunk_noise,
+        weights: test-time settings (``robot`` executes ``n_action_steps_by_robot.get(robot,
+        n_action_steps)``; ``weights``: "auto" | "raw" | "ema", see :func:`policy_from_checkpoint`)
         (``motif_rl.policy.rollout_settings``; None: the checkpoint's ``policy.actor.*`` /
         ``policy.flow.*`` value); a bad value is a ConfigError naming the key and its range.
     """
     ckpt = load_checkpoint(ckpt_dir)
-    policy, pcfg = policy_from_checkpoint(ckpt)
+    policy, pcfg = policy_from_checkpoint(ckpt, weights)
     shapes = policy.shapes
     pcfg = with_rollout_settings(
         pcfg,

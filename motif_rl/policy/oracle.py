@@ -276,6 +276,7 @@ def load_oracle_actor(
     integrator: str | None = None,
     noise_seed: int | None = None,
     chunk_noise: str | None = None,
+    weights: str | None = None,
     device: str | torch.device = "cpu",
 ) -> OracleActor:
     """The oracle actor of a :func:`write_oracle_checkpoint` folder for ``robot``.
@@ -284,8 +285,8 @@ def load_oracle_actor(
     that the conditioning is ``ground_truth`` and its pose windows come from
     :class:`OracleReferenceWindow`. ``reference``: a ``(task, seed) -> ReferenceTrajectory``
     callable (default: :class:`ExpertReference`). ``n_action_steps``, ``n_action_steps_by_robot``,
-    ``inference_steps``, ``integrator``, ``noise_seed``, ``chunk_noise``: test-time settings, as
-    for ``load_actor``.
+    ``inference_steps``, ``integrator``, ``noise_seed``, ``chunk_noise``, ``weights``: test-time
+    settings, as for ``load_actor``.
     """
 
     from motif_rl.checkpoint import (
@@ -312,7 +313,7 @@ def load_oracle_actor(
             "folder (write_oracle_checkpoint)"
         )
     ckpt = load_checkpoint(manifest["oracle"]["policy_checkpoint"])
-    policy, pcfg = policy_from_checkpoint(ckpt)
+    policy, pcfg = policy_from_checkpoint(ckpt, weights)
     if pcfg.motif != "ground_truth":
         raise CheckpointError(
             f"{ckpt.path} was trained with policy.motif={pcfg.motif}, "

@@ -12,14 +12,18 @@
     policy.actor.chunk_noise                chunk_noise              fixed (one draw for every
                                                                      chunk) | per_chunk (a fresh
                                                                      draw per chunk, seeded)
+    policy.actor.weights                    weights                  auto (the EMA's when trained
+                                                                     with policy.ema, else raw) |
+                                                                     raw | ema (needs policy.ema)
     policy.flow.inference_steps             inference_steps          >= 1 (ODE steps from noise to
                                                                      actions)
     policy.flow.integrator                  integrator               euler | rk4
 
 Every other ``policy.*`` key shapes or trains the weights (model sizes, ``motif``, the flow's
-training-time distribution and ``num_buckets``): refused. ``motif-rl eval ... KEY=VALUE`` reads
-the dotted keys (:func:`parse_rollout_settings`); ``load_actor`` and the gt-motif oracle's
-loader take the keywords and apply them with :func:`with_rollout_settings`.
+training-time distribution and ``num_buckets``, ``ema``): refused. ``motif-rl eval ... KEY=VALUE``
+reads the dotted keys (:func:`parse_rollout_settings`); ``load_actor`` and the gt-motif oracle's
+loader take the keywords and apply them with :func:`with_rollout_settings` (``weights=ema`` on a
+policy trained with ``policy.ema=false`` is a ConfigError naming the fix).
 
 A robot's actions per chunk are ``n_action_steps_by_robot.get(robot, n_action_steps)``
 (``ActorConfig.steps_for``). A test-time ``n_action_steps`` given without a test-time
@@ -42,6 +46,7 @@ ROLLOUT_KEYS: dict[str, str] = {
     "policy.actor.n_action_steps_by_robot": "n_action_steps_by_robot",
     "policy.actor.noise_seed": "noise_seed",
     "policy.actor.chunk_noise": "chunk_noise",
+    "policy.actor.weights": "weights",
     "policy.flow.inference_steps": "inference_steps",
     "policy.flow.integrator": "integrator",
 }
@@ -69,6 +74,7 @@ def with_rollout_settings(
     n_action_steps_by_robot: Mapping[str, int] | None = None,
     noise_seed: int | None = None,
     chunk_noise: str | None = None,
+    weights: str | None = None,
     inference_steps: int | None = None,
     integrator: str | None = None,
 ) -> PolicyStageConfig:
@@ -82,6 +88,7 @@ def with_rollout_settings(
         ),
         noise_seed=noise_seed,
         chunk_noise=chunk_noise,
+        weights=weights,
         inference_steps=inference_steps,
         integrator=integrator,
     )

@@ -43,8 +43,11 @@ from motif_rl.recipes.stages import (
 
 def run_dir_for(cfg: RecipeConfig, root: str | Path = "runs", dp=None) -> Path:
     """``<root>/<name>/<sha256(config)[:10]>`` (the DP baseline's section joins the hash when
-    given)."""
+    given; settings at their neutral value do not, ``motif_rl.config.neutral``)."""
+    from motif_rl.config.neutral import without_neutral
+
     config = to_dict(cfg) if dp is None else {**to_dict(cfg), "baseline_dp": to_dict(dp)}
+    config = without_neutral(config)
     digest = hashlib.sha256(json.dumps(config, sort_keys=True).encode()).hexdigest()[:10]
     return Path(root) / cfg.name / digest
 

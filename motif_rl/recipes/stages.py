@@ -21,7 +21,10 @@ Test-time settings (:data:`TEST_TIME_KEYS`: ``policy.actor.*``, ``policy.flow.in
 / ``integrator``, the DP's sampler keys) are left out of every hash: they change how a
 checkpoint acts, not its weights. Two recipes that differ only there share their stages, and
 each run's evaluation applies its own values (``EvalRequest.test_time``, recorded in
-``results.json``). The stage's checkpoint keeps the values of the run that trained it.
+``results.json``). The stage's checkpoint keeps the values of the run that trained it. Settings
+added later at the value that reproduces the stages before them
+(``motif_rl.config.neutral.NEUTRAL_DEFAULTS``, e.g. ``policy.ema=false``) are left out too, so
+adding a setting does not orphan the stages already trained.
 
 A stage folder holds the training loop's files (``checkpoints/``, ``metrics.csv``, ``tb/``) plus
 ``stage.json`` (stage, hash, upstream, config, and - once finished - the final checkpoint and
@@ -50,6 +53,7 @@ from motif_rl.config import (
     RecipeConfig,
     RunConfig,
 )
+from motif_rl.config.neutral import without_neutral
 from motif_rl.config.overrides import to_dict
 from motif_rl.io import atomic_symlink, atomic_write_text, folder_lock
 
@@ -81,8 +85,9 @@ TEST_TIME_KEYS = _test_time_keys()
 
 
 def without_test_time(config: dict) -> dict:
-    """A copy of a stage's JSON ``config`` without the :data:`TEST_TIME_KEYS` (what it hashes)."""
-    out = json.loads(json.dumps(config, default=str))
+    """A copy of a stage's JSON ``config`` without the :data:`TEST_TIME_KEYS` and the settings at
+    their neutral value (``motif_rl.config.neutral``): what it hashes."""
+    out = without_neutral(json.loads(json.dumps(config, default=str)))
     for dotted in TEST_TIME_KEYS:
         *sections, name = dotted.split(".")
         node = out

@@ -20,7 +20,6 @@ from pathlib import Path
 
 from motif_rl import keys
 from motif_rl.baselines.diffusion_policy import DiffusionLoss, build_diffusion_policy
-from motif_rl.baselines.ema import EMA
 from motif_rl.baselines.rollout_settings import ROLLOUT_KEYS
 from motif_rl.checkpoint import load_state_checked
 from motif_rl.config import DiffusionPolicyConfig, RecipeConfig
@@ -31,6 +30,7 @@ from motif_rl.data.normalization import observation_stats
 from motif_rl.data.sources import make_sources
 from motif_rl.embodiment import list_embodiments
 from motif_rl.envs.spec import MAX_TASK_ENTITIES
+from motif_rl.nn.ema import EMA
 from motif_rl.rng import seed_everything
 from motif_rl.train.loop import fit, validation_means
 from motif_rl.train.provenance import run_manifest

@@ -6,6 +6,12 @@ schedule -> the shared loop (``motif_rl.train.loop.fit``: resume, sample, condit
 backward, clip, step, log, validate, checkpoint).
 
     motif-rl train policy --recipe cpu --predictor runs/cpu/predictor policy.train.epochs=2
+
+With ``policy.ema`` (default off, as in the released code) an exponential moving average of the
+weights (``motif_rl.nn.ema``) follows every optimiser step and is saved as ``policy_ema.*`` next
+to ``policy.*`` (a resume continues the same average); validation then logs the raw weights'
+loss (``val/loss_flow``) and the EMA's (``val/ema_loss_flow``). ``policy.actor.weights`` picks
+which weights a rollout uses (``motif_rl.policy.actor``).
 """
 
 from __future__ import annotations
@@ -20,6 +26,8 @@ from motif_rl.config.overrides import to_dict
 from motif_rl.data.buffer import padded_dims
 from motif_rl.data.sources import make_sources
 from motif_rl.envs.spec import MAX_TASK_ENTITIES
+from motif_rl.nn.ema import EMA
+from motif_rl.policy.actor import EMA_PREFIX
 from motif_rl.policy.conditioning import Conditioning, condition
 from motif_rl.policy.flow import FlowMatching
 from motif_rl.policy.loss import FlowPolicyLoss
@@ -95,6 +103,11 @@ def train_policy(
         gen = torch.Generator().manual_seed(cfg.seed + 3)
         policy.observation.set_normalization(*position_statistics(train_src, gen))
     loss_module = FlowPolicyLoss(policy, FlowMatching.from_config(pcfg.flow)).to(device)
+    ema = (
+        EMA(policy, power=pcfg.ema_power, max_decay=pcfg.ema_max_decay).to(device)
+        if pcfg.ema
+        else None
+    )
 
     # 3. Optimiser: AdamW over the policy only (Stage I/II frozen); warm-up + cosine.
     run.optimize([p for p in policy.parameters() if p.requires_grad], train_src.num_windows)
@@ -113,10 +126,13 @@ def train_policy(
             conditioning=conditioning.fingerprint(),
             **run.manifest_fields(),
         )
+        model_state = {f"policy.{k}": v for k, v in policy.state_dict().items()}
+        if ema is not None:
+            model_state.update({f"{EMA_PREFIX}.{k}": v for k, v in ema.state_dict().items()})
         return run.ckpts.save(
             step,
             config=config,
-            model_state={f"policy.{k}": v for k, v in policy.state_dict().items()},
+            model_state=model_state,
             normalization=stats.state_dict(),
             manifest=manifest,
             train_state=train_state,
@@ -130,17 +146,34 @@ def train_policy(
                 "predictor than the one given"
             )
         load_state_checked(policy, ckpt.submodule_state("policy"), "policy", path)
+        if ema is not None:
+            state = ckpt.submodule_state(EMA_PREFIX)
+            if not state:
+                raise CheckpointError(
+                    f"--resume: {path} holds no EMA of the weights ({EMA_PREFIX}.*), but "
+                    "policy.ema is true: it was trained without one; resume with policy.ema=false "
+                    "or train afresh into another folder"
+                )
+            load_state_checked(ema, state, EMA_PREFIX, path)
 
     def prepare(batch):  # frozen Stage II context + motifs
         return condition(cond_module, batch)
 
-    def val() -> dict[str, float]:
-        means = validation_means(
-            loss_module, val_src, cfg.seed + 2, tcfg.val_batches, tcfg.batch_size, device, prepare
-        )
-        return {f"val/{k}": v for k, v in means.items()}
+    ema_loss = (
+        FlowPolicyLoss(ema.averaged, FlowMatching.from_config(pcfg.flow)).to(device).eval()
+        if ema is not None
+        else None
+    )
 
-    # 4-5. Resume (weights, optimiser, scheduler, step, every RNG) and the shared loop.
+    def val() -> dict[str, float]:
+        args = (val_src, cfg.seed + 2, tcfg.val_batches, tcfg.batch_size, device, prepare)
+        out = {f"val/{k}": v for k, v in validation_means(loss_module, *args).items()}
+        if ema_loss is not None:  # the same batches and noise as the raw weights'
+            out.update({f"val/ema_{k}": v for k, v in validation_means(ema_loss, *args).items()})
+        return out
+
+    # 4-5. Resume (weights, optimiser, scheduler, step, every RNG) and the shared loop (the EMA
+    # follows every optimiser step).
     return fit(
         run,
         loss_module=loss_module,
@@ -152,4 +185,5 @@ def train_policy(
         validate=val,
         extra_resumable=tuple(ROLLOUT_KEYS),  # test-time settings: not part of the training
         prepare=prepare,
+        after_step=(lambda: ema.update(policy)) if ema is not None else None,
     )

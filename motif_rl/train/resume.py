@@ -11,6 +11,7 @@ from motif_rl.checkpoint import (
     config_differences,
     load_checkpoint,
 )
+from motif_rl.config.neutral import with_neutral
 from motif_rl.rng import restore_rng
 
 
@@ -23,7 +24,8 @@ def load_resume_checkpoint(
     if latest is None:
         raise CheckpointError(f"--resume: no checkpoint under {ckpts.root} to resume from")
     ckpt = load_checkpoint(latest, with_train_state=True)
-    diffs = [d for d in config_differences(ckpt.config, config) if not d.startswith(resumable)]
+    saved = with_neutral(ckpt.config)  # a setting added since: the value it trained with
+    diffs = [d for d in config_differences(saved, config) if not d.startswith(resumable)]
     if diffs:
         raise CheckpointError(
             f"--resume: {latest} was trained with another config:\n  "

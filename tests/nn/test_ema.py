@@ -1,9 +1,10 @@
-"""EMA of the DP's weights: the decay rule of diffusion_policy's EMAModel and the update math."""
+"""EMA of a network's weights (the DP baseline's, Stage III's): the decay rule of
+diffusion_policy's EMAModel and the update math."""
 
 import torch
 from torch import nn
 
-from motif_rl.baselines.ema import EMA
+from motif_rl.nn.ema import EMA
 
 
 def test_decay_follows_the_warmup_rule_and_its_cap():

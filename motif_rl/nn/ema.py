@@ -1,4 +1,5 @@
-"""Exponential moving average of a network's weights: the DP baseline evaluates the average.
+"""Exponential moving average of a network's weights: the DP baseline evaluates the average, and
+Stage III keeps one with ``policy.ema`` (``policy.actor.weights`` picks raw or averaged).
 
     decay(n) = 0                                        n - 1 <= 0   (the first updates copy)
              = clip(1 - (1 + (n - 1) / inv_gamma) ** -power, min_decay, max_decay)
@@ -14,7 +15,8 @@ The decay rule and its settings (``power: 0.75``, ``inv_gamma: 1.0``, ``min_valu
 
 Why our own ~20 lines and not diffusers' ``EMAModel``: its state is a pickled list of tensors; here
 the average is a plain module whose weights and update count go into the checkpoint's
-safetensors with the model's (``dp_ema.*``), so a resumed run continues the same average.
+safetensors with the model's (``dp_ema.*``, ``policy_ema.*``), so a resumed run continues the
+same average.
 """
 
 from __future__ import annotations
