@@ -20,7 +20,8 @@ cameras, base + wrist at 128 x 128, with ManiSkill's default sensor shader "mini
 - ``<first>_base_only``: only ``rgb_base`` captured (a recipe with ``cameras: [rgb_base]``;
   the wrist camera is dropped from the env's sensors after its first reset),
 - ``<first>_both_<N>procs``: the baseline replay in ``--procs`` processes at once (one per
-  core), episodes of all processes per minute of wall time.
+  core, ``LP_NUM_THREADS=1`` each, as ``render_pairs`` runs them), episodes of all processes
+  per minute of wall time.
 
 Ends with ``RESULT`` lines (the ones above, plus ``render_speedup_<cfg>`` = episodes/min over
 the baseline's) and names the fastest option. The stored demos: ``--dataset DIR`` (a state-only
@@ -106,6 +107,8 @@ def replay_seconds(env, dataset: Path, robot: str, task: str, episodes: int) -> 
 
 
 def _proc_worker(args, barrier, results) -> None:
+    # as motif_rl.demos.render.render_pairs' workers: one lavapipe rasteriser thread each
+    os.environ["LP_NUM_THREADS"] = "1"
     import torch
 
     torch.set_num_threads(1)

@@ -187,8 +187,21 @@ def smoke_overrides(demo_dir, rgb_dir, tiny_encoder_dirs):
             "predictor.encoders.image_size=28",
         ]
     )
+    # the quickstart's vision variant: the trainable CNN + MiniLM on the synthetic images
+    cnn = (
+        tiny_data(rgb_dir)
+        + TINY_STAGES
+        + TINY_RUN
+        + [
+            "run.generate_demos=false",
+            "predictor.encoders.cameras=[rgb_base]",
+            "predictor.encoders.image_size=16",
+            "predictor.encoders.cnn_channels=8",
+        ]
+    )
     return {
         "quickstart": state,
+        "quickstart-rgb": cnn,
         "sim-interleaved-cpu": state,
         "sim-interleaved-paper": vision,
         "no-motif": state,

@@ -81,6 +81,16 @@ def test_paper_recipe_uses_the_paper_sizes_and_vision_language_encoders():
         and cfg.run.eval_episodes == 50
     )
 
+def test_rgb_quickstart_sees_no_object_poses_and_shares_the_state_quickstarts_data():
+    rgb, state = load_recipe("quickstart-rgb"), load_recipe("quickstart")
+    enc = rgb.predictor.encoders
+    assert not enc.state and (enc.vision, enc.language) == ("cnn", "minilm")
+    assert rgb.policy.model.context == "stage2"  # no policy-side task-state encoder
+    assert rgb.data == state.data and rgb.run.eval_episodes == state.run.eval_episodes
+    assert recipe_stage(rgb, "tokenizer")[0].hash == recipe_stage(state, "tokenizer")[0].hash
+    assert recipe_stage(rgb, "predictor")[0].hash != recipe_stage(state, "predictor")[0].hash
+
+
 
 def _check_results(results, cfg):
     assert (
@@ -123,7 +133,7 @@ def test_recipe_runs_end_to_end_with_tiny_overrides(name, smoke_overrides, runs_
     steps = set(record["steps"])
     if cfg.run.method == "diffusion-policy":
         assert steps == {"demos", "baseline_dp", "eval"}
-    elif name == "sim-interleaved-paper":
+    elif name in ("sim-interleaved-paper", "quickstart-rgb"):
         assert steps == {
             "tokenizer",
             "predictor",
@@ -144,6 +154,28 @@ def test_recipe_runs_end_to_end_with_tiny_overrides(name, smoke_overrides, runs_
     if name == "gt-motif":  # evaluated through the expert-reference oracle
         identity = json.loads((run_dir / "eval" / "eval_run.json").read_text())
         assert identity["stage"] == "gt_motif_oracle"
+
+
+@pytest.mark.sim
+def test_rgb_quickstart_policy_acts_without_object_poses(smoke_overrides, runs_root):
+    import torch
+    from torchrl.envs.utils import ExplorationType, set_exploration_type
+
+    from motif_rl import keys
+    from motif_rl.policy.actor import load_actor
+    from tests.policy.test_actor import obs
+
+    cfg, dp = load_run_recipe("quickstart-rgb", smoke_overrides["quickstart-rgb"])
+    run_dir = run_dir_for(cfg, runs_root, dp)
+    RecipeRun(cfg, run_dir, progress=False, dp=dp).run()  # trained here or by the smoke test
+    actor = load_actor(run_dir / "policy", "panda")
+    td = obs("panda", B=1)
+    size = cfg.predictor.encoders.image_size
+    td[keys.RGB_BASE] = torch.full((1, size, size, 3), 128, dtype=torch.uint8)
+    td[keys.TASK_STATE] = torch.full_like(td[keys.TASK_STATE], float("nan"))  # never read
+    with set_exploration_type(ExplorationType.DETERMINISTIC):
+        action = actor(td)[keys.ACTION]
+    assert action.shape[0] == 1 and bool(torch.isfinite(action).all())
 
 
 @pytest.mark.sim
