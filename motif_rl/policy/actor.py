@@ -114,33 +114,19 @@ def make_actor(
     n_action_steps: int = 8,
     noise_seed: int = 0,
     chunk_noise: str = "fixed",
+    *,
+    oracle: bool = False,
 ) -> ChunkedActor:
     """Compose the frozen conditioning and the flow policy into the chunk-executing actor for
-    ``robot``. chunk_noise: "fixed" | "per_chunk" (``policy.actor.chunk_noise``)."""
-    if motif == "ground_truth":
+    ``robot``. chunk_noise: "fixed" | "per_chunk" (``policy.actor.chunk_noise``). oracle: allow
+    ``motif="ground_truth"`` (only ``motif_rl.policy.oracle``, which supplies the future pose
+    window itself)."""
+    if motif == "ground_truth" and not oracle:
         raise ValueError(
             "a policy trained with policy.motif=ground_truth needs the FUTURE pose window, which a "
             "rollout does not have: it is an offline upper bound (compare its validation loss); "
             "deploy a motif=predicted or motif=none policy"
         )
-    return chunked_actor(
-        policy, flow, conditioning, stats, robot, motif, n_action_steps, noise_seed, chunk_noise
-    )
-
-
-def chunked_actor(
-    policy: MotifFlowPolicy,
-    flow: FlowMatching,
-    conditioning: Conditioning,
-    stats: NormalizationStats,
-    robot: str,
-    motif: str,
-    n_action_steps: int,
-    noise_seed: int,
-    chunk_noise: str,
-) -> ChunkedActor:
-    """``make_actor`` for any motif mode, ``ground_truth`` included (the oracle, which supplies
-    the future pose window itself: ``motif_rl.policy.oracle``)."""
     if robot not in policy.shapes.robots:
         raise UnknownRobotError(
             f"this policy has no projector for robot {robot!r}; it knows "

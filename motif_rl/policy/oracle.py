@@ -297,7 +297,7 @@ def load_oracle_actor(
     )
     from motif_rl.policy.actor import (
         check_conditioning,
-        chunked_actor,
+        make_actor,
         policy_from_checkpoint,
         stats_by_name,
     )
@@ -337,7 +337,7 @@ def load_oracle_actor(
         )
     conditioning = load_conditioning(ckpt.manifest["conditioning"]["predictor_checkpoint"])
     check_conditioning(ckpt.manifest.get("conditioning", {}), conditioning, ckpt.path)
-    chunked = chunked_actor(
+    chunked = make_actor(
         policy,
         FlowMatching.from_config(pcfg.flow),
         conditioning,
@@ -347,6 +347,7 @@ def load_oracle_actor(
         pcfg.actor.steps_for(robot),
         pcfg.actor.noise_seed,
         pcfg.actor.chunk_noise,
+        oracle=True,
     )
     data = ckpt.config["data"]
     window = OracleReferenceWindow(
