@@ -14,6 +14,8 @@ from __future__ import annotations
 import copy
 from typing import Any
 
+from motif_rl.config.overrides import dotted_parent
+
 NEUTRAL_DEFAULTS: dict[str, Any] = {
     # Stage III EMA of the weights (session 11): off, and its schedule, = the stages before it
     "policy.ema": False,
@@ -25,19 +27,11 @@ NEUTRAL_DEFAULTS: dict[str, Any] = {
 }
 
 
-def _parent(config: dict, dotted: str) -> tuple[dict | None, str]:
-    *sections, name = dotted.split(".")
-    node: Any = config
-    for part in sections:
-        node = node.get(part) if isinstance(node, dict) else None
-    return (node if isinstance(node, dict) else None), name
-
-
 def without_neutral(config: dict) -> dict:
     """A deep copy of ``config`` without the keys that hold their neutral value."""
     out = copy.deepcopy(config)
     for dotted, value in NEUTRAL_DEFAULTS.items():
-        node, name = _parent(out, dotted)
+        node, name = dotted_parent(out, dotted)
         if node is not None and name in node and node[name] == value:
             del node[name]
     return out
@@ -48,7 +42,7 @@ def with_neutral(config: dict) -> dict:
     neutral value: an older checkpoint's config as the current code would write it."""
     out = copy.deepcopy(config)
     for dotted, value in NEUTRAL_DEFAULTS.items():
-        node, name = _parent(out, dotted)
+        node, name = dotted_parent(out, dotted)
         if node is not None and name not in node:
             node[name] = value
     return out

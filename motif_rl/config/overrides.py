@@ -170,6 +170,16 @@ def valid_keys(cls, prefix: str = "") -> list[str]:
     return keys
 
 
+def dotted_parent(data: dict[str, Any], dotted: str) -> tuple[dict[str, Any] | None, str]:
+    """``(the dict holding dotted's last part, that part)`` in the nested dict ``data``; the dict
+    is None when a section on the way is missing or not a mapping."""
+    *sections, name = dotted.split(".")
+    node: Any = data
+    for part in sections:
+        node = node.get(part) if isinstance(node, dict) else None
+    return (node if isinstance(node, dict) else None), name
+
+
 def set_dotted(data: dict[str, Any], cls, dotted: str, raw: Any) -> None:
     """Set ``dotted`` (``a.b.c``) in the nested dict ``data`` of dataclass ``cls``, type-checked."""
     parts = dotted.split(".")

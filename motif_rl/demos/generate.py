@@ -92,7 +92,7 @@ class GenerateConfig:
             raise ValueError(f"--hold-steps must be >= 0, got {self.hold_steps}")
 
 
-def _exit_with_parent(parent: int, poll_s: float = 1.0) -> None:
+def exit_with_parent(parent: int, poll_s: float = 1.0) -> None:
     """Daemon thread: end this worker (at once, exit code 1) when process ``parent`` is gone,
     e.g. killed with SIGKILL, instead of writing on as an orphan."""
 
@@ -108,7 +108,7 @@ def _init_worker(queue, parent: int | None = None) -> None:
     global _QUEUE
     _QUEUE = queue
     if parent is not None:
-        _exit_with_parent(parent)
+        exit_with_parent(parent)
     import torch
 
     torch.set_num_threads(1)

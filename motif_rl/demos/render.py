@@ -113,9 +113,9 @@ def _check_workers(workers: int) -> None:
 def _init_worker(parent: int) -> None:
     # lavapipe otherwise starts one rasteriser thread per core in every worker process
     os.environ.setdefault("LP_NUM_THREADS", "1")
-    from motif_rl.demos.generate import _exit_with_parent
+    from motif_rl.demos.generate import exit_with_parent
 
-    _exit_with_parent(parent)
+    exit_with_parent(parent)
     import torch
 
     torch.set_num_threads(1)

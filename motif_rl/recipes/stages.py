@@ -54,7 +54,7 @@ from motif_rl.config import (
     RunConfig,
 )
 from motif_rl.config.neutral import without_neutral
-from motif_rl.config.overrides import to_dict
+from motif_rl.config.overrides import dotted_parent, to_dict
 from motif_rl.io import atomic_symlink, atomic_write_text, folder_lock
 
 STAGES_DIRNAME = "_stages"
@@ -89,11 +89,8 @@ def without_test_time(config: dict) -> dict:
     their neutral value (``motif_rl.config.neutral``): what it hashes."""
     out = without_neutral(json.loads(json.dumps(config, default=str)))
     for dotted in TEST_TIME_KEYS:
-        *sections, name = dotted.split(".")
-        node = out
-        for part in sections:
-            node = node.get(part) if isinstance(node, dict) else None
-        if isinstance(node, dict):
+        node, name = dotted_parent(out, dotted)
+        if node is not None:
             node.pop(name, None)
     return out
 

@@ -160,7 +160,7 @@ def train_policy(
         return condition(cond_module, batch)
 
     ema_loss = (
-        FlowPolicyLoss(ema.averaged, FlowMatching.from_config(pcfg.flow)).to(device).eval()
+        FlowPolicyLoss(ema.averaged, loss_module.flow).to(device).eval()
         if ema is not None
         else None
     )
