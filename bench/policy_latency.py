@@ -87,7 +87,7 @@ def motif_actor(preset: str):
     cond = _conditioning(preset)
     p_max, a_max = padded_dims()
     m, d_e = cond.motif_shape
-    own_state = pcfg.model.context != "stage2"
+    own_state = "state" in pcfg.model.context_parts
     shapes = PolicyShapes(
         list_embodiments(),
         16,

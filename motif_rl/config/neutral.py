@@ -21,6 +21,12 @@ NEUTRAL_DEFAULTS: dict[str, Any] = {
     "policy.ema": False,
     "policy.ema_power": 0.75,
     "policy.ema_max_decay": 0.9999,
+    # the policy's own image encoder (session 12), used only when policy.model.context names
+    # "images": its defaults
+    "policy.model.image_cameras": ["rgb_base", "rgb_wrist"],
+    "policy.model.image_size": 64,
+    "policy.model.image_channels": 32,
+    "policy.model.image_init": "stage2",
     # which weights act (a test-time setting, so only the run folder's hash sees it): auto = the
     # raw weights of a policy trained without an EMA, as before
     "policy.actor.weights": "auto",

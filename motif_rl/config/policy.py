@@ -19,9 +19,22 @@ from dataclasses import dataclass, field
 from motif_rl.config.train import TrainConfig
 from motif_rl.config.validate import check as _check
 from motif_rl.embodiment import get_embodiment
+from motif_rl.keys import RGB_BASE, RGB_WRIST
 
 MOTIF_MODES = ("predicted", "none", "ground_truth")
-CONTEXT_MODES = ("stage2", "state", "both")
+# What the DiT cross-attends to: "+"-joined parts, in this order: the frozen Stage II tokens, the
+# policy's own task-state tokens, its own image tokens ("both" = "stage2+state", the older name).
+CONTEXT_PARTS = ("stage2", "state", "images")
+CONTEXT_MODES = (
+    "stage2",
+    "state",
+    "both",
+    "images",
+    "stage2+images",
+    "state+images",
+    "stage2+state+images",
+)
+IMAGE_INITS = ("stage2", "scratch")
 ROTATION_FORMATS = ("quat", "rot6d")
 INTEGRATORS = ("euler", "rk4")
 CHUNK_NOISE_MODES = ("fixed", "per_chunk")
@@ -49,15 +62,31 @@ class PolicyModelConfig:
     projector_hidden: int = 512
     # sinusoid features of the flow-time bucket before its MLP
     time_frequency_dim: int = 256
-    # what the DiT cross-attends to: "stage2" (the frozen Stage II context tokens), "state" (the
-    # policy's own encoder of the task state + TCP pose, trained with the policy) or "both"
+    # what the DiT cross-attends to, "+"-joined parts: "stage2" (the frozen Stage II context
+    # tokens), "state" (the policy's own encoder of the task state + TCP pose, trained with the
+    # policy), "images" (the policy's own CNN over the cameras, trained with the policy: no
+    # privileged state); "both" = "stage2+state". CONTEXT_MODES lists the valid values
     context: str = "stage2"
-    # hidden width of the policy's own task-state encoder (context = state | both)
+    # hidden width of the policy's own task-state encoder (context with "state")
     state_hidden: int = 128
     # how that encoder reads each pose's orientation: "quat" (the quaternion flipped to qw >= 0:
     # jumps where qw crosses 0, e.g. a downward Panda TCP, qw ~ 0) or "rot6d" (the first two
     # matrix columns, Zhou et al. 2019: continuous)
     state_rotation: str = "quat"
+    # camera keys the policy's own image encoder reads, in this order (context with "images")
+    image_cameras: list[str] = field(default_factory=lambda: [RGB_BASE, RGB_WRIST])
+    # side of the square images it sees (resized from the camera's; a multiple of 8)
+    image_size: int = 64
+    # channels of its first conv (the CNN is 3 strided convs: c, 2c, D_c)
+    image_channels: int = 32
+    # its initial weights: "stage2" (a copy of the Stage II CNN, which must have the same cameras,
+    # image_size and channels: predictor.encoders.vision=cnn) or "scratch" (random)
+    image_init: str = "stage2"
+
+    @property
+    def context_parts(self) -> tuple[str, ...]:
+        """The parts of ``context`` in CONTEXT_PARTS order, e.g. ("stage2", "images")."""
+        return ("stage2", "state") if self.context == "both" else tuple(self.context.split("+"))
 
     def __post_init__(self):
         for name in (
@@ -68,6 +97,7 @@ class PolicyModelConfig:
             "projector_hidden",
             "time_frequency_dim",
             "state_hidden",
+            "image_channels",
         ):
             _check(
                 getattr(self, name) >= 1,
@@ -91,6 +121,24 @@ class PolicyModelConfig:
             f"policy.model.state_rotation must be one of {ROTATION_FORMATS}, got "
             f"{self.state_rotation!r}",
         )
+        _check(
+            self.image_init in IMAGE_INITS,
+            f"policy.model.image_init must be one of {IMAGE_INITS}, got {self.image_init!r}",
+        )
+        if "images" in self.context_parts:
+            cameras = (RGB_BASE, RGB_WRIST)
+            _check(
+                bool(self.image_cameras)
+                and all(c in cameras for c in self.image_cameras)
+                and len(set(self.image_cameras)) == len(self.image_cameras),
+                f"policy.model.image_cameras must be distinct camera keys among {cameras}, got "
+                f"{self.image_cameras}",
+            )
+            _check(
+                self.image_size >= 8 and self.image_size % 8 == 0,
+                f"policy.model.image_size must be a positive multiple of 8 (the CNN's stride), "
+                f"got {self.image_size}",
+            )
 
 
 @dataclass

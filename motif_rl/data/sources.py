@@ -175,16 +175,17 @@ def load_split(data: DataConfig, subset: str, progress: bool = True) -> DemoData
 
 
 def check_cameras(dataset: DemoDataset, cameras: list[str], folder) -> None:
-    """Fail clearly when the recipe's vision encoder wants images the dataset does not hold."""
+    """Fail clearly when the recipe's vision encoders want images the dataset does not hold."""
     missing = [c for c in cameras if c not in dataset.rgb_keys]
     if missing:
         raise ValueError(
-            f"predictor.encoders.vision needs camera images {missing}, but the demonstrations "
+            "predictor.encoders.vision (or policy.model.context with 'images') needs camera "
+            f"images {missing}, but the demonstrations "
             f"in {folder} have {list(dataset.rgb_keys) or 'no images'}: render them "
             f"(`motif-rl demos render {folder} --out {folder}-rgb`, then "
             f"data.dataset_dir={folder}-rgb; `motif-rl run --recipe` renders what its split uses "
             "by itself), or set predictor.encoders.vision=none and predictor.encoders.state=true "
-            "(the state observation)"
+            "(the state observation, and no 'images' in policy.model.context)"
         )
 
 

@@ -234,6 +234,10 @@ def trained_observation(spec: str, _depth: int = 0) -> tuple[str, str] | None:
         return None if found is None else (found[0], f"its base policy {base}: {found[1]}")
     if stage == "diffusion_policy":
         return "state", "the Diffusion Policy baseline reads state observations"
+    model = (_config(Path(spec).expanduser().resolve()).get("policy") or {}).get("model") or {}
+    context = str(model.get("context", "stage2"))
+    if "images" in context.split("+"):
+        return "rgb", f"its own image encoder reads cameras (policy.model.context={context})"
     predictor = (manifest.get("conditioning") or {}).get("predictor_checkpoint")
     if not isinstance(predictor, str) or not Path(predictor).is_dir():
         return None
@@ -433,6 +437,16 @@ def hold_policy(robot: str):
         in_keys=[keys.PROPRIO],
         out_keys=[keys.ACTION],
     )
+
+
+def _config(path: Path) -> dict:
+    """A checkpoint's config.json ({} when it has none or it does not parse: the loader says so)."""
+    from motif_rl.checkpoint import CheckpointError, resolve_checkpoint
+
+    try:
+        return json.loads((resolve_checkpoint(path) / "config.json").read_text())
+    except (OSError, ValueError, CheckpointError):
+        return {}
 
 
 def _manifest(path: Path) -> dict:

@@ -18,6 +18,17 @@ from motif_rl.policy.flow import FlowMatching
 from motif_rl.policy.model import MotifFlowPolicy
 
 
+def _image(tensordict: TensorDictBase, camera: str) -> torch.Tensor:
+    """The batch's ``camera`` images (B, H, W, 3), or a KeyError naming the fix."""
+    if camera not in tensordict.keys():
+        raise KeyError(
+            f"the policy's image encoder reads {camera!r}, which the batch lacks: train on a "
+            "dataset with rendered cameras (motif-rl demos render) or drop 'images' from "
+            "policy.model.context"
+        )
+    return tensordict.get(camera)
+
+
 class FlowPolicyLoss(LossModule):
     """``forward(batch) -> TensorDict(loss_flow, tau_mean)``; sum the ``loss_*`` entries to
     train."""
@@ -52,13 +63,14 @@ class FlowPolicyLoss(LossModule):
         x_tau = self.flow.interpolate(x0, x1, tau)
         motif = tensordict.get(k.motif) if self.policy.uses_motifs else None
         context, context_mask = tensordict.get(k.context), tensordict.get(k.context_mask, None)
-        if self.policy.observation is not None:  # the policy's own task-state tokens (trained)
+        if self.policy.own_context:  # the policy's own task-state / image tokens (trained)
             context, context_mask = self.policy.policy_context(
                 context,
                 context_mask,
-                tensordict.get(k.task_state),
-                tensordict.get(k.task_state_mask),
-                tensordict.get(k.tcp_pose),
+                tensordict.get(k.task_state, None),
+                tensordict.get(k.task_state_mask, None),
+                tensordict.get(k.tcp_pose, None),
+                *(_image(tensordict, c) for c in self.policy.image_keys),
             )
         v = self.policy(
             x_tau,

@@ -6,6 +6,8 @@
     x_tau (B, H_a, A_max)   --f_a^robot-->  (B, H_a, D) + type[action] + pos
     q_in = concat(...)       (B, S + M + H_a, D)
     context c (B, N_c, D_c) --LN-Linear--> (B, N_c, D)         cross-attended by every block
+      c = [frozen Stage II tokens | own task-state tokens | own image tokens]
+          (the parts policy.model.context names: ``policy_context``)
     tau (B,) --bucket-sinusoid-MLP--> cond (B, D)              adaLN of every block
     DiT(q_in, cond, c) -> last H_a tokens --g^robot--> velocity (B, H_a, A_max)
 
@@ -33,6 +35,7 @@ from motif_rl.nn.time_embedding import FlowTimeEmbedding
 from motif_rl.policy.flow import FlowMatching
 from motif_rl.policy.observation import ObservationTokens
 from motif_rl.policy.projectors import EmbodimentProjectors
+from motif_rl.policy.vision import ImageTokens
 
 STATE, MOTIF, ACTION = 0, 1, 2  # token types
 _STEP_MODULATION: weakref.WeakKeyDictionary = (
@@ -72,9 +75,11 @@ class MotifFlowPolicy(nn.Module):
         self.context_proj = nn.Sequential(
             nn.LayerNorm(shapes.context_dim), nn.Linear(shapes.context_dim, D)
         )
-        # the policy's own task-state tokens (context = state | both), in the context width D_c
+        # the policy's own tokens in the context width D_c (policy.model.context): task state
+        # (context with "state") and camera images (context with "images")
+        parts = cfg.context_parts
         self.observation = None
-        if cfg.context != "stage2":
+        if "state" in parts:
             if shapes.task_entities < 1:
                 raise ValueError(
                     f"policy.model.context={cfg.context!r} needs the task state's entity count "
@@ -83,6 +88,11 @@ class MotifFlowPolicy(nn.Module):
             self.observation = ObservationTokens(
                 shapes.context_dim, cfg.state_hidden, shapes.task_entities, cfg.state_rotation
             )
+        self.images = (
+            ImageTokens(shapes.context_dim, cfg.image_cameras, cfg.image_size, cfg.image_channels)
+            if "images" in parts
+            else None
+        )
         self.time_embedding = FlowTimeEmbedding(D, num_buckets, cfg.time_frequency_dim)
         self.type_embedding = nn.Parameter(torch.zeros(3, D))
         self.motif_position = nn.Parameter(torch.randn(max(shapes.num_motifs, 1), D) * 0.02)
@@ -90,18 +100,40 @@ class MotifFlowPolicy(nn.Module):
         self.dit = DiT(D, cfg.num_layers, cfg.num_heads, cfg.mlp_ratio, cfg.dropout)
         nn.init.normal_(self.type_embedding, std=0.02)
 
-    def policy_context(self, context, context_mask, task_state, task_state_mask, tcp_pose):
+    @property
+    def own_context(self) -> bool:
+        """Whether the policy computes (part of) its context itself (``policy_context``)."""
+        return self.cfg.context != "stage2"
+
+    @property
+    def image_keys(self) -> list[str]:
+        """Camera keys ``policy_context`` reads after the task-state inputs (may be empty)."""
+        return list(self.images.cameras) if self.images is not None else []
+
+    def policy_context(self, context, context_mask, task_state, task_state_mask, tcp_pose, *images):
         """What the DiT cross-attends to (B, N_p, D_c), (B, N_p): the frozen Stage II context,
-        the policy's own task-state tokens, or both (``policy.model.context``)."""
-        mode = self.cfg.context
-        if mode == "stage2":
+        the policy's own task-state tokens and/or its own image tokens (``policy.model.context``;
+        ``images`` (B, H, W, 3) in ``image_keys`` order)."""
+        parts = self.cfg.context_parts
+        if parts == ("stage2",):
             return context, context_mask
-        tokens, mask = self.observation(task_state, task_state_mask, tcp_pose)
-        if mode == "state":
-            return tokens, mask
-        if context_mask is None:
-            context_mask = torch.ones(context.shape[:2], dtype=torch.bool, device=context.device)
-        return torch.cat([context, tokens], dim=1), torch.cat([context_mask, mask.bool()], dim=1)
+        tokens, masks = [], []
+        if "stage2" in parts:
+            if context_mask is None:
+                context_mask = torch.ones(
+                    context.shape[:2], dtype=torch.bool, device=context.device
+                )
+            tokens.append(context)
+            masks.append(context_mask.bool())
+        if self.observation is not None:
+            t, m = self.observation(task_state, task_state_mask, tcp_pose)
+            tokens.append(t)
+            masks.append(m.bool())
+        if self.images is not None:
+            t, m = self.images(*images)
+            tokens.append(t)
+            masks.append(m.to(t.device))
+        return torch.cat(tokens, dim=1), torch.cat(masks, dim=1)
 
     # -- checks ----------------------------------------------------------------------------------
     def _check(self, proprio, robot_id, motif, context, context_mask) -> None:

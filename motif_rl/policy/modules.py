@@ -1,7 +1,7 @@
 """TensorDict wrappers of the Stage III pieces the actor uses (in/out keys from ``motif_rl.keys``).
 
 PROPRIO (B, P_r) raw          --ProprioInput-->  POLICY_PROPRIO (B, P_max) normalised, padded
-CONTEXT_*, TASK_STATE(_MASK), TCP_POSE
+CONTEXT_*, TASK_STATE(_MASK), TCP_POSE, RGB_* (those policy.model.context's parts read)
                               --PolicyContext--> POLICY_CONTEXT_* (policy.model.context != stage2)
 POLICY_PROPRIO, ROBOT_ID, MOTIF_Z_Q, (POLICY_)CONTEXT_TOKENS, (POLICY_)CONTEXT_MASK
                               --FlowSampler-->   ACTION_CHUNK (B, H_a, A_max) normalised
@@ -161,7 +161,7 @@ def make_policy_modules(
     sampler = FlowSampler(policy, flow, robot, noise_seed, chunk_noise)
     sampler_fn = sampler if policy.uses_motifs else _NoMotif(sampler)
     context_keys = [keys.CONTEXT_TOKENS, keys.CONTEXT_MASK]
-    if policy.observation is not None:
+    if policy.own_context:
         context_keys = [keys.POLICY_CONTEXT_TOKENS, keys.POLICY_CONTEXT_MASK]
     seed_key = [CHUNK_SEED] if chunk_noise == "per_chunk" else []
     chunk = TensorDictModule(
@@ -171,15 +171,16 @@ def make_policy_modules(
     )
     if seed_key:
         chunk = TensorDictSequential(ChunkSeeds(noise_seed, EPISODE_STEP), chunk)
-    if policy.observation is not None:  # the policy's own task-state tokens
+    if policy.own_context:  # the policy's own task-state / image tokens
+        stage2 = [keys.CONTEXT_TOKENS, keys.CONTEXT_MASK]
+        state = [keys.TASK_STATE, keys.TASK_STATE_MASK, keys.TCP_POSE]
+        parts = policy.cfg.context_parts
         own = TensorDictModule(
             PolicyContext(policy),
             in_keys=[
-                keys.CONTEXT_TOKENS,
-                keys.CONTEXT_MASK,
-                keys.TASK_STATE,
-                keys.TASK_STATE_MASK,
-                keys.TCP_POSE,
+                *(stage2 if "stage2" in parts else []),
+                *(state if "state" in parts else []),
+                *policy.image_keys,
             ],
             out_keys=context_keys,
         )
@@ -200,17 +201,21 @@ def make_policy_modules(
 
 
 class PolicyContext(nn.Module):
-    """(frozen context, task state, TCP pose) -> what the policy cross-attends to (no grad)."""
+    """(frozen context, task state, TCP pose, images: the inputs ``policy.model.context`` names,
+    in that order) -> what the policy cross-attends to (no grad)."""
 
     def __init__(self, policy: MotifFlowPolicy):
         super().__init__()
         self.policy = policy
+        parts = policy.cfg.context_parts
+        self._stage2, self._state = "stage2" in parts, "state" in parts
 
     @torch.no_grad()
-    def forward(self, context, context_mask, task_state, task_state_mask, tcp_pose):
-        return self.policy.policy_context(
-            context, context_mask, task_state, task_state_mask, tcp_pose
-        )
+    def forward(self, *inputs):
+        it = iter(inputs)
+        context, context_mask = (next(it), next(it)) if self._stage2 else (None, None)
+        state = (next(it), next(it), next(it)) if self._state else (None, None, None)
+        return self.policy.policy_context(context, context_mask, *state, *it)
 
 
 class _NoMotif(nn.Module):

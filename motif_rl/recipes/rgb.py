@@ -19,12 +19,16 @@ from motif_rl.config import RecipeConfig
 
 
 def vision_cameras(cfg: RecipeConfig) -> list[str]:
-    """Image keys (``rgb_base``, ``rgb_wrist``) the recipe's encoders read; [] without vision (or
+    """Image keys (``rgb_base``, ``rgb_wrist``) the recipe's encoders read (Stage II's vision
+    encoder and the policy's own, ``policy.model.context`` with "images"); [] without vision (or
     for the state-based DP)."""
-    enc = cfg.predictor.encoders
-    if cfg.run.method != "motif" or enc.vision == "none":
+    if cfg.run.method != "motif":
         return []
-    return list(enc.cameras)
+    enc, model = cfg.predictor.encoders, cfg.policy.model
+    cameras = list(enc.cameras) if enc.vision != "none" else []
+    if "images" in model.context_parts:
+        cameras += [c for c in model.image_cameras if c not in cameras]
+    return cameras
 
 
 def allocated_pairs(cfg: RecipeConfig) -> list[tuple[str, str, str]]:

@@ -46,7 +46,7 @@ def policy_shapes(
     """The policy's sizes: robots of the data, H_a, padded dims, context and motif widths."""
     p_max, a_max = padded_dims()
     m, d_e = conditioning.motif_shape if pcfg.motif != "none" else (0, 0)
-    own_state = pcfg.model.context != "stage2"
+    own_state = "state" in pcfg.model.context_parts
     return PolicyShapes(
         robots=list(robots),
         action_horizon=cfg.data.action_horizon,
@@ -78,12 +78,13 @@ def train_policy(
     tcfg, device = run.tcfg, run.device
 
     # 1. Data (same split as Stages I/II) and the frozen conditioning chain.
+    own_cameras = pcfg.model.image_cameras if "images" in pcfg.model.context_parts else []
     if sources is None:
         sources = run.dist_ctx.main_first(
             lambda: make_sources(
                 cfg.data,
                 "policy",
-                None,
+                own_cameras or None,
                 progress and run.is_main,
                 tcfg.pair_balance,
                 cfg.tokenizer.model.gripper_channel,
@@ -102,6 +103,8 @@ def train_policy(
     if policy.observation is not None:  # its own generator: the batch stream stays put
         gen = torch.Generator().manual_seed(cfg.seed + 3)
         policy.observation.set_normalization(*position_statistics(train_src, gen))
+    if policy.images is not None and pcfg.model.image_init == "stage2":
+        policy.images.copy_from_stage2(conditioning.context)  # a fresh start; a resume reloads
     loss_module = FlowPolicyLoss(policy, FlowMatching.from_config(pcfg.flow)).to(device)
     ema = (
         EMA(policy, power=pcfg.ema_power, max_decay=pcfg.ema_max_decay).to(device)

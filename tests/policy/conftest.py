@@ -69,7 +69,9 @@ def stage3_batch(B=6, seed=0, robot_ids=None) -> TensorDict:
 ALLOCATION = {r: {"PushCube": "full", "PickCube": "few"} for r in ("panda", "xarm6", "widowxai")}
 
 
-def tiny_conditioning(seed: int = 0, codebook_size: int = 16):
+def tiny_conditioning(seed: int = 0, codebook_size: int = 16, cnn_cameras=None, image_size=16):
+    """Tiny frozen Stage I/II modules; ``cnn_cameras`` swaps the task-state context for a small
+    CNN over those cameras (``image_size`` pixels, 4 channels), as ``vision=cnn`` recipes have."""
     from motif_rl.config import TokenizerModelConfig
     from motif_rl.config.predictor import EncoderConfig, PerceiverConfig
     from motif_rl.encoders import build_context_encoder
@@ -93,8 +95,13 @@ def tiny_conditioning(seed: int = 0, codebook_size: int = 16):
     )
     context = build_context_encoder(
         EncoderConfig(
-            state=True,
-            vision="none",
+            state=not cnn_cameras,
+            vision="cnn" if cnn_cameras else "none",
+            **(
+                {"cameras": list(cnn_cameras), "image_size": image_size, "cnn_channels": 4}
+                if cnn_cameras
+                else {}
+            ),
             language="fixed",
             fixed_dim=8,
             context_dim=D_C,
