@@ -43,6 +43,10 @@ class SACSection:
     # entropy coefficient keep lr 0): the first actor updates then follow a critic that knows the
     # base's values instead of a random one. 0 = SB3's joint updates from the start.
     actor_warmup_steps: int = 0
+    # The actor's learning rate as a fraction of learning_rate (the critics and the entropy
+    # coefficient keep learning_rate): < 1 moves the residual slower than the critic can
+    # re-evaluate it (ResFiT's residual TD3: actor 1e-6 against critic 1e-4, i.e. 0.01). 1 = SB3.
+    actor_lr_scale: float = 1.0
     # Minibatch size of each gradient step.
     batch_size: int = 256
     # Discount; short manipulation horizons favour < 0.99 (ManiSkill's SAC uses 0.8).
@@ -78,6 +82,11 @@ class SACSection:
         if self.learning_rate <= 0 or not self.net_arch or min(self.net_arch) < 1:
             raise ValueError(
                 "sac.learning_rate must be > 0 and sac.net_arch a non-empty list of positive sizes"
+            )
+        if not 0 < self.actor_lr_scale <= 1:
+            raise ValueError(
+                f"sac.actor_lr_scale must be in (0, 1] (a fraction of sac.learning_rate), got "
+                f"{self.actor_lr_scale}"
             )
         if not -20 <= self.log_std_init <= 2:
             raise ValueError(

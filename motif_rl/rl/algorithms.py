@@ -20,22 +20,35 @@ from motif_rl.config.residual import ResidualConfig
 class ProgressiveSAC(SAC):
     """SB3 SAC whose exploration residual is mixed in with probability min(1, num_timesteps / H)."""
 
-    def __init__(self, *args, progressive_steps: int = 0, actor_warmup_steps: int = 0, **kwargs):
+    def __init__(
+        self,
+        *args,
+        progressive_steps: int = 0,
+        actor_warmup_steps: int = 0,
+        actor_lr_scale: float = 1.0,
+        **kwargs,
+    ):
         self.progressive_steps = int(progressive_steps)
         self.actor_warmup_steps = int(actor_warmup_steps)
+        self.actor_lr_scale = float(actor_lr_scale)
         super().__init__(*args, **kwargs)
         self._mix_rng = np.random.default_rng(self.seed)
 
     def _update_learning_rate(self, optimizers) -> None:
-        """SB3's schedule, except that the actor and the entropy coefficient stand still (lr 0)
-        until ``learning_starts + actor_warmup_steps``: the critics learn the base's values
-        first, so the first actor updates follow a trained critic, not a random one."""
+        """SB3's schedule, except that the actor learns at ``actor_lr_scale`` times it, and the
+        actor and the entropy coefficient stand still (lr 0) until ``learning_starts +
+        actor_warmup_steps``: the critics learn the base's values first, so the first actor
+        updates follow a trained critic, not a random one."""
         super()._update_learning_rate(optimizers)
-        if self.num_timesteps < self.learning_starts + self.actor_warmup_steps:
-            for opt in (self.actor.optimizer, self.ent_coef_optimizer):
-                if opt is not None:
-                    for group in opt.param_groups:
-                        group["lr"] = 0.0
+        warming = self.num_timesteps < self.learning_starts + self.actor_warmup_steps
+        scales = (
+            (self.actor.optimizer, 0.0 if warming else self.actor_lr_scale),
+            (self.ent_coef_optimizer, 0.0 if warming else 1.0),
+        )
+        for opt, scale in scales:
+            if opt is not None and scale != 1.0:
+                for group in opt.param_groups:
+                    group["lr"] *= scale
 
     def mix_probability(self) -> float:
         if self.progressive_steps <= 0:
@@ -78,6 +91,7 @@ def make_model(cfg: ResidualConfig, env, tensorboard_log: str | None = None):
             env,
             progressive_steps=cfg.progressive_horizon,
             actor_warmup_steps=s.actor_warmup_steps,
+            actor_lr_scale=s.actor_lr_scale,
             learning_rate=s.learning_rate,
             buffer_size=s.buffer_size,
             learning_starts=s.learning_starts,

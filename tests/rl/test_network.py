@@ -112,3 +112,21 @@ def test_actor_warmup_trains_only_the_critics_first():
     model.learn(total_timesteps=20, reset_num_timesteps=False)  # past 10 + 40
     actor2, _, _ = snapshot()
     assert not all(torch.equal(a, b) for a, b in zip(actor1, actor2))
+
+
+def test_actor_lr_scale_slows_only_the_actor():
+    class _Noisy(_BoxEnv):
+        def step(self, action):
+            return self.observation_space.sample(), float(action[0]), False, False, {}
+
+    sac = SACSection(
+        net_arch=[16, 16], buffer_size=200, learning_starts=10, batch_size=8, actor_lr_scale=0.01
+    )
+    model = make_model(ResidualConfig(sac=sac, progress_bar=False), _Noisy())
+    model.learn(total_timesteps=30)
+    lr = sac.learning_rate
+    assert model.actor.optimizer.param_groups[0]["lr"] == pytest.approx(0.01 * lr)
+    assert model.critic.optimizer.param_groups[0]["lr"] == pytest.approx(lr)
+    assert model.ent_coef_optimizer.param_groups[0]["lr"] == pytest.approx(lr)
+    with pytest.raises(ValueError, match="actor_lr_scale must be in \\(0, 1\\]"):
+        SACSection(actor_lr_scale=0.0)
