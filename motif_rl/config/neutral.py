@@ -27,6 +27,7 @@ NEUTRAL_DEFAULTS: dict[str, Any] = {
     "policy.model.image_size": 64,
     "policy.model.image_channels": 32,
     "policy.model.image_init": "stage2",
+    "policy.model.image_shift": 0,
     # which weights act (a test-time setting, so only the run folder's hash sees it): auto = the
     # raw weights of a policy trained without an EMA, as before
     "policy.actor.weights": "auto",

@@ -79,6 +79,9 @@ class PolicyModelConfig:
     image_size: int = 64
     # channels of its first conv (the CNN is 3 strided convs: c, 2c, D_c)
     image_channels: int = 32
+    # random-shift augmentation in training: each image moved by up to this many pixels (at
+    # image_size; DrQ's 4 at 84 px), the border repeated; 0 = off. Rollouts see unshifted images
+    image_shift: int = 0
     # its initial weights: "stage2" (a copy of the Stage II CNN, which must have the same cameras,
     # image_size and channels: predictor.encoders.vision=cnn) or "scratch" (random)
     image_init: str = "stage2"
@@ -120,6 +123,10 @@ class PolicyModelConfig:
             self.state_rotation in ROTATION_FORMATS,
             f"policy.model.state_rotation must be one of {ROTATION_FORMATS}, got "
             f"{self.state_rotation!r}",
+        )
+        _check(
+            0 <= self.image_shift < self.image_size // 2,
+            f"policy.model.image_shift must be in [0, image_size / 2), got {self.image_shift}",
         )
         _check(
             self.image_init in IMAGE_INITS,

@@ -89,7 +89,13 @@ class MotifFlowPolicy(nn.Module):
                 shapes.context_dim, cfg.state_hidden, shapes.task_entities, cfg.state_rotation
             )
         self.images = (
-            ImageTokens(shapes.context_dim, cfg.image_cameras, cfg.image_size, cfg.image_channels)
+            ImageTokens(
+                shapes.context_dim,
+                cfg.image_cameras,
+                cfg.image_size,
+                cfg.image_channels,
+                cfg.image_shift,
+            )
             if "images" in parts
             else None
         )

@@ -227,3 +227,36 @@ def test_images_in_the_context_need_images_in_the_dataset(tmp_path, synthetic_so
     src, _ = synthetic_sources  # a dataset without cameras
     with pytest.raises(KeyError, match="demos render"):
         _train(tmp_path, (src, src), "images", "policy.train.max_steps=1")
+
+
+def test_random_shift_moves_images_in_training_only():
+    from motif_rl.policy.vision import random_shift
+
+    torch.manual_seed(0)
+    x = images(8, size=32)
+    shifted = random_shift(x, 2, IMG)  # 2 px at 16 = 4 px at 32
+    assert shifted.shape == x.shape and shifted.dtype == torch.uint8
+    moved = [not torch.equal(a, b) for a, b in zip(shifted, x)]
+    assert any(moved)
+    # each image is the original moved by at most 4 px: some offset reproduces its centre
+    for a, b in zip(shifted, x):
+        assert any(
+            torch.equal(a[8:24, 8:24], b[8 + dy : 24 + dy, 8 + dx : 24 + dx])
+            for dy in range(-4, 5)
+            for dx in range(-4, 5)
+        )
+    own = ImageTokens(D_C, CAMS, IMG, 4, shift=2)
+    batch = images(4)
+    own.train()
+    assert not torch.allclose(own(batch)[0], own(batch)[0])  # a fresh shift per call
+    own.eval()
+    assert torch.equal(own(batch)[0], own(batch)[0])  # rollouts: as rendered
+    plain = ImageTokens(D_C, CAMS, IMG, 4).eval()
+    plain.load_state_dict(own.state_dict())
+    assert torch.equal(own(batch)[0], plain(batch)[0])  # the shift adds no weights
+    cfg = tiny_model_config(
+        context="images", image_cameras=CAMS, image_size=IMG, image_channels=4, image_shift=2
+    )
+    assert MotifFlowPolicy(cfg, shapes()).images.shift == 2  # the config reaches the encoder
+    with pytest.raises(ConfigError, match="image_shift must be in"):
+        load_recipe("cpu", ["policy.model.context=images", "policy.model.image_shift=40"])
