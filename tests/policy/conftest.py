@@ -119,15 +119,15 @@ def tiny_conditioning(seed: int = 0, codebook_size: int = 16, cnn_cameras=None, 
     )
 
 
-@pytest.fixture(scope="session")
-def synthetic_sources(tmp_path_factory):
+def make_synthetic_sources(root, rgb: bool = False):
+    """(train, val) Stage III sources of a tiny synthetic dataset written under ``root`` (with
+    16 x 16 base-camera images when ``rgb``); one source serves as both."""
     from motif_rl.config import DataConfig
     from motif_rl.data.buffer import load_demonstrations
     from motif_rl.data.sources import WindowSource
     from motif_rl.data.split import SplitSpec
     from motif_rl.data.synthetic import write_synthetic_dataset
 
-    root = tmp_path_factory.mktemp("policy-data")
     write_synthetic_dataset(
         root / "demos",
         robots=list(ALLOCATION),
@@ -136,6 +136,7 @@ def synthetic_sources(tmp_path_factory):
         min_steps=30,
         max_steps=40,
         seed=0,
+        rgb=rgb,
     )
     ds = load_demonstrations(
         root / "demos",
@@ -146,6 +147,11 @@ def synthetic_sources(tmp_path_factory):
     data = DataConfig(allocation=ALLOCATION, window_size=32, action_horizon=H_A, ktc=True)
     src = WindowSource(ds, data, "policy")
     return src, src
+
+
+@pytest.fixture(scope="session")
+def synthetic_sources(tmp_path_factory):
+    return make_synthetic_sources(tmp_path_factory.mktemp("policy-data"))
 
 
 def flow_sampler(actor):

@@ -18,9 +18,8 @@ from motif_rl.policy.vision import ImageTokens
 from motif_rl.train.policy import train_policy
 
 from .conftest import (
-    ALLOCATION,
     D_C,
-    H_A,
+    make_synthetic_sources,
     shapes,
     stage3_batch,
     tiny_conditioning,
@@ -46,33 +45,9 @@ def images(B=2, seed=0, size=IMG) -> torch.Tensor:
 @pytest.fixture(scope="module")
 def rgb_sources(tmp_path_factory):
     """Stage III windows of a tiny synthetic dataset with base-camera images."""
-    from motif_rl.config import DataConfig
-    from motif_rl.data.buffer import load_demonstrations
-    from motif_rl.data.sources import WindowSource
-    from motif_rl.data.split import SplitSpec
-    from motif_rl.data.synthetic import write_synthetic_dataset
-
-    root = tmp_path_factory.mktemp("policy-rgb")
-    write_synthetic_dataset(
-        root / "demos",
-        robots=list(ALLOCATION),
-        tasks=["PushCube", "PickCube"],
-        episodes_per_pair=2,
-        min_steps=30,
-        max_steps=40,
-        seed=0,
-        rgb=True,
-    )
-    ds = load_demonstrations(
-        root / "demos",
-        SplitSpec(allocation=ALLOCATION, shots=1, full_demos=2),
-        cache_root=root / "cache",
-        progress=False,
-    )
-    data = DataConfig(allocation=ALLOCATION, window_size=32, action_horizon=H_A, ktc=True)
-    src = WindowSource(ds, data, "policy")
-    assert keys.RGB_BASE in src.sample(2, torch.Generator().manual_seed(0)).keys()
-    return src, src
+    sources = make_synthetic_sources(tmp_path_factory.mktemp("policy-rgb"), rgb=True)
+    assert keys.RGB_BASE in sources[0].sample(2, torch.Generator().manual_seed(0)).keys()
+    return sources
 
 
 def _train(tmp_path, sources, context, *extra, conditioning=None):

@@ -86,11 +86,14 @@ def test_residual_penalty_charges_the_mean_square_of_the_residual():
         ResidualPenalty(DummyVecEnv([_Rewarding]), coef=-1.0)
 
 
-def test_actor_warmup_trains_only_the_critics_first():
-    class _Noisy(_BoxEnv):
-        def step(self, action):
-            return self.observation_space.sample(), float(action[0]), False, False, {}
+class _Noisy(_BoxEnv):
+    """Random observations, reward = the first action dim."""
 
+    def step(self, action):
+        return self.observation_space.sample(), float(action[0]), False, False, {}
+
+
+def test_actor_warmup_trains_only_the_critics_first():
     sac = SACSection(
         net_arch=[16, 16], buffer_size=200, learning_starts=10, batch_size=8, actor_warmup_steps=40
     )
@@ -115,10 +118,6 @@ def test_actor_warmup_trains_only_the_critics_first():
 
 
 def test_actor_lr_scale_slows_only_the_actor():
-    class _Noisy(_BoxEnv):
-        def step(self, action):
-            return self.observation_space.sample(), float(action[0]), False, False, {}
-
     sac = SACSection(
         net_arch=[16, 16], buffer_size=200, learning_starts=10, batch_size=8, actor_lr_scale=0.01
     )
