@@ -35,6 +35,14 @@ CONTEXT_MODES = (
     "stage2+state+images",
 )
 IMAGE_INITS = ("stage2", "scratch")
+
+
+def context_parts(context: str) -> tuple[str, ...]:
+    """The parts of a ``policy.model.context`` value in CONTEXT_PARTS order ("both" =
+    ("stage2", "state")); also for a checkpoint's stored value, read without building a config."""
+    return ("stage2", "state") if context == "both" else tuple(context.split("+"))
+
+
 ROTATION_FORMATS = ("quat", "rot6d")
 INTEGRATORS = ("euler", "rk4")
 CHUNK_NOISE_MODES = ("fixed", "per_chunk")
@@ -89,7 +97,12 @@ class PolicyModelConfig:
     @property
     def context_parts(self) -> tuple[str, ...]:
         """The parts of ``context`` in CONTEXT_PARTS order, e.g. ("stage2", "images")."""
-        return ("stage2", "state") if self.context == "both" else tuple(self.context.split("+"))
+        return context_parts(self.context)
+
+    @property
+    def own_cameras(self) -> list[str]:
+        """Camera keys the policy's own image encoder reads ([] without "images" in context)."""
+        return list(self.image_cameras) if "images" in self.context_parts else []
 
     def __post_init__(self):
         for name in (

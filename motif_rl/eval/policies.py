@@ -234,9 +234,11 @@ def trained_observation(spec: str, _depth: int = 0) -> tuple[str, str] | None:
         return None if found is None else (found[0], f"its base policy {base}: {found[1]}")
     if stage == "diffusion_policy":
         return "state", "the Diffusion Policy baseline reads state observations"
+    from motif_rl.config.policy import context_parts
+
     model = (_config(Path(spec).expanduser().resolve()).get("policy") or {}).get("model") or {}
     context = str(model.get("context", "stage2"))
-    if "images" in context.split("+"):
+    if "images" in context_parts(context):
         return "rgb", f"its own image encoder reads cameras (policy.model.context={context})"
     predictor = (manifest.get("conditioning") or {}).get("predictor_checkpoint")
     if not isinstance(predictor, str) or not Path(predictor).is_dir():

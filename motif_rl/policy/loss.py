@@ -64,13 +64,13 @@ class FlowPolicyLoss(LossModule):
         motif = tensordict.get(k.motif) if self.policy.uses_motifs else None
         context, context_mask = tensordict.get(k.context), tensordict.get(k.context_mask, None)
         if self.policy.own_context:  # the policy's own task-state / image tokens (trained)
+            state_keys = (k.task_state, k.task_state_mask, k.tcp_pose)
+            state = [None] * len(state_keys)  # read (required) only by the task-state encoder
+            if self.policy.observation is not None:
+                state = [tensordict.get(key) for key in state_keys]
+            images = [_image(tensordict, c) for c in self.policy.image_keys]
             context, context_mask = self.policy.policy_context(
-                context,
-                context_mask,
-                tensordict.get(k.task_state, None),
-                tensordict.get(k.task_state_mask, None),
-                tensordict.get(k.tcp_pose, None),
-                *(_image(tensordict, c) for c in self.policy.image_keys),
+                context, context_mask, *state, *images
             )
         v = self.policy(
             x_tau,

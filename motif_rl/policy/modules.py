@@ -172,18 +172,8 @@ def make_policy_modules(
     if seed_key:
         chunk = TensorDictSequential(ChunkSeeds(noise_seed, EPISODE_STEP), chunk)
     if policy.own_context:  # the policy's own task-state / image tokens
-        stage2 = [keys.CONTEXT_TOKENS, keys.CONTEXT_MASK]
-        state = [keys.TASK_STATE, keys.TASK_STATE_MASK, keys.TCP_POSE]
-        parts = policy.cfg.context_parts
-        own = TensorDictModule(
-            PolicyContext(policy),
-            in_keys=[
-                *(stage2 if "stage2" in parts else []),
-                *(state if "state" in parts else []),
-                *policy.image_keys,
-            ],
-            out_keys=context_keys,
-        )
+        own_context = PolicyContext(policy)
+        own = TensorDictModule(own_context, in_keys=own_context.in_keys, out_keys=context_keys)
         chunk = TensorDictSequential(own, chunk)
     return [
         TensorDictModule(
@@ -209,6 +199,12 @@ class PolicyContext(nn.Module):
         self.policy = policy
         parts = policy.cfg.context_parts
         self._stage2, self._state = "stage2" in parts, "state" in parts
+        # forward's inputs, in its order
+        self.in_keys = [
+            *([keys.CONTEXT_TOKENS, keys.CONTEXT_MASK] if self._stage2 else []),
+            *([keys.TASK_STATE, keys.TASK_STATE_MASK, keys.TCP_POSE] if self._state else []),
+            *policy.image_keys,
+        ]
 
     @torch.no_grad()
     def forward(self, *inputs):

@@ -24,11 +24,9 @@ def vision_cameras(cfg: RecipeConfig) -> list[str]:
     for the state-based DP)."""
     if cfg.run.method != "motif":
         return []
-    enc, model = cfg.predictor.encoders, cfg.policy.model
+    enc = cfg.predictor.encoders
     cameras = list(enc.cameras) if enc.vision != "none" else []
-    if "images" in model.context_parts:
-        cameras += [c for c in model.image_cameras if c not in cameras]
-    return cameras
+    return cameras + [c for c in cfg.policy.model.own_cameras if c not in cameras]
 
 
 def allocated_pairs(cfg: RecipeConfig) -> list[tuple[str, str, str]]:

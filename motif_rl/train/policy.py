@@ -78,13 +78,12 @@ def train_policy(
     tcfg, device = run.tcfg, run.device
 
     # 1. Data (same split as Stages I/II) and the frozen conditioning chain.
-    own_cameras = pcfg.model.image_cameras if "images" in pcfg.model.context_parts else []
     if sources is None:
         sources = run.dist_ctx.main_first(
             lambda: make_sources(
                 cfg.data,
                 "policy",
-                own_cameras or None,
+                pcfg.model.own_cameras or None,
                 progress and run.is_main,
                 tcfg.pair_balance,
                 cfg.tokenizer.model.gripper_channel,
