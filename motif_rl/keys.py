@@ -78,3 +78,6 @@ POLICY_ACTION_CHUNK = "policy_action_chunk"
 # Residual RL (motif_rl.rl): the combined actor keeps the frozen base actor's proposal
 # (A,) float: the base actor's action before the residual correction (env action space)
 BASE_ACTION = "base_action"
+# (H_a, A_max) float: the initial noise of the next chunk's flow sampling, chosen by a noise-space
+# policy (motif_rl.residual.noise) instead of drawn (policy.actor.chunk_noise: steered)
+STEERED_NOISE = "steered_noise"

@@ -12,6 +12,7 @@ from dataclasses import dataclass, field
 
 ALGORITHMS = ("sac", "ppo")
 REWARD_MODES = ("normalized_dense", "sparse")
+ACTION_SPACES = ("joint", "noise")
 
 
 def require_gpu_sim(num_envs: int, name: str = "num_envs", cpu_hint: str = "") -> None:
@@ -26,6 +27,13 @@ def require_gpu_sim(num_envs: int, name: str = "num_envs", cpu_hint: str = "") -
             f"{name}={num_envs} runs ManiSkill's GPU-parallel sim (physx_cuda), which needs CUDA, "
             f"and none is available here; on a CPU use {name}=1{' ' + cpu_hint if cpu_hint else ''}"
         )
+
+
+def _is_finite_number(text) -> bool:
+    try:
+        return math.isfinite(float(text))
+    except (TypeError, ValueError):
+        return False
 
 
 @dataclass
@@ -63,8 +71,12 @@ class SACSection:
     # layer starts at this constant. -3 (std 0.05) starts exploration close to the base, as Policy
     # Decorator's near-deterministic start does; 0 = SB3's own start (std 1: SAC from scratch).
     log_std_init: float = -3.0
-    # Initial entropy coefficient, learned towards -A nats ("auto"); a number fixes it.
+    # Initial entropy coefficient, learned towards target_entropy ("auto"); a number fixes it.
     ent_coef: str = "auto_0.1"
+    # The entropy (nats) an "auto" ent_coef is tuned towards: a number, or "auto" = SB3's -A
+    # (A: the action size, -1 nat per dim). A noise-space policy has A = H_a x A_robot dims;
+    # ManiSkill DSRL runs in rlft (LiftPegUpright) tuned it to -3.5 for the whole chunk.
+    target_entropy: str = "auto"
 
     def __post_init__(self):
         for name in ("buffer_size", "batch_size", "train_freq", "gradient_steps"):
@@ -87,6 +99,10 @@ class SACSection:
             raise ValueError(
                 f"sac.actor_lr_scale must be in (0, 1] (a fraction of sac.learning_rate), got "
                 f"{self.actor_lr_scale}"
+            )
+        if self.target_entropy != "auto" and not _is_finite_number(self.target_entropy):
+            raise ValueError(
+                f'sac.target_entropy must be "auto" or a number, got {self.target_entropy!r}'
             )
         if not -20 <= self.log_std_init <= 2:
             raise ValueError(
@@ -155,6 +171,16 @@ class ResidualConfig:
     max_train_minutes: float = 0.0
     # RL algorithm: "sac" (off-policy, the default: sample-efficient on a slow CPU sim) or "ppo".
     algo: str = "sac"
+    # What the RL policy outputs: "joint" (a bounded correction added to the base's joint
+    # targets at every env step, Policy Decorator / ResiP) or "noise" (the initial noise of each
+    # chunk of a flow base, once per chunk: DSRL, motif_rl.residual.noise; the base's weights and
+    # its chunks' shapes stay the flow's). With "noise", one SB3 step is one chunk: `steps` and
+    # `checkpoint_every` count chunks, alpha / joint_offset_rad / progressive_steps do not apply,
+    # and residual_penalty weighs the mean squared noise action.
+    action_space: str = "joint"
+    # action_space=noise: the chunk's initial noise is noise_bound * w, w in [-1, 1]^(H_a x A)
+    # (DSRL's action_magnitude; 2.5 covers 99 % of a standard normal draw per dim).
+    noise_bound: float = 2.5
     # Residual scale in the normalised action space [-1, 1]: the residual moves each action dim by
     # at most alpha (with joint_offset_rad > 0: the gripper only).
     alpha: float = 0.05
@@ -224,6 +250,29 @@ class ResidualConfig:
             raise ValueError(
                 f"unknown algorithm algo={self.algo!r}; choose one of {', '.join(ALGORITHMS)}"
             )
+        if self.action_space not in ACTION_SPACES:
+            raise ValueError(
+                f"unknown action_space={self.action_space!r}; choose one of "
+                f"{', '.join(ACTION_SPACES)}"
+            )
+        if self.action_space == "noise":
+            if not math.isfinite(self.noise_bound) or not self.noise_bound > 0:
+                raise ValueError(f"noise_bound must be a number > 0, got {self.noise_bound}")
+            if self.num_envs > 1:
+                raise ValueError(
+                    "action_space=noise runs on the CPU path (workers=N processes); num_envs > 1 "
+                    "(the GPU sim) is joint-space only: use num_envs=1"
+                )
+            if self.progressive_steps > 0:
+                raise ValueError(
+                    "progressive_steps applies to a joint-space residual; with action_space=noise "
+                    "every chunk's noise is the policy's: use progressive_steps=0 (or -1)"
+                )
+            if self.policy == "hold":
+                raise ValueError(
+                    "action_space=noise steers a flow policy's noise: pass --policy with a MOTIF / "
+                    "no-motif policy checkpoint, not 'hold'"
+                )
         if self.reward not in REWARD_MODES:
             raise ValueError(
                 f"unknown reward={self.reward!r}; choose one of {', '.join(REWARD_MODES)}"
@@ -306,6 +355,8 @@ class ResidualConfig:
     @property
     def progressive_horizon(self) -> int:
         """H of the progressive exploration schedule after defaults (0 = off)."""
+        if self.action_space == "noise":
+            return 0
         if self.progressive_steps >= 0:
             return self.progressive_steps
         return 5_000 if self.algo == "sac" else 0
@@ -344,4 +395,5 @@ class ResidualConfig:
             "task": self.task,
             "algo": self.algo,
             "num_envs": self.num_envs,
+            "action_space": self.action_space,
         }

@@ -11,7 +11,8 @@ ACTION_CHUNK, ROBOT_ID        --ActionOutput-->  POLICY_ACTION_CHUNK (B, H_a, A_
 from __future__ import annotations
 
 import torch
-from tensordict.nn import TensorDictModule, TensorDictSequential
+from tensordict import TensorDictBase
+from tensordict.nn import TensorDictModule, TensorDictModuleBase, TensorDictSequential
 from torch import nn
 from torchrl.envs.utils import ExplorationType, exploration_type
 
@@ -69,7 +70,9 @@ class FlowSampler(nn.Module):
     Under ``ExplorationType.DETERMINISTIC`` a rollout repeats exactly: with ``chunk_noise``
     "fixed" the initial noise is one draw (seeded by ``noise_seed``) for every chunk, with
     "per_chunk" row b's noise is drawn from a generator seeded with ``seeds[b]``
-    (``motif_rl.policy.chunk_noise``). Otherwise fresh N(0, I) noise per chunk.
+    (``motif_rl.policy.chunk_noise``). Otherwise fresh N(0, I) noise per chunk. With
+    "steered" the noise is an input (the sixth argument, (B, H_a, A_max) from
+    ``keys.STEERED_NOISE``) under every exploration type: a noise-space residual chooses it.
     ``fast`` (default True): ``MotifFlowPolicy.sample_fast``, else the plain ``sample`` (the
     same chunk up to float rounding; kept for comparisons and the latency benchmark).
     """
@@ -97,9 +100,13 @@ class FlowSampler(nn.Module):
 
     @torch.no_grad()
     def forward(self, proprio, robot_id, motif, context, context_mask, seeds=None):
+        """``seeds``: (B,) chunk seeds ("per_chunk"), or the (B, H_a, A_max) noise itself
+        ("steered")."""
         B = proprio.shape[0]
         deterministic = exploration_type() == ExplorationType.DETERMINISTIC
-        if deterministic and self.chunk_noise == "per_chunk":
+        if self.chunk_noise == "steered":
+            noise = self._steered(seeds, B).to(proprio.device)
+        elif deterministic and self.chunk_noise == "per_chunk":
             if seeds is None:
                 raise ValueError(
                     "chunk_noise='per_chunk' needs each row's chunk seed (make_policy_modules "
@@ -123,6 +130,20 @@ class FlowSampler(nn.Module):
             noise=noise,
             action_dim_mask=mask,
         )
+
+    def _steered(self, noise: torch.Tensor | None, batch: int) -> torch.Tensor:
+        """The chosen noise (B, H_a, A_max), checked: shape and finiteness."""
+        shape = (batch, *self.fixed_noise.shape)
+        if noise is None or tuple(noise.shape) != shape:
+            got = None if noise is None else tuple(noise.shape)
+            raise ValueError(
+                f"chunk_noise='steered' needs {keys.STEERED_NOISE!r} of shape {shape}, got {got}: "
+                "a noise-space residual (motif_rl.residual.noise) sets it; evaluate the plain "
+                "policy with policy.actor.chunk_noise=per_chunk"
+            )
+        if not torch.isfinite(noise).all():
+            raise ValueError(f"{keys.STEERED_NOISE!r} holds NaN/inf values")
+        return noise.float()
 
 
 class ActionOutput(nn.Module):
@@ -163,14 +184,16 @@ def make_policy_modules(
     context_keys = [keys.CONTEXT_TOKENS, keys.CONTEXT_MASK]
     if policy.own_context:
         context_keys = [keys.POLICY_CONTEXT_TOKENS, keys.POLICY_CONTEXT_MASK]
-    seed_key = [CHUNK_SEED] if chunk_noise == "per_chunk" else []
+    seed_key = {"per_chunk": [CHUNK_SEED], "steered": [keys.STEERED_NOISE]}.get(chunk_noise, [])
     chunk = TensorDictModule(
         sampler_fn,
         in_keys=[keys.POLICY_PROPRIO, keys.ROBOT_ID, *motif_key, *context_keys, *seed_key],
         out_keys=[keys.ACTION_CHUNK],
     )
-    if seed_key:
+    if chunk_noise == "per_chunk":
         chunk = TensorDictSequential(ChunkSeeds(noise_seed, EPISODE_STEP), chunk)
+    elif chunk_noise == "steered":
+        chunk = TensorDictSequential(RequireSteeredNoise(), chunk)
     if policy.own_context:  # the policy's own task-state / image tokens
         own_context = PolicyContext(policy)
         own = TensorDictModule(own_context, in_keys=own_context.in_keys, out_keys=context_keys)
@@ -212,6 +235,25 @@ class PolicyContext(nn.Module):
         context, context_mask = (next(it), next(it)) if self._stage2 else (None, None)
         state = (next(it), next(it), next(it)) if self._state else (None, None, None)
         return self.policy.policy_context(context, context_mask, *state, *it)
+
+
+class RequireSteeredNoise(TensorDictModuleBase):
+    """Fails with the fix where a "steered" sampler finds no ``keys.STEERED_NOISE`` (torchrl's
+    own KeyError would only list the keys)."""
+
+    def __init__(self):
+        super().__init__()
+        self.in_keys, self.out_keys = [], []
+
+    def forward(self, td: TensorDictBase) -> TensorDictBase:
+        if keys.STEERED_NOISE not in td.keys():
+            raise KeyError(
+                f"policy.actor.chunk_noise=steered reads each chunk's noise from "
+                f"{keys.STEERED_NOISE!r}, which only a noise-space residual "
+                "(motif-rl residual action_space=noise) writes; evaluate the plain policy with "
+                "policy.actor.chunk_noise=per_chunk"
+            )
+        return td
 
 
 class _NoMotif(nn.Module):

@@ -12,6 +12,10 @@ Checkpoint (``motif_rl.checkpoint`` layout, no pickle)::
     manifest.json              stage "residual", robot, task, base policy and the test-time
                                settings it was trained with (base_test_time), algorithm, step
 
+A noise-space residual (config ``residual.action_space: noise``) stores the same files with
+``normalization.safetensors`` = noise_bound (), noise_shape (3,), and loads as
+``motif_rl.residual.noise.NoiseSteeredActor``.
+
 A chunking base actor (MOTIF) needs ``is_init`` in the TensorDict (torchrl's ``InitTracker``
 on the env), exactly as it does without the residual. The base actor comes from the caller:
 :func:`load_residual_actor` takes the loader of the base policy recorded in the checkpoint and
@@ -39,6 +43,7 @@ from motif_rl.checkpoint import (
 )
 from motif_rl.residual.base import chunk_phase, find_chunk_wrapper
 from motif_rl.residual.network import ResidualMLP, ResidualNetConfig
+from motif_rl.residual.noise import NoiseAction, NoiseSteeredActor
 from motif_rl.residual.spaces import ObservationLayout, ResidualAction
 
 RESIDUAL_STAGE = "residual"
@@ -93,7 +98,7 @@ class ResidualActor(TensorDictModuleBase):
 def residual_checkpoint_fields(
     *,
     residual: ResidualMLP,
-    action_map: ResidualAction,
+    action_map: ResidualAction | NoiseAction,
     layout: ObservationLayout,
     config: dict,
     manifest: dict,
@@ -106,11 +111,8 @@ def residual_checkpoint_fields(
             "layout": layout.to_dict(),
         },
         "model_state": {f"residual.{k}": v for k, v in residual.state_dict().items()},
-        "normalization": {
-            "action_low": action_map.low,
-            "action_high": action_map.high,
-            "alpha": action_map.alpha,
-        },
+        # ResidualAction: action_low, action_high, alpha (A,); NoiseAction: noise_bound, noise_shape
+        "normalization": action_map.checkpoint_tensors(),
         "manifest": {"stage": RESIDUAL_STAGE, **manifest},
     }
 
@@ -128,7 +130,7 @@ def load_residual_actor(
     load_base: BaseLoader | None = None,
     base: TensorDictModuleBase | None = None,
     device: str | torch.device = "cpu",
-) -> ResidualActor:
+) -> ResidualActor | NoiseSteeredActor:
     """The refined TorchRL actor of a residual checkpoint (or run dir) for ``robot``.
 
     load_base: ``(spec, robot, test_time=...) -> actor``, loads the base policy recorded in
@@ -156,7 +158,11 @@ def load_residual_actor(
     net = ResidualMLP(ResidualNetConfig(**ckpt.config["network"]))
     load_state_checked(net, ckpt.submodule_state("residual"), "residual", ckpt.path)
     norm = ckpt.normalization
-    action_map = ResidualAction(norm["action_low"], norm["action_high"], norm["alpha"])
+    noise_space = ckpt.config.get("residual", {}).get("action_space", "joint") == "noise"
+    if noise_space:
+        action_map = NoiseAction.from_checkpoint(norm)
+    else:
+        action_map = ResidualAction(norm["action_low"], norm["action_high"], norm["alpha"])
     layout = ObservationLayout(**ckpt.config["layout"])
     if base is None:
         spec = ckpt.manifest["base_policy"]
@@ -166,6 +172,8 @@ def load_residual_actor(
                 "any more: restore it (the residual alone is not a policy)"
             )
         base = load_base(spec, robot, test_time=base_test_time(ckpt.manifest))
+    if noise_space:
+        return NoiseSteeredActor(base, net.eval(), action_map, layout).to(device)
     return ResidualActor(base, net.eval(), action_map, layout).to(device)
 
 
@@ -179,4 +187,3 @@ def base_test_time(manifest: dict) -> dict[str, Any]:
             f"manifest base_test_time must be a {{dotted key: value}} mapping, got {settings!r}"
         )
     return dict(settings)
-

@@ -3,7 +3,10 @@
 Observation (one flat float vector, the same in the training env and in the TorchRL actor)::
 
     [ proprio (2J) | tcp_pose (7) | task_state of the n real entities (n*7)
-      | base action, normalised (A) | chunk phase (1)? ]
+      | base action, normalised (A)? | chunk phase (1)? ]
+
+(a noise-space policy, ``motif_rl.residual.noise``, decides before the base acts: no base
+action, no phase)
 
 Action: a residual r in [-1, 1]^A, scaled per dim by alpha in the robot's normalised action
 space (the env's joint-limit bounds give the scale) and added to the base action::
@@ -37,22 +40,32 @@ class ObservationLayout:
     action_dim: int
     # Whether the base actor executes chunks and the observation ends with the chunk phase.
     phase: bool
+    # Whether the observation holds the base action (False: a noise-space policy's, which
+    # decides before the base acts; checkpoints written before the field existed: True).
+    base_action: bool = True
 
     @property
     def dim(self) -> int:
-        return self.proprio_dim + 7 + 7 * self.num_entities + self.action_dim + int(self.phase)
+        base = self.action_dim if self.base_action else 0
+        return self.proprio_dim + 7 + 7 * self.num_entities + base + int(self.phase)
 
     def flatten(
-        self, td: TensorDictBase, base_action_normalized: torch.Tensor, phase: torch.Tensor | None
+        self,
+        td: TensorDictBase,
+        base_action_normalized: torch.Tensor | None,
+        phase: torch.Tensor | None,
     ) -> torch.Tensor:
         """(B, D) observation from a (B,)-batched TensorDict, the base action (B, A) in [-1, 1]
-        and the phase (B, 1)."""
+        (None without ``base_action``) and the phase (B, 1)."""
         parts = [
             td.get(keys.PROPRIO).float(),
             td.get(keys.TCP_POSE).float(),
             td.get(keys.TASK_STATE)[..., : self.num_entities, :].flatten(-2).float(),
-            base_action_normalized.float(),
         ]
+        if self.base_action:
+            if base_action_normalized is None:
+                raise ValueError("this layout holds the base action, but none was given")
+            parts.append(base_action_normalized.float())
         if self.phase:
             if phase is None:
                 raise ValueError(
@@ -95,6 +108,10 @@ class ResidualAction(torch.nn.Module):
     def normalize(self, action: torch.Tensor) -> torch.Tensor:
         """(..., A) env action -> the normalised space, [-1, 1] inside the bounds."""
         return 2 * (action - self.low) / (self.high - self.low) - 1
+
+    def checkpoint_tensors(self) -> dict[str, torch.Tensor]:
+        """The refined checkpoint's normalization.safetensors entries."""
+        return {"action_low": self.low, "action_high": self.high, "alpha": self.alpha}
 
     def combine(self, base: torch.Tensor, residual: torch.Tensor) -> torch.Tensor:
         """(..., A) base action + alpha-scaled residual (clipped to [-1, 1] first) -> env action

@@ -6,6 +6,8 @@ stable-baselines3.
 - ``env``: ``ResidualEnv``, the gymnasium env of one CPU sim (``num_envs = 1``);
 - ``vec_env``: ``BatchedResidualVecEnv``, the SB3 VecEnv over one batched GPU-sim env
   (``num_envs > 1``);
+- ``noise_env``: ``NoiseEnv``, the chunk-level gymnasium env of noise-space steering
+  (``action_space=noise``: the action is a flow base's initial noise, one step per chunk);
 - ``export``: ``residual_from_sb3``, a trained SB3 actor as a ``ResidualMLP``;
 - ``algorithms``: SB3 SAC/PPO with zero init and progressive exploration;
 - ``callbacks``, ``train``, ``report``: the run (eval before, train, eval after, report);
@@ -20,6 +22,7 @@ _LAZY = {
     "ResidualMDP": "motif_rl.rl.mdp",
     "ResidualEnv": "motif_rl.rl.env",
     "BatchedResidualVecEnv": "motif_rl.rl.vec_env",
+    "NoiseEnv": "motif_rl.rl.noise_env",
     "residual_from_sb3": "motif_rl.rl.export",
     "make_model": "motif_rl.rl.algorithms",
     "train_residual": "motif_rl.rl.train",

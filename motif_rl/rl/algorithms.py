@@ -101,6 +101,7 @@ def make_model(cfg: ResidualConfig, env, tensorboard_log: str | None = None):
             train_freq=s.train_freq,
             gradient_steps=s.gradient_steps,
             ent_coef=_ent_coef(s.ent_coef),
+            target_entropy=_ent_coef(s.target_entropy),
             policy_kwargs={"net_arch": list(s.net_arch)},
             **common,
         )

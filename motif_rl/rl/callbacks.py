@@ -17,6 +17,7 @@ CURVE_FIELDS = (
     "success_once",
     "success_at_end",
     "train_seconds",
+    "agent_steps",
 )
 
 
@@ -35,6 +36,8 @@ def read_curve(path: str | Path) -> list[dict]:
                 "success_at_end": int(r["success_at_end"]),
                 # curves written before the column existed have none
                 "train_seconds": float(r.get("train_seconds") or "nan"),
+                # SB3 steps (chunks for a noise-space run); older curves: one per env step
+                "agent_steps": int(r.get("agent_steps") or r["env_steps"]),
             }
             for r in csv.DictReader(fh)
         ]
@@ -52,20 +55,34 @@ def write_curve(path: str | Path, rows: list[dict]) -> None:
 
 class CurveCallback(BaseCallback):
     """One row per finished training episode: env steps so far, return, length, success (from
-    the Monitor / VecMonitor episode info and the residual env's infos) and the run's training
-    wall time then (``clock()``, seconds summed over resumes)."""
+    the Monitor / VecMonitor episode info and the residual env's infos), the run's training
+    wall time then (``clock()``, seconds summed over resumes) and SB3's step count.
+
+    Env steps: one per SB3 step, plus ``info["env_steps"] - 1`` where an env reports that it
+    ran several (a noise-space env runs a whole chunk per step); continued across a resume
+    from the last row. ``episode_length`` is Monitor's, in SB3 steps."""
 
     def __init__(self, rows: list[dict] | None = None, clock=None):
         super().__init__()
         self.rows: list[dict] = list(rows or [])
         self.clock = clock
+        last = self.rows[-1] if self.rows else None
+        self.extra_env_steps = 0 if last is None else last["env_steps"] - last["agent_steps"]
+
+    @property
+    def env_steps(self) -> int:
+        """Env steps so far (all workers)."""
+        return int(self.num_timesteps) + self.extra_env_steps
 
     def _on_step(self) -> bool:
-        for info, done in zip(self.locals["infos"], self.locals["dones"]):
+        infos = self.locals["infos"]
+        self.extra_env_steps += sum(int(info.get("env_steps", 1)) - 1 for info in infos)
+        for info, done in zip(infos, self.locals["dones"]):
             if done and "episode" in info:
                 self.rows.append(
                     {
-                        "env_steps": int(self.num_timesteps),
+                        "env_steps": self.env_steps,
+                        "agent_steps": int(self.num_timesteps),
                         "episode_return": float(info["episode"]["r"]),
                         "episode_length": int(info["episode"]["l"]),
                         "success_once": int(bool(info.get("is_success", False))),

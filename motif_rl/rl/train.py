@@ -139,12 +139,19 @@ def settings_changed(saved: ResidualConfig, asked: ResidualConfig) -> list[str]:
     return [d for d in diffs if d.split(":")[0].split(".")[0] not in skip]
 
 
-def check_base_policy(policy: str, robot: str, task: str, test_time: dict | None = None) -> None:
+def check_base_policy(
+    policy: str, robot: str, task: str, test_time: dict | None = None, steered: bool = False
+) -> None:
     """Load the base actor once here (with its test-time settings), so a checkpoint that cannot
-    act for ``robot`` (or was never trained on ``task`` for it) fails before any work."""
+    act for ``robot`` (or was never trained on ``task`` for it, or, ``steered``, has no flow
+    noise to steer) fails before any work."""
     from motif_rl.eval.policies import load_policy, policy_allocation
 
-    load_policy(policy, robot, None, test_time or {})
+    actor = load_policy(policy, robot, None, test_time or {})
+    if steered:
+        from motif_rl.residual.noise import steered_sampler
+
+        steered_sampler(actor)
     allocation = policy_allocation(policy)
     if allocation is not None and task not in (allocation.get(robot) or {}):
         trained = ", ".join(f"{r}/{t}" for r, ts in allocation.items() for t in ts) or "none"
@@ -168,6 +175,35 @@ def warn_if_never_succeeds(before: dict | None, cfg: ResidualConfig) -> None:
         "a larger bound (e.g. joint_offset_rad=0.15) so the residual can leave the base's path, "
         "or --policy hold (SAC from scratch: residual_penalty=0 sac.log_std_init=0).",
         flush=True,
+    )
+
+
+def _make_noise_env(
+    robot: str,
+    task: str,
+    policy: str,
+    noise_bound: float,
+    reward: str,
+    ignore_terminations: bool,
+    base_test_time: dict,
+):
+    """One noise-space training env (top-level so SubprocVecEnv can pickle it) + SB3's Monitor."""
+    import torch
+    from stable_baselines3.common.monitor import Monitor
+
+    from motif_rl.rl.noise_env import NoiseEnv
+
+    torch.set_num_threads(1)
+    return Monitor(
+        NoiseEnv(
+            robot,
+            task,
+            policy,
+            noise_bound=noise_bound,
+            reward=reward,
+            ignore_terminations=ignore_terminations,
+            base_test_time=base_test_time,
+        )
     )
 
 
@@ -202,12 +238,28 @@ def _make_residual_env(
 
 def make_vec_env(cfg: ResidualConfig, settings: dict):
     """The training VecEnv: one batched GPU-sim env (num_envs > 1), else a DummyVecEnv (1 worker)
-    or SubprocVecEnv (workers > 1) of ResidualEnvs; the base acts with ``settings``
-    (``resolve_base_settings(cfg)``)."""
+    or SubprocVecEnv (workers > 1) of ResidualEnvs (NoiseEnvs for ``action_space=noise``); the
+    base acts with ``settings`` (``actor_settings(cfg, resolve_base_settings(cfg))``)."""
     from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv
 
     from motif_rl.embodiment import get_embodiment
 
+    if cfg.action_space == "noise":
+        fns = [
+            partial(
+                _make_noise_env,
+                cfg.robot,
+                cfg.task,
+                base_policy_spec(cfg.policy),
+                cfg.noise_bound,
+                cfg.reward,
+                cfg.ignore_terminations,
+                settings,
+            )
+            for _ in range(cfg.workers)
+        ]
+        venv = SubprocVecEnv(fns, start_method="spawn") if cfg.workers > 1 else DummyVecEnv(fns)
+        return with_reward_terms(venv, cfg)
     alpha = cfg.alpha_vector(get_embodiment(cfg.robot).action_dim)
     if cfg.joint_offset_rad > 0:
         from motif_rl.rl.mdp import JointOffsetBound
@@ -246,6 +298,15 @@ def make_vec_env(cfg: ResidualConfig, settings: dict):
     ]
     venv = SubprocVecEnv(fns, start_method="spawn") if cfg.workers > 1 else DummyVecEnv(fns)
     return with_reward_terms(venv, cfg)
+
+
+def actor_settings(cfg: ResidualConfig, settings: dict) -> dict:
+    """The base's settings inside the refined policy and the training envs: ``settings``, plus
+    ``policy.actor.chunk_noise: steered`` for a noise-space run (its noise is the policy's
+    action); the "before" evaluation keeps ``settings`` (the base as it acts alone)."""
+    if cfg.action_space != "noise":
+        return settings
+    return dict(sorted({**settings, "policy.actor.chunk_noise": "steered"}.items()))
 
 
 def with_reward_terms(venv, cfg: ResidualConfig):
@@ -382,7 +443,8 @@ def train_residual(cfg: ResidualConfig, out: str | Path, *, resume: bool = False
     torch.set_num_threads(cfg.torch_threads)
     base = base_policy_spec(cfg.policy)
     settings = resolve_base_settings(cfg)  # keys, types, ranges: before any work
-    check_base_policy(base, cfg.robot, cfg.task, settings)
+    acting = actor_settings(cfg, settings)  # the base inside the refined policy
+    check_base_policy(base, cfg.robot, cfg.task, acting, steered=cfg.action_space == "noise")
     paths, sb3_ckpt = prepare_run_dir(cfg, out, resume)
     before = (
         evaluate(cfg, base, paths.root / "eval_before", "base", settings)
@@ -391,7 +453,7 @@ def train_residual(cfg: ResidualConfig, out: str | Path, *, resume: bool = False
     )
     warn_if_never_succeeds(before, cfg)
 
-    env = make_vec_env(cfg, settings)
+    env = make_vec_env(cfg, acting)
     try:
         layout, action_map = env.get_attr("layout", [0])[0], env.get_attr("residual_action", [0])[0]
         seconds = 0.0
@@ -402,7 +464,7 @@ def train_residual(cfg: ResidualConfig, out: str | Path, *, resume: bool = False
                 model.load_replay_buffer(str(sb3_ckpt / "replay_buffer.pkl"))
             seconds = float(state["train_seconds"])
             env.seed(cfg.seed + int(model.num_timesteps))  # fresh episode seeds after a resume
-            rows = [r for r in read_curve(paths.curve) if r["env_steps"] <= model.num_timesteps]
+            rows = [r for r in read_curve(paths.curve) if r["agent_steps"] <= model.num_timesteps]
         else:
             model = make_model(cfg, env, tensorboard_log=str(paths.root / "tb"))
             rows = []
@@ -412,8 +474,9 @@ def train_residual(cfg: ResidualConfig, out: str | Path, *, resume: bool = False
             "robot": cfg.robot,
             "task": cfg.task,
             "base_policy": base,
-            "base_test_time": settings,  # the refined policy re-loads its base with them
+            "base_test_time": acting,  # the refined policy re-loads its base with them
             "algo": cfg.algo,
+            "action_space": cfg.action_space,
             **({"allocation": allocation} if allocation else {}),
         }
         curve = CurveCallback(rows)
@@ -436,7 +499,7 @@ def train_residual(cfg: ResidualConfig, out: str | Path, *, resume: bool = False
         train_seconds = saver.train_seconds()
         if budget.stopped:
             print(
-                f"[residual] stopped at {int(model.num_timesteps)} env steps: the "
+                f"[residual] stopped at {curve.env_steps} env steps: the "
                 f"max_train_minutes={cfg.max_train_minutes:g} budget is spent",
                 flush=True,
             )
@@ -453,7 +516,7 @@ def train_residual(cfg: ResidualConfig, out: str | Path, *, resume: bool = False
         before,
         after,
         curve.rows,
-        env_steps=int(model.num_timesteps),
+        env_steps=curve.env_steps,
         train_seconds=train_seconds,
         policy_checkpoint=str(final),
         base_test_time=settings,

@@ -112,8 +112,38 @@ def test_chunk_noise_is_a_checked_test_time_setting():
     assert parse_rollout_settings(["policy.actor.chunk_noise=per_chunk"]) == {
         "policy.actor.chunk_noise": "per_chunk"
     }
-    with pytest.raises(ConfigError, match=r"chunk_noise must be one of \('fixed', 'per_chunk'\)"):
+    with pytest.raises(ConfigError, match=r"one of \('fixed', 'per_chunk', 'steered'\)"):
         from motif_rl.config.policy import PolicyStageConfig
         from motif_rl.policy.rollout_settings import with_rollout_settings
 
         with_rollout_settings(PolicyStageConfig(), 16, chunk_noise="fresh")
+
+
+def test_steered_noise_is_the_sampler_input_and_reproduces_a_drawn_chunk(policy_ckpt):  # noqa: F811
+    """With chunk_noise=steered the chunk is the flow's sample from the TensorDict's noise: given
+    the very draw that per_chunk makes, it is per_chunk's chunk; another noise, another chunk;
+    a wrong shape or a NaN is refused."""
+    from motif_rl.policy.chunk_noise import chunk_generators
+
+    drawn, steered = _actor(policy_ckpt, "per_chunk"), _actor(policy_ckpt, "steered")
+    td = obs(B=2)
+    td.set(keys.EPISODE_SEED, torch.tensor([10**6, 10**6 + 1]))
+    td.set(keys.IS_INIT, torch.ones(2, 1, dtype=torch.bool))
+    with set_exploration_type(ExplorationType.DETERMINISTIC):
+        reference = drawn(td.clone())[keys.POLICY_ACTION_CHUNK]
+        H = reference.shape[1]
+        sampler = next(m for m in steered.modules() if type(m).__name__ == "FlowSampler")
+        shape = tuple(sampler.fixed_noise.shape)
+        seeds = [chunk_seed(0, e, 0) for e in (10**6, 10**6 + 1)]
+        noise = chunk_noise(chunk_generators(torch.tensor(seeds)), shape)
+        got = steered(td.clone().set(keys.STEERED_NOISE, noise))[keys.POLICY_ACTION_CHUNK]
+        torch.testing.assert_close(got, reference)
+        other = steered(td.clone().set(keys.STEERED_NOISE, -noise))[keys.POLICY_ACTION_CHUNK]
+        assert not torch.allclose(other, reference)
+        with pytest.raises(ValueError, match="of shape"):
+            steered(td.clone().set(keys.STEERED_NOISE, noise[:, :-1]))
+        with pytest.raises(ValueError, match="NaN"):
+            steered(td.clone().set(keys.STEERED_NOISE, torch.full_like(noise, float("nan"))))
+        with pytest.raises(KeyError, match="noise-space residual"):
+            steered(td.clone())
+    assert H == shape[0]

@@ -116,6 +116,7 @@ def test_curve_rows_keep_their_wall_time_through_csv(tmp_path):
         "success_once": 1,
         "success_at_end": 0,
         "train_seconds": 42.0,
+        "agent_steps": 150,
     }
     write_curve(tmp_path / "curve.csv", [row])
     assert read_curve(tmp_path / "curve.csv") == [row]
@@ -125,6 +126,7 @@ def test_curve_rows_keep_their_wall_time_through_csv(tmp_path):
     )
     (r,) = read_curve(old)
     assert r["env_steps"] == 1 and r["train_seconds"] != r["train_seconds"]  # NaN
+    assert r["agent_steps"] == 1  # one SB3 step per env step before noise-space runs
 
 
 def test_joint_offset_bound_is_the_same_radians_on_every_joint():
