@@ -75,7 +75,7 @@ def _conditioning(preset: str):
     )
 
 
-def motif_actor(preset: str):
+def motif_actor(preset: str, chunk_noise: str = "fixed"):
     from motif_rl.config import load_recipe
     from motif_rl.data.buffer import padded_dims
     from motif_rl.envs.spec import MAX_TASK_ENTITIES
@@ -111,6 +111,7 @@ def motif_actor(preset: str):
         "panda",
         "predicted",
         pcfg.actor.n_action_steps,
+        chunk_noise=chunk_noise,
     ), policy
 
 

@@ -9,6 +9,8 @@ noise hits them alike:
                architecture's, not the weights'), r = 0
     sac        the whole SB3 SAC loop on ``motif`` (one gradient step of batch 256 per env step,
                the ``ResidualConfig`` defaults), after its learning-starts phase
+    noise      ``NoiseEnv`` (``action_space=noise``) around the same actor with steered noise:
+               one step per chunk, counted here in env steps
 
     .venv/bin/python bench/residual_throughput.py [--steps 600] [--repeats 3] [--policy DIR]
 
@@ -16,8 +18,9 @@ noise hits them alike:
 act for panda). Ends with ``RESULT residual_env_steps_per_s``, ``RESULT plain_env_steps_per_s``,
 ``RESULT residual_env_ratio`` (motif / plain), ``RESULT base_actor_step_fraction`` (the base
 actor's share of a residual env step: (t_motif - t_hold) / t_motif),
-``RESULT sac_loop_steps_per_s`` and ``RESULT sac_update_step_fraction`` (the gradient step's
-share of a training step).
+``RESULT sac_loop_steps_per_s``, ``RESULT sac_update_step_fraction`` (the gradient step's
+share of a training step), ``RESULT noise_env_steps_per_s`` and ``RESULT noise_env_ratio``
+(noise / plain; with ``--policy``: that checkpoint, steered).
 """
 
 from __future__ import annotations
@@ -54,6 +57,19 @@ def residual_rate(env, steps: int) -> float:
     return steps / (time.perf_counter() - t0)
 
 
+def noise_rate(env, steps: int) -> float:
+    """Env steps per second of the chunk-level noise env (zero noise), at least ``steps``."""
+    env.reset(seed=0)
+    zero = np.zeros(env.action_space.shape, dtype=np.float32)
+    done_steps, t0 = 0, time.perf_counter()
+    while done_steps < steps:
+        _, _, terminated, truncated, info = env.step(zero)
+        done_steps += info["env_steps"]
+        if terminated or truncated:
+            env.reset()
+    return done_steps / (time.perf_counter() - t0)
+
+
 def sac_rate(model, steps: int) -> float:
     t0 = time.perf_counter()
     model.learn(total_timesteps=steps, reset_num_timesteps=False, progress_bar=False)
@@ -75,16 +91,20 @@ def main() -> None:
     from motif_rl.quiet import quiet_third_party
     from motif_rl.rl.algorithms import make_model
     from motif_rl.rl.env import ResidualEnv
+    from motif_rl.rl.noise_env import NoiseEnv
 
     quiet_third_party()
     if args.policy:
         motif = ResidualEnv(ROBOT, TASK, args.policy)
+        steered = {"policy.actor.chunk_noise": "steered"}
+        noise = NoiseEnv(ROBOT, TASK, args.policy, base_test_time=steered)
         label = args.policy
     else:
         sys.path.insert(0, str(Path(__file__).resolve().parent))
         from policy_latency import motif_actor
 
         motif = ResidualEnv(ROBOT, TASK, actor=motif_actor("cpu")[0])
+        noise = NoiseEnv(ROBOT, TASK, actor=motif_actor("cpu", chunk_noise="steered")[0])
         label = "cpu-preset MOTIF actor, random weights"
     plain, hold = make_env(ROBOT, TASK, seed=0), ResidualEnv(ROBOT, TASK, "hold")
 
@@ -93,12 +113,13 @@ def main() -> None:
     model = make_model(cfg, DummyVecEnv([lambda: motif]), tensorboard_log=None)
     model.learn(total_timesteps=cfg.sac.batch_size, progress_bar=False)  # fill a first batch
 
-    rates: dict[str, list[float]] = {"plain": [], "hold": [], "motif": [], "sac": []}
+    rates: dict[str, list[float]] = {"plain": [], "hold": [], "motif": [], "sac": [], "noise": []}
     for _ in range(args.repeats):
         rates["plain"].append(plain_rate(plain, args.steps))
         rates["hold"].append(residual_rate(hold, args.steps))
         rates["motif"].append(residual_rate(motif, args.steps))
         rates["sac"].append(sac_rate(model, args.steps))
+        rates["noise"].append(noise_rate(noise, args.steps))
     med = {k: statistics.median(v) for k, v in rates.items()}
 
     print(f"pair {ROBOT}/{TASK}, base: {label}; {args.steps} steps x {args.repeats} repeats")
@@ -112,6 +133,8 @@ def main() -> None:
     print(f"RESULT base_actor_step_fraction={max(t_motif - t_hold, 0.0) / t_motif:.3f}")
     print(f"RESULT sac_loop_steps_per_s={med['sac']:.1f}")
     print(f"RESULT sac_update_step_fraction={max(t_sac - t_motif, 0.0) / t_sac:.3f}")
+    print(f"RESULT noise_env_steps_per_s={med['noise']:.1f}")
+    print(f"RESULT noise_env_ratio={med['noise'] / med['plain']:.3f}")
 
 
 if __name__ == "__main__":

@@ -46,8 +46,9 @@ def context_parts(context: str) -> tuple[str, ...]:
 ROTATION_FORMATS = ("quat", "rot6d")
 INTEGRATORS = ("euler", "rk4")
 # "steered": the noise of each chunk is read from the TensorDict (keys.STEERED_NOISE), where a
-# noise-space residual policy writes it (motif_rl.residual.noise); nothing else sets it
-CHUNK_NOISE_MODES = ("fixed", "per_chunk", "steered")
+# noise-space residual policy writes it (motif_rl.residual.noise); nothing else sets it.
+# "zero": every chunk integrates from x_0 = 0 (the centre of the noise distribution)
+CHUNK_NOISE_MODES = ("fixed", "per_chunk", "steered", "zero")
 WEIGHTS_MODES = ("auto", "ema", "raw")
 
 
@@ -220,7 +221,8 @@ class ActorConfig:
     # motif_rl.policy.chunk_noise). Default fixed: checkpoints written before the key existed
     # act as they were evaluated; the cpu preset sets per_chunk (K = 5 Transfer 58.3 -> 70.0 %).
     # "steered": read from the TensorDict's "steered_noise", which a noise-space residual
-    # (motif-rl residual action_space=noise) writes; it sets this itself
+    # (motif-rl residual action_space=noise) writes; it sets this itself. "zero": x_0 = 0 for
+    # every chunk (no draw at all; widowxai/StackCube 20 -> 36 %, docs/results-residual.md)
     chunk_noise: str = "fixed"
     # which weights act: "auto" (the EMA's when the policy was trained with policy.ema, else the
     # raw ones), "raw" (the optimiser's weights) or "ema" (the EMA's; needs policy.ema=true)

@@ -73,6 +73,7 @@ class FlowSampler(nn.Module):
     (``motif_rl.policy.chunk_noise``). Otherwise fresh N(0, I) noise per chunk. With
     "steered" the noise is an input (the sixth argument, (B, H_a, A_max) from
     ``keys.STEERED_NOISE``) under every exploration type: a noise-space residual chooses it.
+    With "zero" every chunk starts from x_0 = 0, under every exploration type.
     ``fast`` (default True): ``MotifFlowPolicy.sample_fast``, else the plain ``sample`` (the
     same chunk up to float rounding; kept for comparisons and the latency benchmark).
     """
@@ -106,6 +107,8 @@ class FlowSampler(nn.Module):
         deterministic = exploration_type() == ExplorationType.DETERMINISTIC
         if self.chunk_noise == "steered":
             noise = self._steered(seeds, B).to(proprio.device)
+        elif self.chunk_noise == "zero":
+            noise = torch.zeros(B, *self.fixed_noise.shape, device=proprio.device)
         elif deterministic and self.chunk_noise == "per_chunk":
             if seeds is None:
                 raise ValueError(

@@ -112,7 +112,7 @@ def test_chunk_noise_is_a_checked_test_time_setting():
     assert parse_rollout_settings(["policy.actor.chunk_noise=per_chunk"]) == {
         "policy.actor.chunk_noise": "per_chunk"
     }
-    with pytest.raises(ConfigError, match=r"one of \('fixed', 'per_chunk', 'steered'\)"):
+    with pytest.raises(ConfigError, match=r"one of \('fixed', 'per_chunk', 'steered', 'zero'\)"):
         from motif_rl.config.policy import PolicyStageConfig
         from motif_rl.policy.rollout_settings import with_rollout_settings
 
@@ -147,3 +147,24 @@ def test_steered_noise_is_the_sampler_input_and_reproduces_a_drawn_chunk(policy_
         with pytest.raises(KeyError, match="noise-space residual"):
             steered(td.clone())
     assert H == shape[0]
+
+
+def test_zero_noise_integrates_from_zero_in_every_chunk(policy_ckpt):  # noqa: F811
+    """chunk_noise=zero: every plan starts at x_0 = 0 (the steered chunk of a zero noise), so
+    plans on one observation repeat whatever the episode seed and exploration type."""
+    zero, steered = _actor(policy_ckpt, "zero"), _actor(policy_ckpt, "steered")
+    td = obs(B=2)
+    with set_exploration_type(ExplorationType.DETERMINISTIC):
+        plans = plans_over_episode(zero, td, [10**6, 10**6 + 1], 5)
+        reference = td.clone()
+        reference.set(keys.IS_INIT, torch.ones(2, 1, dtype=torch.bool))
+        sampler = next(m for m in steered.modules() if type(m).__name__ == "FlowSampler")
+        reference.set(keys.STEERED_NOISE, torch.zeros(2, *sampler.fixed_noise.shape))
+        expected = steered(reference)[keys.POLICY_ACTION_CHUNK]
+    with set_exploration_type(ExplorationType.RANDOM):
+        random_plan = plans_over_episode(zero, td, [10**6, 10**6 + 1], 1)[0]
+    torch.testing.assert_close(plans[0], expected)
+    torch.testing.assert_close(plans[0][0], plans[0][1])  # the episode seed does not matter
+    for s in (2, 4):
+        torch.testing.assert_close(plans[s], plans[0], rtol=0, atol=0)
+    torch.testing.assert_close(random_plan, plans[0])
