@@ -245,51 +245,39 @@ def make_vec_env(cfg: ResidualConfig, settings: dict):
     from motif_rl.embodiment import get_embodiment
 
     if cfg.action_space == "noise":
-        fns = [
-            partial(
-                _make_noise_env,
-                cfg.robot,
-                cfg.task,
-                base_policy_spec(cfg.policy),
-                cfg.noise_bound,
-                cfg.reward,
-                cfg.ignore_terminations,
-                settings,
+        make_one, action_arg = _make_noise_env, cfg.noise_bound  # the CPU path only
+    else:
+        alpha = cfg.alpha_vector(get_embodiment(cfg.robot).action_dim)
+        if cfg.joint_offset_rad > 0:
+            from motif_rl.rl.mdp import JointOffsetBound
+
+            alpha = JointOffsetBound(tuple(alpha), cfg.joint_offset_rad)
+        if cfg.num_envs > 1:
+            from stable_baselines3.common.vec_env import VecMonitor
+
+            from motif_rl.rl.vec_env import BatchedResidualVecEnv
+
+            venv = VecMonitor(
+                BatchedResidualVecEnv(
+                    cfg.robot,
+                    cfg.task,
+                    base_policy_spec(cfg.policy),
+                    num_envs=cfg.num_envs,
+                    alpha=alpha,
+                    reward=cfg.reward,
+                    ignore_terminations=cfg.ignore_terminations,
+                    base_test_time=settings,
+                )
             )
-            for _ in range(cfg.workers)
-        ]
-        venv = SubprocVecEnv(fns, start_method="spawn") if cfg.workers > 1 else DummyVecEnv(fns)
-        return with_reward_terms(venv, cfg)
-    alpha = cfg.alpha_vector(get_embodiment(cfg.robot).action_dim)
-    if cfg.joint_offset_rad > 0:
-        from motif_rl.rl.mdp import JointOffsetBound
-
-        alpha = JointOffsetBound(tuple(alpha), cfg.joint_offset_rad)
-    if cfg.num_envs > 1:
-        from stable_baselines3.common.vec_env import VecMonitor
-
-        from motif_rl.rl.vec_env import BatchedResidualVecEnv
-
-        venv = VecMonitor(
-            BatchedResidualVecEnv(
-                cfg.robot,
-                cfg.task,
-                base_policy_spec(cfg.policy),
-                num_envs=cfg.num_envs,
-                alpha=alpha,
-                reward=cfg.reward,
-                ignore_terminations=cfg.ignore_terminations,
-                base_test_time=settings,
-            )
-        )
-        return with_reward_terms(venv, cfg)
+            return with_reward_terms(venv, cfg)
+        make_one, action_arg = _make_residual_env, alpha
     fns = [
         partial(
-            _make_residual_env,
+            make_one,
             cfg.robot,
             cfg.task,
             base_policy_spec(cfg.policy),
-            alpha,
+            action_arg,
             cfg.reward,
             cfg.ignore_terminations,
             settings,
