@@ -124,8 +124,8 @@ class NoiseSteeredActor(TensorDictModuleBase):
             p.requires_grad_(False)
         self.base, self.policy, self.noise_action, self.layout = base, policy, noise_action, layout
         obs_keys = [keys.PROPRIO, keys.TCP_POSE, keys.TASK_STATE]
-        self.in_keys = list(dict.fromkeys([k for k in base.in_keys if k != keys.STEERED_NOISE]))
-        self.in_keys = list(dict.fromkeys([*self.in_keys, *obs_keys]))
+        base_in = [k for k in base.in_keys if k != keys.STEERED_NOISE]  # this actor writes it
+        self.in_keys = list(dict.fromkeys([*base_in, *obs_keys]))
         self.out_keys = list(dict.fromkeys([*base.out_keys, keys.ACTION, keys.STEERED_NOISE]))
 
     def forward(self, tensordict: TensorDictBase) -> TensorDictBase:

@@ -18,6 +18,15 @@ from motif_rl.rl.mdp import ResidualMDP
 from motif_rl.seeds import EVAL_SEED_OFFSET
 
 
+def draw_episode_seed(np_random: np.random.Generator, options: dict | None) -> int:
+    """``options["episode_seed"]`` if given, else a seed below ``EVAL_SEED_OFFSET`` drawn from the
+    env's ``np_random`` (training never sees an evaluation layout)."""
+    episode_seed = (options or {}).get("episode_seed")
+    if episode_seed is None:
+        episode_seed = np_random.integers(0, EVAL_SEED_OFFSET)
+    return int(episode_seed)
+
+
 class ResidualEnv(gym.Env):
     """Gymnasium env: observation (D,) float32, action = residual in [-1, 1]^A.
 
@@ -77,11 +86,9 @@ class ResidualEnv(gym.Env):
 
     def reset(self, *, seed: int | None = None, options: dict | None = None):
         super().reset(seed=seed)
-        episode_seed = (options or {}).get("episode_seed")
-        if episode_seed is None:
-            episode_seed = int(self.np_random.integers(0, EVAL_SEED_OFFSET))
-        obs = self.mdp.reset(int(episode_seed))
-        return obs[0], {"episode_seed": int(episode_seed)}
+        episode_seed = draw_episode_seed(self.np_random, options)
+        obs = self.mdp.reset(episode_seed)
+        return obs[0], {"episode_seed": episode_seed}
 
     def step(self, action):
         if self.mdp.td is None:

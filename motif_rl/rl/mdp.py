@@ -87,6 +87,18 @@ class StepOutcome:
     success: np.ndarray
     success_once: np.ndarray
 
+    @classmethod
+    def from_next(cls, nxt: TensorDictBase, rows: int) -> StepOutcome:
+        """The outcome of a step from its ``"next"`` TensorDict of ``rows`` rows."""
+        terminated = nxt.get(keys.TERMINATED).reshape(rows)
+        return cls(
+            reward=nxt.get(keys.REWARD).reshape(rows).float().cpu().numpy(),
+            terminated=terminated,
+            truncated=nxt.get(keys.TRUNCATED).reshape(rows) & ~terminated,
+            success=nxt.get(keys.SUCCESS).reshape(rows, -1).any(-1).cpu().numpy(),
+            success_once=nxt.get(keys.SUCCESS_ONCE).reshape(rows, -1).any(-1).cpu().numpy(),
+        )
+
 
 class ResidualMDP:
     """The residual MDP over a (B,)-batched TorchRL env.
@@ -161,15 +173,7 @@ class ResidualMDP:
         self.last_action = env_action.cpu().numpy()
         self.td.set(keys.ACTION, env_action)
         td = self.env.step(self.td)
-        nxt = td.get("next")
-        terminated = nxt.get(keys.TERMINATED).reshape(B)
-        outcome = StepOutcome(
-            reward=nxt.get(keys.REWARD).reshape(B).float().cpu().numpy(),
-            terminated=terminated,
-            truncated=nxt.get(keys.TRUNCATED).reshape(B) & ~terminated,
-            success=nxt.get(keys.SUCCESS).reshape(B, -1).any(-1).cpu().numpy(),
-            success_once=nxt.get(keys.SUCCESS_ONCE).reshape(B, -1).any(-1).cpu().numpy(),
-        )
+        outcome = StepOutcome.from_next(td.get("next"), B)
         self.td = step_mdp(td, keep_other=True, exclude_action=True)
         return outcome
 

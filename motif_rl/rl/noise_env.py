@@ -19,6 +19,8 @@ The reference wraps its env the same way (``opatil-rai/dsrl`` ``env_utils.py``:
 
 from __future__ import annotations
 
+from dataclasses import replace
+
 import gymnasium as gym
 import numpy as np
 import torch
@@ -29,18 +31,14 @@ from motif_rl import keys
 from motif_rl.residual.base import BaseActor
 from motif_rl.residual.noise import noise_action_for
 from motif_rl.residual.spaces import ObservationLayout
-from motif_rl.seeds import EVAL_SEED_OFFSET
+from motif_rl.rl.env import draw_episode_seed
+from motif_rl.rl.mdp import StepOutcome, observation_layout
 
 
-def noise_layout(env) -> ObservationLayout:
-    """The noise policy's observation layout for a pair's env: no base action, no phase."""
-    return ObservationLayout(
-        proprio_dim=env.embodiment.proprio_dim,
-        num_entities=len(env.pair_spec.entities),
-        action_dim=env.action_spec.shape[-1],
-        phase=False,
-        base_action=False,
-    )
+def noise_layout(env, base: BaseActor) -> ObservationLayout:
+    """The noise policy's observation layout for a pair's env: the residual's
+    (``observation_layout``) without the base action and the phase."""
+    return replace(observation_layout(env, base), phase=False, base_action=False)
 
 
 class NoiseEnv(gym.Env):
@@ -86,7 +84,7 @@ class NoiseEnv(gym.Env):
         if self.base.chunker is None:
             raise ValueError("noise-space steering needs a chunking flow base (a MOTIF policy)")
         self.residual_action = noise_action_for(actor, robot, noise_bound)  # the RL action's map
-        self.layout = noise_layout(self.pair_env)
+        self.layout = noise_layout(self.pair_env, self.base)
         self.interval = self.base.replan_interval
         self.max_episode_steps = self.pair_env.pair_spec.max_episode_steps
         self.action_space = gym.spaces.Box(
@@ -103,12 +101,10 @@ class NoiseEnv(gym.Env):
 
     def reset(self, *, seed: int | None = None, options: dict | None = None):
         super().reset(seed=seed)
-        episode_seed = (options or {}).get("episode_seed")
-        if episode_seed is None:
-            episode_seed = int(self.np_random.integers(0, EVAL_SEED_OFFSET))
-        self.env.set_seed(int(episode_seed))
+        episode_seed = draw_episode_seed(self.np_random, options)
+        self.env.set_seed(episode_seed)
         self.td = self.env.reset()
-        return self._observe(), {"episode_seed": int(episode_seed)}
+        return self._observe(), {"episode_seed": episode_seed}
 
     def step(self, action):
         if self.td is None:
@@ -131,12 +127,11 @@ class NoiseEnv(gym.Env):
                 )
             actions.append(action[0].cpu().numpy())
             td = self.env.step(self.td)
-            nxt = td.get("next")
-            reward += float(nxt.get(keys.REWARD).reshape(-1)[0])
-            success = bool(nxt.get(keys.SUCCESS).reshape(-1).any())
-            success_once = success_once or bool(nxt.get(keys.SUCCESS_ONCE).reshape(-1).any())
-            terminated = bool(nxt.get(keys.TERMINATED).reshape(-1)[0])
-            truncated = bool(nxt.get(keys.TRUNCATED).reshape(-1)[0]) and not terminated
+            out = StepOutcome.from_next(td.get("next"), 1)
+            reward += float(out.reward[0])
+            success = bool(out.success[0])
+            success_once = success_once or bool(out.success_once[0])
+            terminated, truncated = bool(out.terminated[0]), bool(out.truncated[0])
             self.td = step_mdp(td, keep_other=True, exclude_action=True)
             if terminated or truncated:
                 break
